@@ -274,6 +274,7 @@ def wrench_references(grasp, wrench) -> dict:
 def reference_values(grasp, wrench) -> dict:
     """Reference answers from Clarabel: certified verdict and ``mu*``, high-accuracy margin and objectives."""
     from . import backends, force_closure, min_friction
+    from .analysis.common import rank_info
     from .cones import build_layout
     from .formulations import force_closure_program
 
@@ -281,9 +282,10 @@ def reference_values(grasp, wrench) -> dict:
     lay = build_layout(grasp)
     margin = fc.margin
     if fc.rank == lay.basis.shape[0]:
-        sol = backends.solve(force_closure_program(lay), "clarabel", accuracy="high")
+        mp = force_closure_program(lay, rank_info(lay).kernel)
+        sol = backends.solve(mp.program, "clarabel", accuracy="high")
         if sol.status == "solved":
-            margin = lay.m * float(sol.x[lay.n])
+            margin = lay.m * mp.margin(sol.x)
     return {"is_force_closure": fc.is_force_closure, "margin": margin, "mu_star": min_friction(grasp).mu,
             **wrench_references(grasp, wrench)}
 
@@ -373,20 +375,23 @@ def variants(backends: Optional[Iterable[str]] = None, k_values: Sequence[int] =
 # ============================================================================ one row
 def class_program(problem: Problem, cones: tuple):
     """The conic program of ``problem``'s class under a cone model (see the module docstring)."""
-    from .analysis.min_friction import _nu_vector
+    from .analysis.common import rank_info
+    from .analysis.min_friction import NU_CAP, _nu_vector
     from .cones import build_layout
     from .formulations import distribution_program, force_closure_program, resistance_program
 
     g = problem.grasp
     if problem.cls == "force_closure":
-        return force_closure_program(build_layout(g, cones))
+        lay = build_layout(g, cones)
+        return force_closure_program(lay, rank_info(lay).kernel).program
     if problem.cls == "min_friction":
         lay = build_layout(g, cones, common_friction=True)
         mu = problem.ref.get("mu_star", np.nan)
         if not (np.isfinite(mu) and mu > 0):
             fr = g.mu[np.array([md != "frictionless" for md in g.models])]
             mu = float(fr.mean()) if fr.size and fr.mean() > 0 else 0.5
-        return force_closure_program(lay, _nu_vector(lay, 1.0 / mu))
+        nu = min(1.0 / mu, NU_CAP)   # the friction search never probes mu below 1/NU_CAP
+        return force_closure_program(lay, rank_info(lay).kernel, _nu_vector(lay, nu)).program
     lay = build_layout(g, cones)
     if problem.cls == "force_distribution":
         return distribution_program(lay, lay.scale_wrench(problem.wrench), "min_total_normal")

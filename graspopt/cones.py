@@ -213,6 +213,9 @@ class Layout:
 
     def world_forces(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """World-frame contact forces (m, d) from local variables ``x``."""
+        if self.structure.plain:
+            d = self.dim
+            return (self.directions * x[:, None]).reshape(self.m, d, d).sum(axis=1)
         out = np.zeros((self.m, self.dim))
         np.add.at(out, self.contact_of, self.directions * x[:, None])
         return out
@@ -237,7 +240,7 @@ class Layout:
         half = 3 if d == 6 else 2
         out = np.array(c, dtype=float)
         out[half:] /= self.length
-        return out / np.linalg.norm(out)
+        return out / np.sqrt(out @ out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,6 +272,10 @@ class _Structure:
     has_gamma: bool
     h: NDArray[np.float64]
     gather: NDArray[np.int64]   # (m, 4): variable of (f_n, f_t1, f_t2, tau) per contact, n = absent
+    dir_rows: NDArray[np.int64]  # (n,): row c*d + role of the stacked frame columns, m*d for torsion
+    plain: bool                  # dir_rows == arange(n): every contact has all d force variables
+    diagonal: bool               # M(nu) is diagonal (row i = variable i): exact point / soft cones only
+    all_frictional: bool
 
 
 _STRUCTURES: dict = {}
@@ -316,6 +323,7 @@ def _structure(d: int, kinds_t: tuple, spec: tuple) -> _Structure:
     gather = np.full((m, 4), n, dtype=np.int64)   # index n reads an appended zero
     slot = np.where(role == 3, 3, role)
     gather[contact_of, slot] = np.arange(n)
+    dir_rows = np.where(role < d, contact_of * d + np.minimum(role, d - 1), m * d)
     st = _Structure(kinds=kinds, nvar=nvar, offset=offset, n=n, contact_of=contact_of, role=role,
                     force_var=role < d, torsion_var=role == 3, m_rows=m_rows, m_cols=m_cols, m_val=m_val,
                     m_scale=m_scale, m_contact=m_contact, m_nu=np.where(m_scale == _NU, m_val, 0.0),
@@ -323,24 +331,30 @@ def _structure(d: int, kinds_t: tuple, spec: tuple) -> _Structure:
                     cones=_merge(cone_list), blocks=tuple(blocks),
                     frictional=np.isin(kinds, (POINT, SOFT, PLANAR_POINT)),
                     const_base=np.where(m_scale == _CONST, m_val, 0.0), gamma_coef=gamma_coef,
-                    has_gamma=bool(np.any(gamma_coef)), h=h, gather=gather)
+                    has_gamma=bool(np.any(gamma_coef)), h=h, gather=gather, dir_rows=dir_rows,
+                    plain=bool(n == m * d and np.array_equal(dir_rows, np.arange(n))),
+                    diagonal=bool(row0 == n and np.array_equal(m_rows, np.arange(n))
+                                  and np.array_equal(m_cols, np.arange(n))),
+                    all_frictional=bool(np.isin(kinds, (POINT, SOFT, PLANAR_POINT)).all()))
     if len(_STRUCTURES) > 1024:
         _STRUCTURES.clear()
     _STRUCTURES[key] = st
     return st
 
 
-def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Row-wise cross product of (n, 3) arrays (np.cross is slow for small arrays)."""
-    out = np.empty_like(b)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
+def _levi_civita() -> NDArray[np.float64]:
+    """``E`` (3, 9) with ``(r @ E).reshape(3, 3)`` the skew matrix ``[r]x`` (``[r]x v = r x v``)."""
+    eps = np.zeros((3, 3, 3))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        eps[i, j, k], eps[i, k, j] = 1.0, -1.0
+    return np.ascontiguousarray(eps.transpose(1, 0, 2)).reshape(3, 9)
+
+
+_LEVI_CIVITA = _levi_civita()
 
 
 def build_layout(grasp: Grasp, cones: ConeSpec = "exact", *, common_friction: bool = False) -> Layout:
-    """Build the :class:`Layout` of ``grasp``.
+    """Build the :class:`Layout` of ``grasp`` (cached on the grasp, which is immutable).
 
     Parameters
     ----------
@@ -351,50 +365,81 @@ def build_layout(grasp: Grasp, cones: ConeSpec = "exact", *, common_friction: bo
         variables (even with ``mu = 0``), so ``nu`` can be varied.
     """
     spec = parse_cones(cones)
-    m, d = grasp.m, grasp.dim
-    mu = grasp.mu
-    kinds_t = []
+    cache = grasp.__dict__.get("_layouts")
+    if cache is None:
+        cache = {}
+        object.__setattr__(grasp, "_layouts", cache)
+    lay = cache.get((spec, common_friction))
+    if lay is None:
+        lay = cache[(spec, common_friction)] = _build_layout(grasp, spec, common_friction)
+    return lay
+
+
+def _kinds(grasp: Grasp, common_friction: bool) -> tuple:
+    d, mu = grasp.dim, grasp.mu
+    if grasp.uniform_model is not None and (common_friction or mu.min() > 0):  # the common case
+        model = grasp.uniform_model
+        kind = (FRICTIONLESS if model == "frictionless" else PLANAR_POINT if d == 2
+                else SOFT if model == "soft" else POINT)
+        return (kind,) * grasp.m
+    kinds = []
     for model, u in zip(grasp.models, mu):
         fric = model != "frictionless" and (common_friction or u > 0)
         if d == 2:
-            kinds_t.append(PLANAR_POINT if fric else FRICTIONLESS)
+            kinds.append(PLANAR_POINT if fric else FRICTIONLESS)
         elif model == "soft":
-            kinds_t.append(SOFT if fric else TORSION_ONLY)
+            kinds.append(SOFT if fric else TORSION_ONLY)
         else:
-            kinds_t.append(POINT if fric else FRICTIONLESS)
-    kinds_t = tuple(kinds_t)
+            kinds.append(POINT if fric else FRICTIONLESS)
+    return tuple(kinds)
+
+
+def _build_layout(grasp: Grasp, spec: tuple, common_friction: bool) -> Layout:
+    m, d = grasp.m, grasp.dim
+    mu = grasp.mu
+    kinds_t = _kinds(grasp, common_friction)
     st = _structure(d, kinds_t, spec)
     n = st.n
 
-    frames = grasp.frames()  # (m, d, d) columns: inward normal, tangents
-    directions = np.zeros((n, d))
-    fv = st.force_var
-    directions[fv] = frames[st.contact_of[fv], :, st.role[fv]]
     r = grasp.points - grasp.reference
     length = float(np.sqrt((r * r).sum(axis=1).max()))
-    if not length > 1e-12 * max(1.0, float(np.abs(grasp.points).max())):
+    if not length > 1e-12 * max(1.0, grasp.extent):
         length = 1.0
-    rv = r[st.contact_of] / length
-    basis = np.empty((6 if d == 3 else 3, n))
-    basis[:d] = directions.T
+    # per contact [I; [r_i / L]x] R_i: the wrench of a unit force along each frame column
+    D = 6 if d == 3 else 3
+    frames = grasp.frames()  # (m, d, d) columns: inward normal, tangents
+    rl = r / length
     if d == 3:
-        torque = _cross(rv, directions)
-        tv = st.torsion_var
-        torque[tv] = -grasp.normals[st.contact_of[tv]] / length
-        basis[3:] = torque.T
+        # rows 3..5: (r_i / L) x R_i[:, j], as the skew matrix of r_i / L times R_i
+        top = np.concatenate([frames, (rl @ _LEVI_CIVITA).reshape(m, 3, 3) @ frames], axis=1)
     else:
-        basis[2] = rv[:, 0] * directions[:, 1] - rv[:, 1] * directions[:, 0]
+        top = np.empty((m, 3, 2))
+        top[:, :2] = frames
+        top[:, 2] = rl[:, 0, None] * frames[:, 1] - rl[:, 1, None] * frames[:, 0]
+    cols = top.transpose(1, 0, 2).reshape(D, m * d)   # column c*d + j: contact c, frame column j
+    if st.plain:
+        basis = np.ascontiguousarray(cols)
+        directions = basis[:d].T
+    else:
+        fv = st.force_var
+        basis = np.zeros((D, n))
+        basis[:, fv] = cols[:, st.dir_rows[fv]]
+        tv = st.torsion_var
+        if tv.any():
+            basis[3:, tv] = -grasp.normals[st.contact_of[tv]].T / length
+        directions = np.ascontiguousarray(basis[:d].T)
 
-    nu = np.zeros(m)
-    fr = st.frictional
-    mu_f = mu[fr]
-    if mu_f.all():
-        nu[fr] = 1.0 / mu_f
-    else:  # common-friction layouts keep mu = 0 contacts frictional: nu = inf until overridden
-        with np.errstate(divide="ignore"):
+    if st.all_frictional and mu.min() > 0:
+        nu = 1.0 / mu
+        mu_used = mu
+    else:
+        nu = np.zeros(m)
+        fr = st.frictional
+        mu_f = mu[fr]
+        with np.errstate(divide="ignore"):  # common-friction layouts keep mu = 0 contacts: nu = inf until overridden
             nu[fr] = np.where(mu_f > 0, 1.0 / np.where(mu_f > 0, mu_f, 1.0), np.inf)
-    mu_used = np.full(m, np.inf)
-    mu_used[fr] = mu_f
+        mu_used = np.full(m, np.inf)
+        mu_used[fr] = mu_f
     if st.has_gamma:
         gamma = np.where(grasp.torsion > 0, grasp.torsion, 1.0)
         m_const = st.const_base + st.gamma_coef / gamma[st.m_contact]
@@ -487,10 +532,15 @@ def dual_margins(layout: Layout, c: NDArray[np.float64], nu: NDArray[np.float64]
     For exact cones this is ``g_n - ||(mu g_t, torsion g_tau)||``; with
     ``mu = inf`` any tangential component counts as outside.
     """
+    st = layout.structure
+    name, k = layout.cone_spec
+    if nu is None and name == "exact" and st.plain and st.all_frictional and layout.dim == 3:
+        # point contacts with their own finite mu (the common case): g_n - mu ||g_t||
+        g = (c @ layout.basis).reshape(layout.m, 3)
+        return g[:, 0] - layout.mu * np.sqrt(g[:, 1] ** 2 + g[:, 2] ** 2)
     nu = layout.nu if nu is None else nu
     g = layout.basis.T @ c
-    name, k = layout.cone_spec
-    if name == "exact" and np.all(nu[layout.structure.frictional] > 0):  # finite friction everywhere
+    if name == "exact" and np.all(nu[st.frictional] > 0):  # finite friction everywhere
         # one formula for every exact model: g_n - ||(mu g_t1, mu g_t2, torsion g_tau)||
         ge = np.append(g, 0.0)[layout.structure.gather]            # (m, 4)
         fr = layout.structure.frictional

@@ -287,6 +287,18 @@ class Grasp:
         return int(self.points.shape[1])
 
     @property
+    def uniform_model(self) -> str | None:
+        """The contact model when every contact has the same one, else ``None``."""
+        models = self.models
+        first = models[0]
+        return first if models.count(first) == len(models) else None
+
+    @property
+    def extent(self) -> float:
+        """``max |p_ij|`` over the contact coordinates (a length scale for tolerances)."""
+        return float(np.abs(self.points).max())
+
+    @property
     def wrench_dim(self) -> int:
         """Dimension of the wrench space: 6 spatial, 3 planar."""
         return 6 if self.dim == 3 else 3

@@ -24,12 +24,18 @@ from graspopt import backends
 from graspopt.backends import clarabel_
 from graspopt.cones import build_layout
 from graspopt.errors import GraspInputError
+from graspopt.analysis.common import rank_info
 from graspopt.formulations import force_closure_program
 from graspopt.program import build_program
 
 BACKENDS = go.available_backends()
 CONIC = go.available_backends(conic_only=True)
 FIRST_ORDER = ("scs", "cvxpy:SCS", "qpsolvers:scs", "qpsolvers:osqp")
+
+
+def fc_program(layout, nu=None):
+    """The force-closure margin program of ``layout`` (kernel coordinates)."""
+    return force_closure_program(layout, rank_info(layout).kernel, nu).program
 
 
 def tol_for(name: str) -> float:
@@ -122,8 +128,8 @@ def grasps() -> dict:
 def all_programs() -> dict:
     progs = hand_programs()
     for gname, g in grasps().items():
-        progs[f"fc_exact_{gname}"] = force_closure_program(build_layout(g, "exact"))
-        progs[f"fc_inner8_{gname}"] = force_closure_program(build_layout(g, ("inner", 8)))
+        progs[f"fc_exact_{gname}"] = fc_program(build_layout(g, "exact"))
+        progs[f"fc_inner8_{gname}"] = fc_program(build_layout(g, ("inner", 8)))
     return progs
 
 
@@ -274,7 +280,7 @@ def test_repeated_solves_of_one_structure(name):
     seq = ["sphere4_fc", "sphere4_nfc", "sphere4_fc", "sphere4_nfc2"]
     tol = tol_for(name)
     for gname in seq:
-        program = force_closure_program(build_layout(GRASPS[gname], spec))
+        program = fc_program(build_layout(GRASPS[gname], spec))
         ref = clarabel_.solve(program)
         sol = solve(program)
         assert sol.status == ref.status
@@ -287,7 +293,7 @@ def test_repeated_solves_of_one_structure(name):
         assert sol.status == "solved"
         assert sol.objective == pytest.approx(clarabel_.solve(program).objective, rel=tol, abs=tol)
     # same structure: feasible -> infeasible -> feasible (QOCO must not report the stale solution)
-    feas = [force_closure_program(build_layout(GRASPS[g], spec)) for g in ("ring3", "same_side3", "ring3")]
+    feas = [fc_program(build_layout(GRASPS[g], spec)) for g in ("ring3", "same_side3", "ring3")]
     for program, status in zip(feas, ("solved", "primal_infeasible", "solved")):
         assert _base(solve(program).status) == status
 
@@ -328,9 +334,11 @@ def test_import_and_first_solves_print_nothing():
             "from graspopt import backends\n"
             "import numpy as np\n"
             "from graspopt.cones import build_layout\n"
+            "from graspopt.analysis.common import rank_info\n"
             "from graspopt.formulations import force_closure_program\n"
             "pts = np.array([[1.0, 0, 0], [-0.5, 0.8, 0], [-0.5, -0.8, 0]])\n"
-            "p = force_closure_program(build_layout(go.Grasp.from_arrays(pts, pts), ('inner', 8)))\n"
+            "lay = build_layout(go.Grasp.from_arrays(pts, pts), ('inner', 8))\n"
+            "p = force_closure_program(lay, rank_info(lay).kernel).program\n"
             "for name in reversed(go.available_backends()):\n"
             "    backends.solve(p, name)\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,

@@ -14,9 +14,10 @@ from typing import Callable, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from .. import backends
-from ..cones import Layout, parse_cones
+from ..cones import Layout, dual_margins, parse_cones
 from ..errors import GraspInputError, SolverError
 from ..grasp import Grasp
 from ..program import ConicProgram, ConicSolution
@@ -36,12 +37,18 @@ def default_tol(backend: str) -> float:
     return 1e-4 if backend in LOOSE_BACKENDS else 1e-6
 
 
+_BACKEND_NAMES: dict = {}
+
+
 def resolve(grasp: Grasp, backend: str | None, cones, tol: float | None) -> tuple[str, tuple, float]:
     """Validate the common keyword arguments once."""
     if not isinstance(grasp, Grasp):
         raise GraspInputError(f"grasp: expected a Grasp, got {type(grasp).__name__}")
     spec = parse_cones(cones)
-    name, _ = backends.get(backend)
+    name = _BACKEND_NAMES.get(backend)
+    if name is None:
+        name, _ = backends.get(backend)
+        _BACKEND_NAMES[backend] = name
     if spec[0] == "exact" and not backends.supports_soc(name):
         raise GraspInputError(f"backend: {name!r} is an LP/QP solver and cannot take exact friction cones; "
                               "use cones=('inner', k) or ('outer', k), or a conic backend")
@@ -78,14 +85,22 @@ class Attempts:
 
 
 def solve_checked(program: ConicProgram, backend: str, check: Callable[[ConicSolution], T],
-                  stats: Attempts, *, exact: bool = True, max_iter: int = 200, time_limit: float = 1.0) -> T:
-    """Solve with retries until ``check`` accepts the solution (see module docstring)."""
-    plan = [(backend, "default"), (backend, "high")]
-    alt = _fallback(backend, exact)
-    if alt is not None:
-        plan.append((alt, "high"))
+                  stats: Attempts, *, exact: bool = True, max_iter: int = 200, time_limit: float = 1.0,
+                  retry: Callable[[], tuple[ConicProgram, Callable[[ConicSolution], T]]] | None = None) -> T:
+    """Solve with retries until ``check`` accepts the solution (see module docstring).
+
+    ``retry``, when given, builds an equivalent but more robust program (and
+    its check) used for the high-accuracy attempts after the first fails.
+    """
+    plan = [(backend, "default"), (backend, "high"), (None, "high")]
     reasons = []
-    for name, accuracy in plan:
+    for i, (name, accuracy) in enumerate(plan):
+        if i == 2:
+            name = _fallback(backend, exact)
+            if name is None:
+                break
+        if i == 1 and retry is not None:
+            program, check = retry()
         sol = backends.solve(program, name, accuracy=accuracy, max_iter=max_iter if accuracy == "default"
                              else 2 * max_iter, time_limit=time_limit)
         stats.solves += 1
@@ -95,55 +110,49 @@ def solve_checked(program: ConicProgram, backend: str, check: Callable[[ConicSol
         try:
             return check(sol)
         except CheckFailed as exc:
-            reasons.append(f"{name}/{accuracy}: {sol.status}: {exc}")
+            reasons.append(f"{name}/{accuracy} ({program.name}): {sol.status}: {exc}")
     raise SolverError("no verified answer after retries: " + "; ".join(reasons), status=stats.status,
                       backend=stats.backend, problem=program.name)
 
 
 class RankInfo:
-    """Numerical rank of the wrench basis; the singular vectors are computed only when asked for.
+    """Singular value decomposition and numerical rank of the wrench basis ``W`` (D, n).
 
     Attributes
     ----------
     rank : int
     S : ndarray (D,)
         Singular values, descending (zero-padded to D).
-    U, Vt : ndarray
-        Singular vectors (lazy: the "no" path of force closure never needs them).
+    U : ndarray (D, D)
+    Vt : ndarray (n, n)
+        Full singular vectors: ``W = U[:, :r] diag(S[:r]) Vt[:r]``.
+    kernel : ndarray (n, n - rank)
+        Orthonormal basis of ``ker W`` (the internal forces).
     null_vector : ndarray (D,) or None
         A unit left null vector when ``rank < D``.
     """
 
-    __slots__ = ("basis", "rank", "S", "_U", "_Vt")
+    __slots__ = ("basis", "rank", "S", "U", "Vt", "kernel")
 
     def __init__(self, basis: NDArray[np.float64]) -> None:
-        d = basis.shape[0]
-        sv = np.linalg.svd(basis, compute_uv=False)
+        d, n = basis.shape
+        U, sv, Vt, info = _dgesdd(basis)   # LAPACK directly: a third of np.linalg.svd's time here
+        if info != 0:
+            U, sv, Vt = np.linalg.svd(basis)
         S = np.zeros(d)
         S[:len(sv)] = sv
-        self.basis, self.S, self._U, self._Vt = basis, S, None, None
+        self.basis, self.S, self.U, self.Vt = basis, S, U, Vt
         self.rank = int((S > SVD_RANK_RTOL * max(S[0], 1e-300)).sum())
-
-    def _vectors(self) -> None:
-        d, n = self.basis.shape
-        U, _, Vt = np.linalg.svd(self.basis, full_matrices=n < d)
-        self._U, self._Vt = U, Vt
-
-    @property
-    def U(self) -> NDArray[np.float64]:
-        if self._U is None:
-            self._vectors()
-        return self._U
-
-    @property
-    def Vt(self) -> NDArray[np.float64]:
-        if self._Vt is None:
-            self._vectors()
-        return self._Vt
+        self.kernel = Vt[self.rank:].T
 
     @property
     def null_vector(self) -> NDArray[np.float64] | None:
         return self.U[:, -1].copy() if self.rank < len(self.S) else None
+
+    def transpose_solve(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Least-norm ``c`` minimising ``||W' c - g||`` (exact when ``g`` is orthogonal to ``ker W``)."""
+        k = self.rank
+        return self.U[:, :k] @ ((self.Vt[:k] @ g) / self.S[:k])
 
 
 def rank_info(layout: Layout) -> RankInfo:
@@ -167,13 +176,11 @@ def project_kernel(ri: RankInfo, layout: Layout, x: NDArray[np.float64],
 def dual_certificate(layout: Layout, z_w: NDArray[np.float64], tol: float,
                      nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Normalise a dual wrench and check ``W' c`` lies in every dual cone (else CheckFailed)."""
-    from ..cones import dual_margins
-
     big = float(np.abs(z_w).max()) if len(z_w) else 0.0
     if not np.isfinite(big) or big == 0.0:
         raise CheckFailed("zero or non-finite dual wrench")
     c = z_w / big  # rescale first: Farkas rays can be huge
-    c = c / np.linalg.norm(c)
+    c /= np.sqrt(c @ c)
     dm = dual_margins(layout, c, nu)
     if not (dm >= -tol).all():
         raise CheckFailed(f"separating wrench leaves the dual cone of contact {int(np.argmin(dm))} "

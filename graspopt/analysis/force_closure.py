@@ -11,9 +11,11 @@ from numpy.typing import NDArray
 
 from ..cones import ConeSpec, Layout, build_layout, cone_margins
 from ..formulations import force_closure_program
+from ..formulations.force_closure import kernel_form_smaller
 from ..grasp import Grasp
 from ..program import PRIMAL_INFEASIBLE
-from .common import Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info, resolve, solve_checked
+from .common import (LOOSE_BACKENDS, Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info,
+                     resolve, solve_checked)
 
 _SOLVED = ("solved", "almost_solved")
 _INFEASIBLE = (PRIMAL_INFEASIBLE, "almost_primal_infeasible")
@@ -62,42 +64,103 @@ class ForceClosureResult:
     tol: float
 
 
-@dataclass(frozen=True)
 class MarginEval:
-    """A verified value of the margin program at one friction setting."""
+    """A verified value of the margin program at one friction setting.
 
-    s: float              # s* (not multiplied by m); -inf when infeasible
-    x: Optional[NDArray]  # verified witness (kernel-projected), when s > tol/m
-    c: Optional[NDArray]  # verified separating wrench (scaled basis), when s <= tol/m
-    primal: Optional[NDArray] = None  # raw solver x (local forces), for sensitivities
-    dual: Optional[NDArray] = None    # raw multipliers of W x = 0 (scaled basis rows)
+    ``s`` is ``s*`` (not multiplied by m; ``-inf`` when infeasible); ``x`` a
+    verified witness with unit total normal force when ``m s > tol``; ``c`` a
+    verified separating wrench (scaled basis) otherwise.  ``primal`` is the
+    solver's raw local forces and ``dual`` the multiplier of the eliminated
+    ``W x = 0`` (scaled basis rows, computed on first use), for sensitivities.
+    """
+
+    __slots__ = ("s", "x", "c", "primal", "_z", "_mp", "_ri", "_dual")
+
+    def __init__(self, s: float, x=None, c=None, primal=None, z=None, mp=None, ri=None, dual=None) -> None:
+        self.s, self.x, self.c, self.primal = s, x, c, primal
+        self._z, self._mp, self._ri, self._dual = z, mp, ri, dual
+
+    @property
+    def dual(self) -> Optional[NDArray]:
+        if self._dual is None and self._z is not None:
+            self._dual = self._ri.transpose_solve(self._mp.wrench_residual(self._z))
+        return self._dual
 
 
 def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: str, tol: float,
                     stats: Attempts) -> MarginEval:
-    """Solve the margin program at ``nu`` and verify the answer either way."""
-    m, n = layout.m, layout.n
-    d = layout.basis.shape[0]
-    program = force_closure_program(layout, nu)
+    """Solve the margin program at ``nu`` and verify the answer either way.
 
-    def check(sol) -> MarginEval:
+    The program lives in ``ker W`` (:mod:`graspopt.formulations.force_closure`),
+    so a witness balances to machine precision by construction; it is
+    re-measured inside the cones here.  A "no" answer's wrench ``c`` is
+    recovered from the cone multipliers and checked against every dual cone.
+    """
+    m = layout.m
+    if ri.kernel.shape[1] == 0:
+        # no internal force but 0: W' is onto, so the normals (inside every dual cone) are W' c exactly
+        stats.status, stats.backend = "no internal force", backend
+        g = np.zeros(layout.n)
+        g[layout.normal_idx] = 1.0
+        c = dual_certificate(layout, ri.transpose_solve(g), 10 * tol, nu)
+        return MarginEval(-np.inf, None, c)
+
+    def check(sol, mp) -> MarginEval:
         if sol.status in _SOLVED:
-            s = float(sol.x[n])
+            s = mp.margin(sol.x)
+            x_raw = witness_forces(mp, ri, sol)
             if m * s > tol:
-                x = project_kernel(ri, layout, sol.x[:n])
-                total = float(x[layout.normal_idx].sum())
-                s_chk = float(cone_margins(layout, x, nu).min()) / total if total > 0 else -np.inf
+                total = float(x_raw[layout.normal_idx].sum())
+                s_chk = float(cone_margins(layout, x_raw, nu).min()) / total if total > 0 else -np.inf
                 if m * s_chk > tol:
-                    return MarginEval(s_chk, x / total, None, sol.x[:n], sol.z[:d])
+                    return MarginEval(s_chk, x_raw / total, None, x_raw, sol.z, mp, ri)
                 raise CheckFailed(f"witness margin {m * s_chk:.3e} not above tol {tol:.1e}")
-            c = dual_certificate(layout, sol.z[:d], 10 * tol, nu)
-            return MarginEval(s, None, c, sol.x[:n], sol.z[:d])
+            z_w = ri.transpose_solve(mp.wrench_residual(sol.z))
+            c = dual_certificate(layout, z_w, 10 * tol, nu)
+            return MarginEval(s, None, c, x_raw, dual=z_w)
         if sol.status in _INFEASIBLE:
-            c = dual_certificate(layout, sol.z[:d], 10 * tol, nu)
+            c = dual_certificate(layout, ri.transpose_solve(mp.wrench_residual(sol.z)), 10 * tol, nu)
             return MarginEval(-np.inf, None, c)
         raise CheckFailed("solver did not finish")
 
-    return solve_checked(program, backend, check, stats)
+    return solve_margin(layout, ri, nu, backend, check, stats)
+
+
+def witness_forces(mp, ri: RankInfo, sol) -> NDArray:
+    """The solver's local forces, in ``ker W`` to machine precision.
+
+    Kernel form: exact by construction; an ``almost_solved`` answer there is
+    refused (CheckFailed) so that the retry solves the full form.  Full form:
+    projected onto ``ker W``.
+    """
+    if mp.kernel is not None:
+        if sol.status != "solved":
+            raise CheckFailed(f"{sol.status} (kernel form)")
+        return mp.forces(sol.x)
+    return project_kernel(ri, mp.layout, mp.forces(sol.x))
+
+
+def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: str, check, stats: Attempts):
+    """Solve the margin program until ``check(sol, mp)`` accepts (retries as :func:`solve_checked`).
+
+    The kernel form is used where it is the smaller program
+    (:func:`~graspopt.formulations.force_closure.kernel_form_smaller`), with
+    the full form for the retries; otherwise the full form throughout.
+    First-order backends (SCS, OSQP) always get the full form: their
+    witnesses meet its diagonal cone rows to rounding but the dense
+    kernel-form rows only to their tolerance (1e-6 off in the margin on the
+    analytic suite).
+    """
+    if backend in LOOSE_BACKENDS or not kernel_form_smaller(layout, ri.kernel.shape[1]):
+        full = force_closure_program(layout, None, nu)
+        return solve_checked(full.program, backend, lambda sol: check(sol, full), stats)
+    fast = force_closure_program(layout, ri.kernel, nu)
+
+    def retry():
+        full = force_closure_program(layout, None, nu)
+        return full.program, lambda sol: check(sol, full)
+
+    return solve_checked(fast.program, backend, lambda sol: check(sol, fast), stats, retry=retry)
 
 
 def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | None = None,

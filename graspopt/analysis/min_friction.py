@@ -13,10 +13,10 @@ from ..certificates import farkas_violation
 from ..cones import (PLANAR_POINT, POINT, SOFT, ConeSpec, Layout, build_layout, cone_margins, dual_roots,
                      margin_roots, purify_certificate)
 from ..errors import GraspInputError, SolverError
-from ..formulations import distribution_program, force_closure_program
+from ..formulations import distribution_program
 from ..grasp import Grasp
 from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
-from .force_closure import evaluate_margin
+from .force_closure import evaluate_margin, solve_margin, witness_forces
 from .validate import wrench_vector
 
 REL_GAP = 5e-7       # final bracket width: upper/lower - 1 (every point of it within 1e-6)
@@ -200,14 +200,13 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts):
     reliably, but these two roots still close in on ``nu*`` from both sides.
     Returns ``((root, x) or None, (root, c) or None, Newton estimate or None)``.
     """
-    d = layout.basis.shape[0]
     nuv = _nu_vector(layout, nu)
-    program = force_closure_program(layout, nuv)
 
-    def check(sol):
+    def check(sol, mp):
         wx = None
-        if sol.status in ("solved", "almost_solved"):
-            x = project_kernel(ri, layout, sol.x[:layout.n])
+        solved = sol.status in ("solved", "almost_solved")
+        if solved:
+            x = witness_forces(mp, ri, sol)
             total = float(x[layout.normal_idx].sum())
             if total > 0:
                 x = x / total
@@ -215,7 +214,7 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts):
                 wx = (root, x) if root > 0 else None
         elif sol.status not in ("primal_infeasible", "almost_primal_infeasible"):
             raise CheckFailed("solver did not finish")
-        zw = sol.z[:d]
+        zw = ri.transpose_solve(mp.wrench_residual(sol.z))
         norm = float(np.linalg.norm(zw))
         wc = None
         if norm > 0 and np.isfinite(norm):
@@ -223,18 +222,14 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts):
             root = float(dual_roots(layout, c).max())
             wc = (root, c) if np.isfinite(root) else None
         newton = None
-        if sol.status in ("solved", "almost_solved"):
-            # envelope theorem: d s*/d nu = y_K' (M1 x) for the cone-row multipliers y_K
-            m1x = np.zeros(layout.n_rows)
-            np.add.at(m1x, layout.m_rows, layout.m_nu * nuv[layout.m_nu_contact] / max(nu, 1e-300)
-                      * sol.x[layout.m_cols])
-            slope = float(sol.z[d + 1:] @ m1x)
-            s_opt = float(sol.x[layout.n])
+        if solved:
+            slope = mp.nu_slope(sol.x, sol.z)   # common nu on every frictional contact
+            s_opt = mp.margin(sol.x)
             if slope < 0 and np.isfinite(s_opt):
                 newton = nu - s_opt / slope
         return wx, wc, newton
 
-    return solve_checked(program, backend, check, stats)
+    return solve_margin(layout, ri, nuv, backend, check, stats)
 
 
 def _frictionless_end(grasp, layout, x, root, backend, tol, stats, t0, spec) -> MinFrictionResult:

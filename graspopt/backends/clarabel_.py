@@ -46,6 +46,13 @@ def _settings(accuracy: str, max_iter: int, time_limit: float):
     st.tol_infeas_abs = tol
     st.tol_infeas_rel = tol
     st.tol_ktratio = min(1e-6, tol * 100)
+    if accuracy != "high":
+        # Iterative refinement costs about a third of a small solve; with it off, a static
+        # regularisation of 1e-7 (default 1e-8) keeps the KKT factorisation stable.  On the
+        # sampled suite this gives the same margins to 1e-7 as the default settings, and no
+        # numerical errors.  The high-accuracy retry keeps Clarabel's defaults.
+        st.iterative_refinement_enable = False
+        st.static_regularization_constant = 1e-7
     st.max_iter = max_iter
     st.time_limit = time_limit
     return st
