@@ -33,12 +33,13 @@ normals (``k >= 6``), scaled to be inscribed (inner) or circumscribed
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Tuple, Union
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from .errors import GraspInputError
 from .grasp import Grasp
@@ -181,6 +182,7 @@ class Layout:
     mu: NDArray[np.float64]
     gamma: NDArray[np.float64]
     cone_spec: tuple
+    rank_info: object = None   # cache of graspopt.analysis.common.rank_info(self)
 
     # the structural part (shared by every grasp with the same key)
     kinds = property(lambda self: self.structure.kinds)
@@ -276,6 +278,8 @@ class _Structure:
     plain: bool                  # dir_rows == arange(n): every contact has all d force variables
     diagonal: bool               # M(nu) is diagonal (row i = variable i): exact point / soft cones only
     all_frictional: bool
+    normal_rows: object          # index of the normal-force variables: a slice when evenly spaced
+    cache: dict = field(default_factory=dict)   # per-structure caches of the formulations
 
 
 _STRUCTURES: dict = {}
@@ -335,7 +339,8 @@ def _structure(d: int, kinds_t: tuple, spec: tuple) -> _Structure:
                     plain=bool(n == m * d and np.array_equal(dir_rows, np.arange(n))),
                     diagonal=bool(row0 == n and np.array_equal(m_rows, np.arange(n))
                                   and np.array_equal(m_cols, np.arange(n))),
-                    all_frictional=bool(np.isin(kinds, (POINT, SOFT, PLANAR_POINT)).all()))
+                    all_frictional=bool(np.isin(kinds, (POINT, SOFT, PLANAR_POINT)).all()),
+                    normal_rows=(slice(0, n, int(nvar[0])) if (nvar == nvar[0]).all() else offset))
     if len(_STRUCTURES) > 1024:
         _STRUCTURES.clear()
     _STRUCTURES[key] = st
@@ -471,6 +476,10 @@ def cone_margins(layout: Layout, x: NDArray[np.float64], nu: NDArray[np.float64]
     inside, in units of force.  Computed in numpy, independent of any solver.
     """
     mvals = layout.cone_values(nu)
+    st = layout.structure
+    if st.diagonal and len(st.blocks) == 1:   # one kind of exact point / soft cone: y = M x elementwise
+        yb = (mvals * x).reshape(layout.m, -1)
+        return yb[:, 0] - np.sqrt((yb[:, 1:] ** 2).sum(axis=1))
     y = np.zeros(layout.n_rows)
     np.add.at(y, layout.m_rows, mvals * x[layout.m_cols])
     out = np.empty(layout.m)
@@ -495,10 +504,21 @@ def margin_roots(layout: Layout, x: NDArray[np.float64]) -> NDArray[np.float64]:
     search: a witness ``x`` with all normal forces positive shows force
     closure (given full rank) for every ``nu`` below this root.
     """
-    y0 = np.zeros(layout.n_rows)
-    y1 = np.zeros(layout.n_rows)
-    np.add.at(y0, layout.m_rows, layout.m_const * x[layout.m_cols])
-    np.add.at(y1, layout.m_rows, layout.m_nu * x[layout.m_cols])
+    st = layout.structure
+    if st.diagonal and st.plain and layout.dim == 3:   # exact point contacts only: f_n >= nu ||f_t||
+        f = x.reshape(layout.m, 3)
+        fn, ft = f[:, 0], np.hypot(f[:, 1], f[:, 2])
+        if fn.min() >= 0 and ft.min() > 0:   # the usual case: every root finite
+            return fn / ft
+        pos = ft > 0
+        return np.where(fn >= 0, np.where(pos, fn / np.where(pos, ft, 1.0), np.inf), -np.inf)
+    if st.diagonal:   # exact point / soft cones: row i of M is variable i
+        y0, y1 = layout.m_const * x, st.m_nu * x
+    else:
+        y0 = np.zeros(layout.n_rows)
+        y1 = np.zeros(layout.n_rows)
+        np.add.at(y0, layout.m_rows, layout.m_const * x[layout.m_cols])
+        np.add.at(y1, layout.m_rows, layout.m_nu * x[layout.m_cols])
     out = np.full(layout.m, np.inf)
     for _, idx, row0, nr, cone_kind in layout.blocks:
         sl = slice(row0, row0 + len(idx) * nr)
@@ -537,7 +557,7 @@ def dual_margins(layout: Layout, c: NDArray[np.float64], nu: NDArray[np.float64]
     if nu is None and name == "exact" and st.plain and st.all_frictional and layout.dim == 3:
         # point contacts with their own finite mu (the common case): g_n - mu ||g_t||
         g = (c @ layout.basis).reshape(layout.m, 3)
-        return g[:, 0] - layout.mu * np.sqrt(g[:, 1] ** 2 + g[:, 2] ** 2)
+        return g[:, 0] - layout.mu * np.hypot(g[:, 1], g[:, 2])
     nu = layout.nu if nu is None else nu
     g = layout.basis.T @ c
     if name == "exact" and np.all(nu[st.frictional] > 0):  # finite friction everywhere
@@ -599,23 +619,38 @@ def _scaled_tangent(mu: NDArray[np.float64], gt: NDArray[np.float64]) -> NDArray
     return np.where(finite, out, np.where(np.abs(gt) <= _INF_FRICTION_TOL, 0.0, np.inf))
 
 
-def dual_roots(layout: Layout, c: NDArray[np.float64]) -> NDArray[np.float64]:
+def dual_roots(layout: Layout, c: NDArray[np.float64], g: NDArray[np.float64] | None = None, *,
+               clean: bool = True) -> NDArray[np.float64]:
     """Per contact, the smallest ``nu`` from which ``W_i' c`` lies in the dual cone.
 
     The dual cone grows with ``nu = 1/mu`` (less friction, fewer wrenches), so a
     separating wrench ``c`` valid at ``nu`` stays valid for every larger
     ``nu``.  ``max`` over contacts of this root is the exact smallest ``nu``
     at which ``c`` certifies "not force closure".  ``inf`` when ``c`` is not
-    a certificate for any ``nu``.
+    a certificate for any ``nu``.  ``g = W' c`` may be passed when known, and
+    ``clean=False`` when its idle contacts are exactly zero already.
     """
-    g = layout.basis.T @ c
-    # a contact the certificate does not involve has g_i = 0; clear solver noise there
-    per = np.zeros(layout.m)
-    np.maximum.at(per, layout.contact_of, np.abs(g))
-    idle = per <= DUAL_ZERO_RTOL * max(float(per.max()), 1e-300)
-    g = np.where(idle[layout.contact_of], 0.0, g)
-    out = np.zeros(layout.m)
+    if g is None:
+        g = c @ layout.basis
+    if clean:
+        # a contact the certificate does not involve has g_i = 0; clear solver noise there
+        per = _contact_abs_max(layout, g)
+        idle = per <= DUAL_ZERO_RTOL * max(float(per.max()), 1e-300)
+        if idle.any():
+            g = np.where(idle[layout.contact_of], 0.0, g)
     name, k = layout.cone_spec
+    st = layout.structure
+    if name == "exact" and st.diagonal and len(st.blocks) == 1 and st.blocks[0][4] == "soc":
+        # one kind of exact point / soft contact: g0 >= ||(g_t / nu, gtau)||, i.e. nu >= |g_t| / sqrt(head2)
+        ge = g.reshape(layout.m, -1)
+        g0, tn = ge[:, 0], np.hypot(ge[:, 1], ge[:, 2])
+        if ge.shape[1] == 3 and g0.min() > 0:   # point contacts, the usual case
+            return tn / g0
+        head2 = g0 * g0 - (ge[:, 3] * layout.gamma) ** 2 if ge.shape[1] == 4 else g0 * g0
+        inside = (g0 > 0) & (head2 > 0)
+        return np.where(inside, tn / np.sqrt(np.where(inside, head2, 1.0)),
+                        np.where((tn == 0) & (g0 >= 0) & (head2 >= 0), 0.0, np.inf))
+    out = np.zeros(layout.m)
     for kind, idx, *_ in layout.blocks:
         off = layout.offset[idx]
         g0 = g[off]
@@ -657,6 +692,16 @@ def dual_roots(layout: Layout, c: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+def _contact_abs_max(layout: Layout, g: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``max_j |g_j|`` over each contact's variables, shape (m,)."""
+    st = layout.structure
+    if isinstance(st.normal_rows, slice):   # every contact has the same number of variables
+        return np.maximum.reduce(np.abs(g).reshape(layout.m, -1), axis=1)
+    per = np.zeros(layout.m)
+    np.maximum.at(per, layout.contact_of, np.abs(g))
+    return per
+
+
 def purify_certificate(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6) -> NDArray[np.float64]:
     """Make the contacts a separating wrench barely touches exactly idle.
 
@@ -666,14 +711,33 @@ def purify_certificate(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-
     those contacts' wrench columns zeroes them exactly; the result is judged
     by :func:`dual_roots` on its own, so nothing is assumed.
     """
-    g = layout.basis.T @ c
-    per = np.zeros(layout.m)
-    np.maximum.at(per, layout.contact_of, np.abs(g))
-    idle = per <= rtol * max(float(per.max()), 1e-300)
-    if not idle.any() or idle.all():
-        return c
-    B = layout.basis[:, idle[layout.contact_of]]
-    coef, *_ = np.linalg.lstsq(B, c, rcond=None)
-    out = c - B @ coef
-    norm = float(np.linalg.norm(out))
-    return out / norm if norm > 1e-12 else c
+    return certificate_root(layout, c, rtol)[1]
+
+
+def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, NDArray[np.float64]]:
+    """``(max(dual_roots(layout, c')), c')`` for the purified certificate ``c'`` (:func:`purify_certificate`)."""
+    g = c @ layout.basis
+    per = _contact_abs_max(layout, g)
+    idle = per <= rtol * max(float(np.maximum.reduce(per)), 1e-300)
+    if idle.any() and not idle.all():
+        # project c onto the orthogonal complement of the idle contacts' wrench columns
+        U, sv, _, info = _dgesdd(layout.basis[:, idle[layout.contact_of]], full_matrices=0)
+        if info != 0:
+            U, sv, _ = np.linalg.svd(layout.basis[:, idle[layout.contact_of]], full_matrices=False)
+        U = U[:, sv > 1e-12 * max(float(sv[0]), 1e-300)]
+        out = c - U @ (c @ U)
+        norm = float(np.sqrt(out @ out))
+        if norm > 1e-12:
+            c = out / norm
+            g = c @ layout.basis
+            g[idle[layout.contact_of]] = 0.0   # zero up to rounding after the projection
+            return float(dual_roots(layout, c, g, clean=False).max()), c
+        return float(dual_roots(layout, c, g).max()), c
+    # no contact is below rtol (> DUAL_ZERO_RTOL) of the largest: dual_roots' cleanup would be a no-op
+    st = layout.structure
+    if st.diagonal and st.plain and layout.cone_spec[0] == "exact" and layout.dim == 3:
+        ge = g.reshape(layout.m, 3)   # exact point contacts: root |g_t| / g_n where every g_n > 0
+        if np.minimum.reduce(ge[:, 0]) > 0:
+            return float(np.maximum.reduce(np.hypot(ge[:, 1], ge[:, 2]) / ge[:, 0])), c
+        return np.inf, c
+    return float(dual_roots(layout, c, g, clean=False).max()), c

@@ -81,7 +81,7 @@ def pattern(key: Hashable, rows: NDArray[np.int64], cols: NDArray[np.int64], sha
     return pat
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False, slots=True)
 class ConicProgram:
     """``min 1/2 x'Px + q'x  s.t.  A x + s = b, s in K`` (see module docstring).
 
@@ -147,7 +147,7 @@ class ConicProgram:
         return {"zero": slice(0, z), "nonneg": slice(z, z + l), "soc": slice(z + l, self.n_rows), "soc_dims": q}
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False, slots=True)
 class ConicSolution:
     """What a backend returns.
 

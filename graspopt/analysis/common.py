@@ -156,8 +156,11 @@ class RankInfo:
 
 
 def rank_info(layout: Layout) -> RankInfo:
-    """Numerical rank of the wrench basis (see :class:`RankInfo`)."""
-    return RankInfo(layout.basis)
+    """Numerical rank of the wrench basis (see :class:`RankInfo`; cached on the layout)."""
+    ri = layout.rank_info
+    if ri is None:
+        ri = layout.rank_info = RankInfo(layout.basis)
+    return ri
 
 
 def project_kernel(ri: RankInfo, layout: Layout, x: NDArray[np.float64],

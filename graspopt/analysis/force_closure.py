@@ -208,7 +208,8 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     forces = moments = cert = None
     if ev.x is not None and full_rank:
         margin = m * ev.s
-        forces, moments = layout.world_forces(ev.x), layout.torsion_moments(ev.x)
+        forces = layout.world_forces(ev.x)
+        moments = layout.torsion_moments(ev.x) if "soft" in grasp.models else None
     elif ev.x is not None:
         margin = 0.0
         cert = layout.unscale_wrench(ri.null_vector)
@@ -218,6 +219,6 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     is_fc = bool(margin > tol)
     return ForceClosureResult(
         is_force_closure=is_fc, margin=float(margin), on_boundary=bool(abs(margin) <= tol),
-        forces=forces, torsion_moments=moments if (moments is not None and 'soft' in grasp.models) else None,
+        forces=forces, torsion_moments=moments,
         certificate=cert, rank=ri.rank, status=stats.status, backend=stats.backend,
         solve_time=time.perf_counter() - t0, solves=stats.solves, cones=spec, tol=tol)

@@ -10,8 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..certificates import farkas_violation
-from ..cones import (PLANAR_POINT, POINT, SOFT, ConeSpec, Layout, build_layout, cone_margins, dual_roots,
-                     margin_roots, purify_certificate)
+from ..cones import ConeSpec, Layout, build_layout, certificate_root, cone_margins, dual_roots, margin_roots
 from ..errors import GraspInputError, SolverError
 from ..formulations import distribution_program
 from ..grasp import Grasp
@@ -19,7 +18,7 @@ from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, s
 from .force_closure import evaluate_margin, solve_margin, witness_forces
 from .validate import wrench_vector
 
-REL_GAP = 5e-7       # final bracket width: upper/lower - 1 (every point of it within 1e-6)
+REL_GAP = 9e-7       # final bracket width: upper/lower - 1 < 1e-6, so mu is within 1e-6 (relative) of mu*
 STALL_GAP = 1e-4     # accepted width when the solvers stop narrowing it (reported in .gap)
 MAX_STEPS = 80
 NU_CAP = 1e6         # mu below 1e-6 is settled by a solve at mu = 0
@@ -68,8 +67,7 @@ class MinFrictionResult:
 
 
 def _nu_vector(layout: Layout, nu: float) -> NDArray[np.float64]:
-    frictional = np.isin(layout.kinds, (POINT, SOFT, PLANAR_POINT))
-    return np.where(frictional, nu, 0.0)
+    return np.where(layout.structure.frictional, nu, 0.0)
 
 
 def _inv(nu: float) -> float:
@@ -140,34 +138,75 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     ri = rank_info(layout)
     if ri.rank < layout.basis.shape[0]:
         return _result(layout, grasp, np.inf, np.inf, None, ri.null_vector, stats, t0, spec)
-    ev = evaluate_margin(layout, ri, _nu_vector(layout, 0.0), name, tol, stats)
-    if ev.x is None:
-        return _result(layout, grasp, np.inf, np.inf, None, ev.c, stats, t0, spec)
-    x, cert = ev.x, None
-    lo, hi = float(margin_roots(layout, x).min()), np.inf  # FC for nu < lo; not FC for nu >= hi
+    x = cert = None
+    lo, hi = 0.0, np.inf   # FC for nu < lo (witness x); not FC for nu >= hi (certificate cert)
+    probe = _first_probe(grasp, layout)
     newton = None
     stalled = 0
+    used_newton, newton_misses = False, 0
     for _ in range(MAX_STEPS):
+        if probe == 0.0:
+            # no witness yet and no lower trial in sight: settle infinite friction (nu = 0) first
+            ev = evaluate_margin(layout, ri, _nu_vector(layout, 0.0), name, tol, stats)
+            if ev.x is None:
+                return _result(layout, grasp, np.inf, np.inf, None, ev.c, stats, t0, spec)
+            x, lo, newton = ev.x, max(lo, _witness_root(layout, ev.x)), None
+        else:
+            wx, wc, newton = _bracket_step(layout, ri, probe, name, stats)
+            before = (lo, hi)
+            if wx is not None and wx[0] > lo:
+                lo, x = wx
+            if wc is not None and wc[0] < hi:
+                hi, cert = wc
+            if hi == 0.0:   # the certificate separates even with infinite friction
+                return _result(layout, grasp, np.inf, np.inf, None, cert, stats, t0, spec)
+            if _progress(before, (lo, hi)):
+                stalled = 0
+            else:
+                stalled += 1
+                # a Newton trial that did not help: the optimum is degenerate (s* flat or tangent
+                # at nu*) and Newton's estimates are noise there; bisect from now on
+                newton_misses += used_newton and np.isfinite(hi)
+            if stalled > 12:
+                break
+            if x is None:
+                # follow Newton down while it moves by 2% to a factor 4, else settle nu = 0: on a plateau
+                # s* = 0 (a contact idles and the others sit on their cones) Newton does not move
+                probe = newton if (newton is not None and 0.25 * probe < newton < 0.98 * probe) else 0.0
+                continue
         if lo >= NU_CAP:
             return _frictionless_end(grasp, layout, x, lo, name, tol, stats, t0, spec)
         if hi <= lo * (1.0 + REL_GAP):
             # roots agree to rounding: hi < lo can only be solver noise in the idle-contact cleanup
             return _result(layout, grasp, 1.0 / lo, 1.0 / max(hi, lo), x, cert, stats, t0, spec)
-        probe = _next_probe(lo, hi, newton, stalled)
-        wx, wc, newton = _bracket_step(layout, ri, probe, name, stats)
-        progress = False
-        if wx is not None and wx[0] > lo:
-            (lo, x), progress = wx, True
-        if wc is not None and wc[0] < hi:
-            (hi, cert), progress = wc, True
-        stalled = 0 if progress else stalled + 1
-        if stalled > 12:
-            break
+        used_newton = newton is not None and not stalled and not (newton_misses >= 2 and np.isfinite(hi))
+        probe = _next_probe(lo, hi, newton if used_newton else None, stalled)
     if hi < np.inf and hi <= lo * (1.0 + STALL_GAP):
         # the solvers cannot resolve the bracket further (degenerate optimum); still certified both ways
         return _result(layout, grasp, 1.0 / lo, 1.0 / hi, x, cert, stats, t0, spec)
     raise SolverError(f"friction search stalled with bracket [{_inv(hi)}, {_inv(lo)}]",
                       status=stats.status, backend=stats.backend, problem="min friction")
+
+
+def _progress(before: tuple, after: tuple) -> bool:
+    """Whether a solve narrowed the bracket ``(lo, hi)`` usefully.
+
+    Yes when the gap ``hi/lo - 1`` at least halved or one end moved by 5% of the
+    width; tiny moves of one end (a plateau of ``s* = 0``, where Newton's estimate
+    is meaningless) count as a stall, so that the next trial moves through the bracket.
+    """
+    (l0, h0), (l1, h1) = before, after
+    if not (l0 > 0 and np.isfinite(h0)):
+        return after != before
+    width = h0 - l0
+    return h1 / l1 - 1.0 <= 0.5 * (h0 / l0 - 1.0) or max(l1 - l0, h0 - h1) >= 0.05 * width
+
+
+def _first_probe(grasp: Grasp, layout: Layout) -> float:
+    """First trial ``nu``: one over the grasp's mean friction coefficient (the user's scale), in [1e-2, 1e2]."""
+    mu = grasp.mu[layout.structure.frictional]
+    mean = float(mu.mean()) if mu.size else 0.0
+    return min(max(1.0 / mean, 1e-2), 1e2) if mean > 0 else 2.0
 
 
 def _next_probe(lo: float, hi: float, newton: float | None, stalled: int) -> float:
@@ -179,21 +218,37 @@ def _next_probe(lo: float, hi: float, newton: float | None, stalled: int) -> flo
     """
     if hi == np.inf:
         return newton if (newton is not None and lo < newton < 8.0 * lo and not stalled) else 2.0 * lo
-    if stalled:
+    wide = hi > 4.0 * lo   # move through wide brackets in log scale
+    if stalled or newton is None:
         frac = (0.5, 0.25, 0.75, 0.1, 0.9, 0.02, 0.98)[stalled % 7]
-        return float(lo + frac * (hi - lo))
-    if newton is None:
-        return 0.5 * (lo + hi)
-    pad = 0.02 * (hi - lo)
+        return float(lo * (hi / lo) ** frac if wide else lo + frac * (hi - lo))
+    pad = 1e-3 * min(hi - lo, lo)
     return float(min(max(newton, lo + pad), hi - pad))
+
+
+WITNESS_MIN_PUSH = 1e-9   # least normal force per contact (unit total) for a witness to count
+
+
+def _witness_root(layout: Layout, x: NDArray[np.float64]) -> float:
+    """Largest ``nu`` below which the internal force ``x`` (unit total normal force) shows force closure.
+
+    Every contact must push with at least :data:`WITNESS_MIN_PUSH`: a contact
+    whose force is at solver-noise level is on the boundary of its cone, not
+    inside, and the witness would show nothing (seen on a grasp whose
+    frictionless contact idles at 1e-16).  Then ``x`` is strictly inside every
+    cone for each ``nu`` below its exact root (:func:`~graspopt.cones.margin_roots`).
+    """
+    if float(np.minimum.reduce(x[layout.normal_idx])) < WITNESS_MIN_PUSH:
+        return -np.inf
+    return float(margin_roots(layout, x).min())
 
 
 def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts):
     """One solve of the margin program at ``nu``; both sides give exact bounds.
 
-    Whatever the sign of the optimal margin, the primal ``x`` (projected on
-    ``ker W``) is a witness of force closure for every ``nu' <`` its root
-    (:func:`~graspopt.cones.margin_roots`), and the dual wrench ``c`` a
+    Whatever the sign of the optimal margin, the primal ``x`` (in ``ker W``)
+    is a witness of force closure for every ``nu' <`` its root
+    (:func:`_witness_root`), and the dual wrench ``c`` a
     certificate against it for every ``nu' >=`` its root
     (:func:`~graspopt.cones.dual_roots`); both roots are computed in numpy.
     Near a degenerate optimum the margin itself is too flat to be signed
@@ -210,16 +265,15 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts):
             total = float(x[layout.normal_idx].sum())
             if total > 0:
                 x = x / total
-                root = float(margin_roots(layout, x).min())
+                root = _witness_root(layout, x)
                 wx = (root, x) if root > 0 else None
         elif sol.status not in ("primal_infeasible", "almost_primal_infeasible"):
             raise CheckFailed("solver did not finish")
         zw = ri.transpose_solve(mp.wrench_residual(sol.z))
-        norm = float(np.linalg.norm(zw))
+        norm = float(np.sqrt(zw @ zw))
         wc = None
         if norm > 0 and np.isfinite(norm):
-            c = purify_certificate(layout, zw / norm)
-            root = float(dual_roots(layout, c).max())
+            root, c = certificate_root(layout, zw / norm)
             wc = (root, c) if np.isfinite(root) else None
         newton = None
         if solved:

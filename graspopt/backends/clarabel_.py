@@ -73,26 +73,31 @@ def _cones(cones):
 def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
           time_limit: float = 1.0) -> ConicSolution:
     """Solve ``program`` with Clarabel (see :mod:`graspopt.program` for the form)."""
-    key = (program.structure_key, accuracy, max_iter, time_limit)
+    pat = program.A_pattern
+    # keyed by the pattern object (the entry keeps it alive, so its id is not reused)
+    key = (id(pat), program.P_diag is not None, program.cones, accuracy, max_iter, time_limit)
     t0 = time.perf_counter()
     entry = _CACHE.get(key)
     if entry is None:
         solver = clarabel.DefaultSolver(program.P(), program.q, program.A(), program.b,
                                         _cones(program.cones), _settings(accuracy, max_iter, time_limit))
-        _CACHE[key] = [solver, program.b, program.q]
+        _CACHE[key] = [solver, program.b, program.q, pat]
         if len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     else:
         _CACHE.move_to_end(key)
-        solver, last_b, last_q = entry
-        upd = {"A": program.A_data}
-        if program.b is not last_b:   # the cached programs share b and q: skip identical updates
-            upd["b"] = entry[1] = program.b
-        if program.q is not last_q:
-            upd["q"] = entry[2] = program.q
-        if program.P_diag is not None:
-            upd["P"] = program.P_diag
-        solver.update(**upd)
+        solver, last_b, last_q = entry[0], entry[1], entry[2]
+        if program.b is last_b and program.q is last_q and program.P_diag is None:
+            solver.update(A=program.A_data)   # the cached programs share b and q: skip identical updates
+        else:
+            upd = {"A": program.A_data}
+            if program.b is not last_b:
+                upd["b"] = entry[1] = program.b
+            if program.q is not last_q:
+                upd["q"] = entry[2] = program.q
+            if program.P_diag is not None:
+                upd["P"] = program.P_diag
+            solver.update(**upd)
     sol = solver.solve()
     elapsed = time.perf_counter() - t0
     raw = str(sol.status)

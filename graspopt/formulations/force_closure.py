@@ -39,7 +39,7 @@ from ..program import ConicProgram, build_program
 from ._blocks import cone_rows, equilibrium_rows, stack
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False, slots=True)
 class MarginProgram:
     """The margin program of one grasp at one ``nu``, and the maps back to forces and wrenches.
 
@@ -95,7 +95,11 @@ class MarginProgram:
         """
         lay = self.layout
         x = self.forces(x_sol)
-        m1x = np.bincount(lay.m_rows, weights=lay.m_nu * x[lay.m_cols], minlength=lay.n_rows)
+        st = lay.structure
+        if st.diagonal:
+            m1x = st.m_nu * x
+        else:
+            m1x = np.bincount(lay.m_rows, weights=lay.m_nu * x[lay.m_cols], minlength=lay.n_rows)
         return float(self.cone_duals(z_sol) @ m1x)
 
 
@@ -160,26 +164,28 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
     if kernel is None:
         return _full_program(layout, nu)
     k = kernel.shape[1]
-    rows = 1 + layout.n_rows
-    key = ("fc-kernel", layout.key, k)
-    hit = _CACHE.get(key)
+    st = layout.structure
+    hit = st.cache.get(("fc-kernel", k))
     if hit is None:
+        rows = 1 + layout.n_rows
         b = np.zeros(rows)
         b[0] = 1.0
         q = np.zeros(k + 1)
         q[k] = -1.0
-        hit = _dense_structure(key, (rows, k + 1), b, q, (("zero", 1),) + layout.cones,
-                               f"force closure, m={m}")
-    A = np.empty((k + 1, rows))          # A transposed: its C order is A's column-major order
-    A[:k, 0] = kernel[layout.normal_idx].sum(axis=0)
-    if layout.structure.diagonal:
+        prog0 = _dense_structure(("fc-kernel", layout.key, k), (rows, k + 1), b, q,
+                                 (("zero", 1),) + layout.cones, f"force closure, m={m}")
+        template = np.zeros((k + 1, rows))   # A transposed: its C order is A's column-major order
+        template[k, 1:] = layout.h
+        hit = st.cache[("fc-kernel", k)] = (prog0, template)
+    hit, template = hit
+    A = template.copy()
+    A[:k, 0] = kernel[st.normal_rows].sum(axis=0)
+    if st.diagonal:
         M = layout.cone_values(nu)       # the diagonal, in row order
         np.multiply(kernel.T, -M, out=A[:k, 1:])
     else:
         M = dense_cone_matrix(layout, nu)
         A[:k, 1:] = -(M @ kernel).T
-    A[k, 0] = 0.0
-    A[k, 1:] = layout.h
     prog = ConicProgram(A_pattern=hit.A_pattern, A_data=A.ravel(), b=hit.b, q=hit.q, cones=hit.cones,
                         name=hit.name)
     return MarginProgram(program=prog, kernel=kernel, cone_matrix=M, layout=layout)
