@@ -160,3 +160,26 @@ def test_wrench_resistance():
     # inner pyramid resists less, outer more
     assert go.wrench_resistance(g, [0, 0, -1, 0, 0, 0], cones=("inner", 8)).value <= r.value + 1e-8
     assert go.wrench_resistance(g, [0, 0, -1, 0, 0, 0], cones=("outer", 8)).value >= r.value - 1e-8
+
+
+def test_cached_structure_takes_each_grasps_own_numbers():
+    """Programs are cached per structure (kinds, objective, options); the numbers (torsion in the
+    min_norm weights and the cone rows, friction, geometry) must come from each grasp: two soft grasps of
+    one structure, solved alternately, each match a cvxpy reference with their own torsion."""
+    rng = np.random.default_rng(11)
+    grasps = []
+    for tors in (0.02, 0.002, 0.01):
+        p = rng.normal(size=(3, 3))
+        p /= np.linalg.norm(p, axis=1, keepdims=True)
+        grasps.append(go.Grasp.from_arrays(0.05 * p, p + 0.2 * rng.normal(size=(3, 3)), mu=rng.uniform(0.3, 0.9),
+                                           model="soft", torsion=tors))
+    for g in grasps + grasps[::-1]:
+        r = go.distribute_forces(g, GRAVITY, objective="min_norm", max_normal_force=50.0)
+        if not r.feasible:
+            continue
+        mdl = go.to_cvxpy(g, wrench=GRAVITY)
+        tau = mdl.x[3::4]
+        prob = cp.Problem(cp.Minimize(cp.sum_squares(mdl.forces) + cp.sum_squares(tau / g.torsion)),
+                          list(mdl.constraints) + [mdl.normal_forces <= 50.0])
+        prob.solve(solver="CLARABEL")
+        assert r.objective_value == pytest.approx(prob.value, rel=1e-5, abs=1e-9)

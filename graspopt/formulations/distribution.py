@@ -55,34 +55,75 @@ def distribution_program(layout: Layout, wrench_scaled: NDArray[np.float64], obj
     ``joint_map`` is ``J' R`` of shape (n_joints, n).
     """
     d, n = layout.basis.shape
-    m = layout.m
-    extra = objective in ("min_max_normal", "max_margin")
-    nz = n + 1 if extra else n
-    parts = [equilibrium_rows(layout)]
-    b_parts = [-np.asarray(wrench_scaled, dtype=float)]
-    row = d
+    nj = None if joint_map is None else joint_map.shape[0]
+    key = ("dist", layout.key, objective, max_normal is not None, nj)
+    st = layout.structure.cache.get(key)
+    if st is None:
+        st = layout.structure.cache[key] = _structure(layout, objective, max_normal is not None, nj, key)
+    prog0, vals0, b0, sl = st
+    vals = vals0.copy()
+    vals[:d * n] = layout.basis.ravel()
+    vals[sl["cone"]] = -layout.cone_values(nu)
+    b = b0.copy()
+    b[:d] = -np.asarray(wrench_scaled, dtype=float)
     if max_normal is not None:
-        parts.append((row + np.arange(m), layout.normal_idx, np.ones(m)))
-        b_parts.append(max_normal)
-        row += m
+        b[sl["fmax"]] = max_normal
     if joint_map is not None:
-        nj = joint_map.shape[0]
+        jm = joint_map.ravel()
+        vals[sl["joint+"]] = jm
+        vals[sl["joint-"]] = -jm
+        b[sl["jl+"]] = joint_limits
+        b[sl["jl-"]] = joint_limits
+    P_diag = None if prog0.P_diag is None else _norm_weights(layout)
+    return ConicProgram(A_pattern=prog0.A_pattern, A_data=vals[prog0.A_pattern.perm], b=b, q=prog0.q,
+                        cones=prog0.cones, P_diag=P_diag, name=prog0.name)
+
+
+def _norm_weights(layout: Layout) -> NDArray[np.float64]:
+    """Diagonal of ``P`` for ``min_norm``: ``1/2 x'Px = ||f||^2 + ||tau_n / torsion||^2``."""
+    return 2.0 * np.where(layout.role == 3, 1.0 / layout.gamma[layout.contact_of] ** 2, 1.0)
+
+
+def _structure(layout: Layout, objective: str, has_fmax: bool, nj: int | None, key) -> tuple:
+    """Pattern, value/rhs templates and the slices filled per call (built once per structure).
+
+    Only structural data may be stored here: everything that depends on the
+    grasp's numbers (basis, cone values, torsion weights, limits) is set per call.
+    """
+    d, n = layout.basis.shape
+    m = layout.m
+    nz = n + 1 if objective in ("min_max_normal", "max_margin") else n
+    parts = [equilibrium_rows(layout)]
+    sl: dict = {}
+    row = d
+    count = d * n
+
+    def add(name, part):
+        nonlocal count
+        parts.append(part)
+        sl[name] = slice(count, count + len(part[0]))
+        count += len(part[0])
+
+    if has_fmax:
+        add("fmax_rows", (row + np.arange(m), layout.normal_idx, np.ones(m)))
+        sl["fmax"] = slice(row, row + m)
+        row += m
+    if nj is not None:
         rr = np.repeat(np.arange(nj), n)
         cc = np.tile(np.arange(n), nj)
-        parts.append((row + rr, cc, joint_map.ravel()))
-        parts.append((row + nj + rr, cc, -joint_map.ravel()))
-        b_parts += [joint_limits, joint_limits]
+        add("joint+", (row + rr, cc, np.zeros(nj * n)))
+        add("joint-", (row + nj + rr, cc, np.zeros(nj * n)))
+        sl["jl+"], sl["jl-"] = slice(row, row + nj), slice(row + nj, row + 2 * nj)
         row += 2 * nj
     if objective == "min_max_normal":
-        parts.append((row + np.arange(m), layout.normal_idx, np.ones(m)))
-        parts.append((row + np.arange(m), np.full(m, n), -np.ones(m)))
-        b_parts.append(np.zeros(m))
+        add("mm+", (row + np.arange(m), layout.normal_idx, np.ones(m)))
+        add("mm-", (row + np.arange(m), np.full(m, n), -np.ones(m)))
         row += m
     n_extra_rows = row - d
-    parts.append(cone_rows(layout, row, nu, margin_col=n if objective == "max_margin" else None))
-    b_parts.append(np.zeros(layout.n_rows))
-    rows, cols, vals = stack(*parts)
-    b = np.concatenate(b_parts)
+    parts.append(cone_rows(layout, row, None, margin_col=n if objective == "max_margin" else None))
+    sl["cone"] = slice(count, count + len(layout.m_rows))
+    rows, cols, vals0 = stack(*parts)
+    b0 = np.zeros(row + layout.n_rows)
     q = np.zeros(nz)
     P_diag = None
     if objective == "min_total_normal":
@@ -92,10 +133,8 @@ def distribution_program(layout: Layout, wrench_scaled: NDArray[np.float64], obj
     elif objective == "max_margin":
         q[n] = -1.0
     else:
-        P_diag = np.where(layout.role == 3, 1.0 / layout.gamma[layout.contact_of] ** 2, 1.0)
-        P_diag = 2.0 * P_diag  # 1/2 x'Px
+        P_diag = _norm_weights(layout)   # a placeholder: the weights depend on the torsion, set per call
     cones = merge_cones((("zero", d), ("nonneg", n_extra_rows)) + layout.cones)
-    key = ("dist", layout.key, objective, max_normal is not None,
-           None if joint_map is None else joint_map.shape)
-    return build_program(key, rows, cols, vals, (row + layout.n_rows, nz), b, q, cones, P_diag,
-                         name=f"force distribution ({objective}), m={m}")
+    prog0 = build_program(key, rows, cols, vals0, (row + layout.n_rows, nz), b0, q, cones, P_diag,
+                          name=f"force distribution ({objective}), m={m}")
+    return prog0, vals0, b0, sl
