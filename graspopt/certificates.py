@@ -15,25 +15,48 @@ from numpy.typing import NDArray
 from .program import ConicProgram
 
 
+_LAYOUTS: dict = {}
+
+
+def _cone_layout(cones: tuple) -> tuple:
+    """(zero rows, nonneg rows, [(soc dim, row indices (k, dim))]) of a cone tuple (cached)."""
+    hit = _LAYOUTS.get(cones)
+    if hit is None:
+        zero, nonneg, soc = [], [], {}
+        i = 0
+        for kind, dim in cones:
+            rows = list(range(i, i + dim))
+            if kind == "zero":
+                zero += rows
+            elif kind == "nonneg":
+                nonneg += rows
+            elif dim:
+                soc.setdefault(dim, []).append(rows)
+            i += dim
+        hit = (np.array(zero, dtype=np.intp), np.array(nonneg, dtype=np.intp),
+               [(dim, np.array(r, dtype=np.intp)) for dim, r in soc.items()])
+        if len(_LAYOUTS) > 4096:
+            _LAYOUTS.clear()
+        _LAYOUTS[cones] = hit
+    return hit
+
+
 def cone_violation(v: NDArray[np.float64], cones: tuple, *, dual: bool = False) -> float:
     """Largest violation of ``v in K`` (``K*`` with ``dual=True``); 0 when inside.
 
     Zero cones need ``v = 0`` (their dual is free), nonnegative cones
     ``v >= 0``, second-order cones ``v_0 >= ||v_1:||`` (self-dual).
+    Vectorised over the cones (grouped by kind and dimension).
     """
+    zero, nonneg, soc = _cone_layout(cones)
     worst = 0.0
-    i = 0
-    for kind, dim in cones:
-        blk = v[i:i + dim]
-        i += dim
-        if kind == "zero":
-            if not dual and dim:
-                worst = max(worst, float(np.abs(blk).max()))
-        elif kind == "nonneg":
-            if dim:
-                worst = max(worst, float(-blk.min()))
-        else:
-            worst = max(worst, float(np.linalg.norm(blk[1:]) - blk[0]))
+    if not dual and zero.size:
+        worst = max(worst, float(np.abs(v[zero]).max()))
+    if nonneg.size:
+        worst = max(worst, float(-v[nonneg].min()))
+    for _, rows in soc:
+        blk = v[rows]
+        worst = max(worst, float((np.sqrt((blk[:, 1:] ** 2).sum(axis=1)) - blk[:, 0]).max()))
     return worst
 
 

@@ -121,14 +121,14 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
     w_s = layout.scale_wrench(w)
     program = distribution_program(layout, w_s, objective, max_normal=fmax, joint_map=jmap,
                                    joint_limits=jlim)
-    ri = rank_info(layout)
     n = layout.n
     stats = Attempts()
-    scale = max(float(np.linalg.norm(w_s)), 1e-300)
+    scale = max(float(np.sqrt(w_s @ w_s)), 1e-300)
 
     def check(sol):
         if sol.status in ("solved", "almost_solved"):
             x = sol.x[:n]
+            ri = rank_info(layout)
             resid0 = np.linalg.norm(layout.basis @ x + w_s)
             if ri.rank == layout.basis.shape[0] or resid0 > 1e-9 * max(scale, np.abs(x).sum()):
                 x = project_kernel(ri, layout, x, -w_s)
