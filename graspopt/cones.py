@@ -714,6 +714,23 @@ def purify_certificate(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-
     return certificate_root(layout, c, rtol)[1]
 
 
+def point_certificate_root(layout: Layout, g: NDArray[np.float64], rtol: float = 1e-6) -> float | None:
+    """Fast :func:`certificate_root` for exact point contacts from ``g = W' c`` (any positive scale of ``c``).
+
+    ``None`` when some contact is idle (below ``rtol`` of the largest, 2-norm
+    per contact): then the certificate needs purifying, see :func:`certificate_root`.
+    """
+    ge = g.reshape(layout.m, 3)
+    g0 = ge[:, 0]
+    tn = np.hypot(ge[:, 1], ge[:, 2])
+    size = np.hypot(g0, tn)
+    if np.minimum.reduce(size) <= rtol * np.maximum.reduce(size):
+        return None
+    if np.minimum.reduce(g0) <= 0:
+        return np.inf
+    return float(np.maximum.reduce(tn / g0))
+
+
 def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, NDArray[np.float64]]:
     """``(max(dual_roots(layout, c')), c')`` for the purified certificate ``c'`` (:func:`purify_certificate`)."""
     g = c @ layout.basis

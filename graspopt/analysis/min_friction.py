@@ -10,7 +10,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..certificates import farkas_violation
-from ..cones import ConeSpec, Layout, build_layout, certificate_root, cone_margins, dual_roots, margin_roots
+from ..cones import (ConeSpec, Layout, build_layout, certificate_root, cone_margins, dual_roots, margin_roots,
+                     point_certificate_root)
 from ..errors import GraspInputError, SolverError
 from ..formulations import distribution_program
 from ..grasp import Grasp
@@ -152,7 +153,7 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
                 return _result(layout, grasp, np.inf, np.inf, None, ev.c, stats, t0, spec)
             x, lo, newton = ev.x, max(lo, _witness_root(layout, ev.x)), None
         else:
-            wx, wc, newton = _bracket_step(layout, ri, probe, name, stats)
+            wx, wc, newton = _bracket_step(layout, ri, probe, name, stats, hi)
             before = (lo, hi)
             if wx is not None and wx[0] > lo:
                 lo, x = wx
@@ -229,21 +230,25 @@ def _next_probe(lo: float, hi: float, newton: float | None, stalled: int) -> flo
 WITNESS_MIN_PUSH = 1e-9   # least normal force per contact (unit total) for a witness to count
 
 
-def _witness_root(layout: Layout, x: NDArray[np.float64]) -> float:
-    """Largest ``nu`` below which the internal force ``x`` (unit total normal force) shows force closure.
+def _witness_root(layout: Layout, x: NDArray[np.float64], fn: NDArray[np.float64] | None = None,
+                  total: float = 1.0) -> float:
+    """Largest ``nu`` below which the internal force ``x`` shows force closure.
 
-    Every contact must push with at least :data:`WITNESS_MIN_PUSH`: a contact
+    ``fn`` are its normal forces (default ``x[normal_idx]``) and ``total`` their sum (default 1).
+    Every contact must push with at least :data:`WITNESS_MIN_PUSH` of the total: a contact
     whose force is at solver-noise level is on the boundary of its cone, not
     inside, and the witness would show nothing (seen on a grasp whose
     frictionless contact idles at 1e-16).  Then ``x`` is strictly inside every
     cone for each ``nu`` below its exact root (:func:`~graspopt.cones.margin_roots`).
     """
-    if float(np.minimum.reduce(x[layout.normal_idx])) < WITNESS_MIN_PUSH:
+    if fn is None:
+        fn = x[layout.normal_idx]
+    if float(np.minimum.reduce(fn)) < WITNESS_MIN_PUSH * total:
         return -np.inf
     return float(margin_roots(layout, x).min())
 
 
-def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts):
+def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, hi: float = np.inf):
     """One solve of the margin program at ``nu``; both sides give exact bounds.
 
     Whatever the sign of the optimal margin, the primal ``x`` (in ``ker W``)
@@ -256,32 +261,44 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts):
     Returns ``((root, x) or None, (root, c) or None, Newton estimate or None)``.
     """
     nuv = _nu_vector(layout, nu)
+    st = layout.structure
+    fast_cert = st.diagonal and st.plain and layout.cone_spec[0] == "exact" and layout.dim == 3
 
     def check(sol, mp):
         wx = None
         solved = sol.status in ("solved", "almost_solved")
         if solved:
             x = witness_forces(mp, ri, sol)
-            total = float(x[layout.normal_idx].sum())
+            fn = x[st.normal_rows]
+            total = float(fn.sum())
             if total > 0:
-                x = x / total
-                root = _witness_root(layout, x)
-                wx = (root, x) if root > 0 else None
+                root = _witness_root(layout, x, fn, total)   # scale-free: x need not be normalised first
+                wx = (root, x / total) if root > 0 else None
         elif sol.status not in ("primal_infeasible", "almost_primal_infeasible"):
             raise CheckFailed("solver did not finish")
-        zw = ri.transpose_solve(mp.wrench_residual(sol.z))
-        norm = float(np.sqrt(zw @ zw))
         wc = None
+        gres = mp.wrench_residual(sol.z)   # = W' c for the multiplier c of W x = 0, up to the dual residual
+        root = None
+        if fast_cert:   # exact point contacts: judge W' c (the row-space part of gres) first, build c only if useful
+            root = point_certificate_root(layout, gres - ri.kernel @ (gres @ ri.kernel))
+            if root is not None and not root < hi:
+                return wx, None, _newton(sol, mp)
+        zw = ri.transpose_solve(gres)
+        norm = float(np.sqrt(zw @ zw))
         if norm > 0 and np.isfinite(norm):
-            root, c = certificate_root(layout, zw / norm)
+            if root is None:
+                root, c = certificate_root(layout, zw / norm)
+            else:
+                c = zw / norm
             wc = (root, c) if np.isfinite(root) else None
-        newton = None
-        if solved:
-            slope = mp.nu_slope(sol.x, sol.z)   # common nu on every frictional contact
-            s_opt = mp.margin(sol.x)
-            if slope < 0 and np.isfinite(s_opt):
-                newton = nu - s_opt / slope
-        return wx, wc, newton
+        return wx, wc, _newton(sol, mp)
+
+    def _newton(sol, mp):
+        if sol.status not in ("solved", "almost_solved"):
+            return None
+        slope = mp.nu_slope(sol.x, sol.z)   # common nu on every frictional contact
+        s_opt = mp.margin(sol.x)
+        return nu - s_opt / slope if slope < 0 and np.isfinite(s_opt) else None
 
     return solve_margin(layout, ri, nuv, backend, check, stats)
 
