@@ -1,15 +1,23 @@
 """Per-call timing of the exact-cone analyses, every backend, with cvxpy baselines.
 
-Times the public functions end to end (validation, formulation, solve,
+Times the public functions end to end (argument checks, formulation, solve,
 numpy certificate check) on random grasps: m = 2 soft fingers and m = 3, 4,
-5 point contacts on a 5 cm sphere with perturbed normals.  In the same run
-it times the force-closure program written in cvxpy, built afresh per grasp
-and built once with Parameters, as baselines.  Prints medians and ratios to
-the direct-Clarabel force-closure time; appends every measurement to a CSV
-as it goes.
+5 point contacts on a 5 cm sphere with perturbed normals.  Each grasp is
+built once before timing (``Grasp.from_arrays`` validates the arrays); the
+row ``force_closure (with Grasp.from_arrays)`` times construction and
+analysis together.  In the same run it times the force-closure program
+written in cvxpy, built afresh per grasp and built once with Parameters, as
+baselines.
 
-    python benchmarks/bench_core.py                  # 1000 grasps per case (100 through cvxpy)
-    python benchmarks/bench_core.py --n 50 --backends clarabel,qoco
+Every case runs ``--rounds`` times on fresh grasp objects (same seed); the
+table shows the smallest of the per-round medians (this shared VM has
+bursts where everything runs 2-3x slower; the best round is the machine's
+speed, the others are noise) and the ratio to direct-Clarabel
+``force_closure`` (same m).  Every single measurement is appended to a CSV
+as it goes (with its round).
+
+    python benchmarks/bench_core.py                  # 1000 grasps per case (100 through cvxpy), 3 rounds
+    python benchmarks/bench_core.py --n 50 --rounds 1 --backends clarabel,qoco
 """
 
 from __future__ import annotations
@@ -90,6 +98,7 @@ def main() -> None:
     ap.add_argument("--n-cvxpy", type=int, default=100,
                     help="grasps per case for cvxpy backends and the cvxpy baselines (each call takes ms)")
     ap.add_argument("--backends", default=None, help="comma list (default: every exact backend)")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds per case; the table shows the best median")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_core.csv"))
     args = ap.parse_args()
     backends = args.backends.split(",") if args.backends else go.available_backends(conic_only=True)
@@ -106,42 +115,53 @@ def main() -> None:
     fh = open(args.out, "a", newline="")
     wr = csv.writer(fh)
     if new:
-        wr.writerow(["analysis", "backend", "m", "model", "grasp", "seconds", "ok"])
+        wr.writerow(["analysis", "backend", "m", "model", "round", "grasp", "seconds", "ok"])
     med: dict = {}
     jobs = [(a, b, m, md) for m, md in cases for a in analyses for b in backends]
+    jobs += [("force_closure (with Grasp.from_arrays)", "clarabel", m, md) for m, md in cases]
     jobs += [(a, "cvxpy(fresh)", m, md) for m, md in cases for a in ["force_closure"]]
     jobs += [(a, "cvxpy(Parameter)", m, md) for m, md in cases for a in ["force_closure"]]
     for analysis, backend, m, model in tqdm(jobs, desc="cases"):
         n = args.n if not backend.startswith("cvxpy") else args.n_cvxpy  # cvxpy:* and the baselines
-        grasps = random_grasps(m, n, seed=m, model=model)
+        build = analysis.endswith("(with Grasp.from_arrays)")
         if backend == "cvxpy(fresh)":
             fn = lambda g: cvxpy_fresh(g)  # noqa: E731
         elif backend == "cvxpy(Parameter)":
-            fn = CvxpyParametric(grasps[0])
+            fn = CvxpyParametric(random_grasps(m, 1, seed=m, model=model)[0])
+        elif build:
+            fn = lambda a: go.force_closure(go.Grasp.from_arrays(*a[:2], **a[2]))  # noqa: E731
         else:
             f = analyses[analysis]
             fn = lambda g, f=f, b=backend: f(g, b)  # noqa: E731
-        for g in grasps[:5]:  # warm caches
-            try:
-                fn(g)
-            except Exception:
-                pass
-        times = []
-        for i, g in enumerate(grasps):
-            t0 = time.perf_counter()
-            try:
-                fn(g)
-                ok = True
-            except Exception:
-                ok = False
-            dt = time.perf_counter() - t0
-            times.append(dt)
-            wr.writerow([analysis, backend, m, model, i, f"{dt:.7f}", int(ok)])
-        fh.flush()
-        med[(analysis, backend, m)] = float(np.median(times))
+        rounds = []
+        for rnd in range(args.rounds):
+            grasps = random_grasps(m, n, seed=m, model=model)   # fresh objects: nothing cached on them
+            if build:
+                grasps = [(g.points.copy(), g.normals.copy(), dict(mu=g.mu.copy(), model=g.models,
+                           torsion=g.torsion.copy())) for g in grasps]
+            for g in random_grasps(m, 5, seed=100 + m, model=model) if not build else grasps[:5]:
+                try:  # warm caches (solver objects per structure)
+                    fn(g)
+                except Exception:
+                    pass
+            times = []
+            for i, g in enumerate(grasps):
+                t0 = time.perf_counter()
+                try:
+                    fn(g)
+                    ok = True
+                except Exception:
+                    ok = False
+                dt = time.perf_counter() - t0
+                times.append(dt)
+                wr.writerow([analysis, backend, m, model, rnd, i, f"{dt:.7f}", int(ok)])
+            fh.flush()
+            rounds.append(float(np.median(times)))
+        med[(analysis, backend, m)] = min(rounds)
     fh.close()
     base = {m: med[("force_closure", "clarabel", m)] for m, _ in cases if ("force_closure", "clarabel", m) in med}
-    print(f"\nmedian time per call in microseconds (ratio to direct-Clarabel force_closure, same m); CSV: {args.out}")
+    print(f"\nmedian time per call in microseconds, best of {args.rounds} rounds (ratio to direct-Clarabel "
+          f"force_closure, same m); CSV: {args.out}")
     print("| analysis | backend | " + " | ".join(f"m={m} ({md})" for m, md in cases) + " |")
     print("|---|---|" + "---|" * len(cases))
     for analysis, backend in dict.fromkeys((a, b) for a, b, _, _ in jobs):
