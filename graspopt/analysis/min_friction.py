@@ -265,7 +265,7 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
     fast_cert = st.diagonal and st.plain and layout.cone_spec[0] == "exact" and layout.dim == 3
 
     def check(sol, mp):
-        wx = None
+        wx = x = None
         solved = sol.status in ("solved", "almost_solved")
         if solved:
             x = witness_forces(mp, ri, sol)
@@ -282,7 +282,7 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         if fast_cert:   # exact point contacts: judge W' c (the row-space part of gres) first, build c only if useful
             root = point_certificate_root(layout, gres - ri.kernel @ (gres @ ri.kernel))
             if root is not None and not root < hi:
-                return wx, None, _newton(sol, mp)
+                return wx, None, _newton(sol, mp, x)
         zw = ri.transpose_solve(gres)
         norm = float(np.sqrt(zw @ zw))
         if norm > 0 and np.isfinite(norm):
@@ -291,12 +291,12 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
             else:
                 c = zw / norm
             wc = (root, c) if np.isfinite(root) else None
-        return wx, wc, _newton(sol, mp)
+        return wx, wc, _newton(sol, mp, x)
 
-    def _newton(sol, mp):
+    def _newton(sol, mp, x):
         if sol.status not in ("solved", "almost_solved"):
             return None
-        slope = mp.nu_slope(sol.x, sol.z)   # common nu on every frictional contact
+        slope = mp.nu_slope(sol.x, sol.z, x)   # common nu on every frictional contact
         s_opt = mp.margin(sol.x)
         return nu - s_opt / slope if slope < 0 and np.isfinite(s_opt) else None
 

@@ -73,15 +73,16 @@ def _cones(cones):
 def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
           time_limit: float = 1.0) -> ConicSolution:
     """Solve ``program`` with Clarabel (see :mod:`graspopt.program` for the form)."""
-    pat = program.A_pattern
-    # keyed by the pattern object (the entry keeps it alive, so its id is not reused)
-    key = (id(pat), program.P_diag is not None, program.cones, accuracy, max_iter, time_limit)
+    pat, cones = program.A_pattern, program.cones
+    # keyed by the identity of the (cached) pattern and cone tuple; the entry keeps both alive, so
+    # their ids cannot be reused by other objects while it exists
+    key = (id(pat), id(cones), program.P_diag is not None, accuracy, max_iter, time_limit)
     t0 = time.perf_counter()
     entry = _CACHE.get(key)
     if entry is None:
         solver = clarabel.DefaultSolver(program.P(), program.q, program.A(), program.b,
                                         _cones(program.cones), _settings(accuracy, max_iter, time_limit))
-        _CACHE[key] = [solver, program.b, program.q, pat]
+        _CACHE[key] = [solver, program.b, program.q, pat, cones]
         if len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     else:

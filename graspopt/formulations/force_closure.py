@@ -88,13 +88,15 @@ class MarginProgram:
         g[self.layout.normal_idx] -= z_sol[self.n_eq]
         return g
 
-    def nu_slope(self, x_sol: NDArray[np.float64], z_sol: NDArray[np.float64]) -> float:
+    def nu_slope(self, x_sol: NDArray[np.float64], z_sol: NDArray[np.float64],
+                 x: NDArray[np.float64] | None = None) -> float:
         """``d s*/d nu`` when every frictional contact has the same ``nu`` (envelope theorem).
 
-        ``lam' (dM/dnu) x``.
+        ``lam' (dM/dnu) x`` (``x`` the local forces of ``x_sol``, computed when not given).
         """
         lay = self.layout
-        x = self.forces(x_sol)
+        if x is None:
+            x = self.forces(x_sol)
         st = lay.structure
         if st.diagonal:
             m1x = st.m_nu * x
@@ -106,22 +108,19 @@ class MarginProgram:
 _CACHE: dict = {}
 
 
-_SMALLER: dict = {}
-
-
 def kernel_form_smaller(layout: Layout, k: int) -> bool:
     """Whether the dense kernel form stores clearly fewer entries than the sparse full form.
 
     Measured with Clarabel (benchmarks/bench_core.py): the kernel form is faster for two soft
     (k = 2) or three point contacts (k = 3) and slower from four point contacts (k = 6) on.
     """
-    key = (layout.key, k)
-    hit = _SMALLER.get(key)
+    cache = layout.structure.cache
+    hit = cache.get(("kernel smaller", k))
     if hit is None:
         d, n = layout.basis.shape
         dense = (1 + layout.n_rows) * (k + 1)
         sparse = d * n + layout.m + len(layout.m_rows) + int(np.count_nonzero(layout.h))
-        hit = _SMALLER[key] = dense < 0.8 * sparse
+        hit = cache[("kernel smaller", k)] = dense < 0.8 * sparse
     return hit
 
 
