@@ -49,7 +49,7 @@ class MinFrictionResult:
     solves : int
         Conic solves used.
     gap : float
-        ``mu / lower - 1``: at most 5e-7 normally; larger only when the optimum
+        ``mu / lower - 1``: below 1e-6 normally; larger only when the optimum
         is so degenerate that the solvers cannot narrow it further, at most 1e-4 (``inf``
         when ``lower = 0``, ``0`` when ``mu`` is 0 or inf).
     """
@@ -104,10 +104,15 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     every cone up to its root ``nu(x)`` (closed form per contact) -- force
     closure for all ``mu > 1/nu(x)`` -- and a dual wrench ``c`` that
     separates for every ``nu >=`` its own root: two exact, numpy-checked
-    ends of a bracket.  The next trial is Newton's step on ``s*(nu)``, with
-    ``d s*/d nu`` from the duals (envelope theorem), kept inside the
-    bracket.  It stops when the bracket is 1e-6 wide; typically 4-7 solves.
-    ``rank G < D`` (e.g. two hard fingers in 3-D) gives ``inf`` with no solve.
+    ends of a bracket (a witness counts only if every contact pushes with at
+    least 1e-9 of the total).  The first trial is ``nu = 1/mean(mu)`` of the
+    grasp; the next ones are Newton's steps on ``s*(nu)``, with ``d s*/d nu``
+    from the duals (envelope theorem), kept inside the bracket; bisection
+    (in log scale for wide brackets) when Newton stops helping (plateaus of
+    ``s* = 0``, tangent optima).  ``nu = 0`` (infinite friction) is solved
+    only when no trial gives a witness.  It stops when the bracket is below
+    1e-6 wide; typically 3-6 solves.  ``rank G < D`` (e.g. two hard fingers
+    in 3-D) gives ``inf`` with no solve.
 
     Wrench (``wrench=w``, the external wrench on the object, torques about
     ``grasp.reference``): bisection on ``log mu`` between witnesses

@@ -4,6 +4,9 @@ One solver object is kept per sparsity pattern and accuracy; later programs
 with the same pattern only update ``A``, ``b``, ``q`` (and ``P``) in place,
 with presolve off as Clarabel requires for data updates, and equilibration
 off so that an updated solver gives bit-for-bit the answer of a fresh one.
+At ``accuracy="default"`` (and ``"low"``) iterative refinement is off and the
+static regularisation is 1e-7 (see :func:`_settings`); ``"high"``, used for
+retries, keeps Clarabel's defaults with tolerances 1e-10.
 """
 
 from __future__ import annotations
