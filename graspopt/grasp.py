@@ -117,20 +117,17 @@ def tangent_basis(normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], ND
     of ``e_z``.  Vectorised, no Python loop.
     """
     n = normals
+    nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+    near = np.abs(nz) > 0.9       # n x e_x for normals close to e_z, else n x e_z
     t1 = np.empty_like(n)
-    t1[:, 0] = n[:, 1]            # n x e_z
-    t1[:, 1] = -n[:, 0]
-    t1[:, 2] = 0.0
-    near = np.abs(n[:, 2]) > 0.9
-    if near.any():                # n x e_x for normals close to e_z
-        t1[near, 0] = 0.0
-        t1[near, 1] = n[near, 2]
-        t1[near, 2] = -n[near, 1]
+    t1[:, 0] = np.where(near, 0.0, ny)
+    t1[:, 1] = np.where(near, nz, -nx)
+    t1[:, 2] = np.where(near, -ny, 0.0)
     t1 /= np.sqrt((t1 * t1).sum(axis=1))[:, None]
-    t2 = np.empty_like(n)  # t2 = (-n) x t1
-    t2[:, 0] = n[:, 2] * t1[:, 1] - n[:, 1] * t1[:, 2]
-    t2[:, 1] = n[:, 0] * t1[:, 2] - n[:, 2] * t1[:, 0]
-    t2[:, 2] = n[:, 1] * t1[:, 0] - n[:, 0] * t1[:, 1]
+    t2 = np.empty_like(n)          # t2 = (-n) x t1
+    t2[:, 0] = nz * t1[:, 1] - ny * t1[:, 2]
+    t2[:, 1] = nx * t1[:, 2] - nz * t1[:, 0]
+    t2[:, 2] = ny * t1[:, 0] - nx * t1[:, 1]
     return t1, t2
 
 
@@ -264,7 +261,8 @@ class Grasp:
         if m > 1:
             diff = pts[:, None, :] - pts[None, :, :]
             dist = np.linalg.norm(diff, axis=2)
-            scale = max(float(np.ptp(pts, axis=0).max()), float(np.abs(pts).max()), 1e-300)
+            extent = float(np.abs(pts).max())
+            scale = max(float(np.ptp(pts, axis=0).max()), extent, 1e-300)
             close = dist <= _COINCIDENT_RTOL * scale
             close[np.diag_indices(m)] = False
             if close.any():
@@ -273,6 +271,8 @@ class Grasp:
 
         g = object.__new__(cls)
         g._set(pts, nrm, mus, models, tors, ref.copy())
+        if m > 1:
+            object.__setattr__(g, "_extent", extent)   # computed for the coincidence check anyway
         return g
 
     # ------------------------------------------------------------------ views
@@ -295,8 +295,12 @@ class Grasp:
 
     @property
     def extent(self) -> float:
-        """``max |p_ij|`` over the contact coordinates (a length scale for tolerances)."""
-        return float(np.abs(self.points).max())
+        """``max |p_ij|`` over the contact coordinates (a length scale for tolerances; cached)."""
+        e = self.__dict__.get("_extent")
+        if e is None:
+            e = float(np.abs(self.points).max())
+            object.__setattr__(self, "_extent", e)
+        return e
 
     @property
     def wrench_dim(self) -> int:
@@ -320,13 +324,13 @@ class Grasp:
         if cached is not None:
             return cached
         m, d = self.normals.shape
-        R = np.empty((m, d, d))
-        R[:, :, 0] = -self.normals
         if d == 2:
+            R = np.empty((m, d, d))
+            R[:, :, 0] = -self.normals
             R[:, 0, 1] = self.normals[:, 1]
             R[:, 1, 1] = -self.normals[:, 0]
         else:
-            R[:, :, 1], R[:, :, 2] = tangent_basis(self.normals)
+            R = np.stack((-self.normals, *tangent_basis(self.normals)), axis=2)
         R.setflags(write=False)
         object.__setattr__(self, "_frames", R)
         return R
