@@ -110,7 +110,7 @@ def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: s
             s = mp.margin(sol.x)
             x_raw = witness_forces(mp, ri, sol)
             if m * s > tol:
-                total = float(x_raw[layout.normal_idx].sum())
+                total = float(x_raw[layout.structure.normal_rows].sum())
                 s_chk = float(cone_margins(layout, x_raw, nu).min()) / total if total > 0 else -np.inf
                 if m * s_chk > tol:
                     return MarginEval(s_chk, x_raw / total, None, x_raw, sol.z, mp, ri)

@@ -77,9 +77,9 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
           time_limit: float = 1.0) -> ConicSolution:
     """Solve ``program`` with Clarabel (see :mod:`graspopt.program` for the form)."""
     pat, cones = program.A_pattern, program.cones
-    # keyed by the identity of the (cached) pattern and cone tuple; the entry keeps both alive, so
-    # their ids cannot be reused by other objects while it exists
-    key = (id(pat), id(cones), program.P_diag is not None, accuracy, max_iter, time_limit)
+    # keyed by the identity of the (cached) pattern, which the entry keeps alive so that its id cannot
+    # be reused while the entry exists, and by the cones' value
+    key = (id(pat), cones, program.P_diag is not None, accuracy, max_iter, time_limit)
     t0 = time.perf_counter()
     entry = _CACHE.get(key)
     if entry is None:

@@ -85,7 +85,7 @@ class MarginProgram:
         """``g = M' lam - t a``, which equals ``W' c`` for the multiplier ``c`` of ``W x = 0``."""
         lam = self.cone_duals(z_sol)
         g = lam * self.cone_matrix if self.cone_matrix.ndim == 1 else lam @ self.cone_matrix
-        g[self.layout.normal_idx] -= z_sol[self.n_eq]
+        g[self.layout.structure.normal_rows] -= z_sol[self.n_eq]
         return g
 
     def nu_slope(self, x_sol: NDArray[np.float64], z_sol: NDArray[np.float64],
@@ -193,16 +193,27 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
 def _full_program(layout: Layout, nu: NDArray[np.float64] | None) -> MarginProgram:
     d, n = layout.basis.shape
     m = layout.m
-    rows, cols, vals = stack(
-        equilibrium_rows(layout),
-        (np.full(m, d), layout.normal_idx, np.ones(m)),
-        cone_rows(layout, d + 1, nu, margin_col=n),
-    )
-    n_rows = d + 1 + layout.n_rows
-    b = np.zeros(n_rows)
-    b[d] = 1.0
-    q = np.zeros(n + 1)
-    q[n] = -1.0
-    prog = build_program(("fc-full", layout.key), rows, cols, vals, (n_rows, n + 1), b, q,
-                         (("zero", d + 1),) + layout.cones, name=f"force closure (full form), m={m}")
-    return MarginProgram(program=prog, kernel=None, cone_matrix=dense_cone_matrix(layout, nu), layout=layout)
+    hit = layout.structure.cache.get("fc-full")
+    if hit is None:
+        rows, cols, vals = stack(
+            equilibrium_rows(layout),
+            (np.full(m, d), layout.normal_idx, np.ones(m)),
+            cone_rows(layout, d + 1, nu, margin_col=n),
+        )
+        n_rows = d + 1 + layout.n_rows
+        b = np.zeros(n_rows)
+        b[d] = 1.0
+        q = np.zeros(n + 1)
+        q[n] = -1.0
+        prog0 = build_program(("fc-full", layout.key), rows, cols, vals, (n_rows, n + 1), b, q,
+                              (("zero", d + 1),) + layout.cones, name=f"force closure (full form), m={m}")
+        template = vals.copy()   # W entries, normalisation ones, cone entries, margin column h
+        hit = layout.structure.cache["fc-full"] = (prog0, template)
+    prog0, template = hit
+    vals = template.copy()
+    vals[:d * n] = layout.basis.ravel()
+    vals[d * n + m:d * n + m + len(layout.m_rows)] = -layout.cone_values(nu)
+    prog = ConicProgram(A_pattern=prog0.A_pattern, A_data=vals[prog0.A_pattern.perm], b=prog0.b, q=prog0.q,
+                        cones=prog0.cones, name=prog0.name)
+    M = layout.cone_values(nu) if layout.structure.diagonal else dense_cone_matrix(layout, nu)
+    return MarginProgram(program=prog, kernel=None, cone_matrix=M, layout=layout)
