@@ -9,11 +9,11 @@ analysis together.  In the same run it times the force-closure program
 written in cvxpy, built afresh per grasp and built once with Parameters, as
 baselines.
 
-Every case runs ``--rounds`` times on fresh grasp objects (same seed); the
-table shows the smallest of the per-round medians (this shared VM has
-bursts where everything runs 2-3x slower; the best round is the machine's
-speed, the others are noise) and the ratio to direct-Clarabel
-``force_closure`` (same m).  Every single measurement is appended to a CSV
+Every case runs once per round on fresh grasp objects (same seed), the
+rounds going through all cases in turn; the table shows the smallest of the
+per-round medians (this shared VM has spells where everything runs 2-3x
+slower; the best round is the machine's speed, the others are noise) and
+the ratio to direct-Clarabel ``force_closure`` (same m).  Every single measurement is appended to a CSV
 as it goes (with its round).
 
     python benchmarks/bench_core.py                  # 1000 grasps per case (100 through cvxpy), 3 rounds
@@ -116,48 +116,56 @@ def main() -> None:
     wr = csv.writer(fh)
     if new:
         wr.writerow(["analysis", "backend", "m", "model", "round", "grasp", "seconds", "ok"])
-    med: dict = {}
     jobs = [(a, b, m, md) for m, md in cases for a in analyses for b in backends]
     jobs += [("force_closure (with Grasp.from_arrays)", "clarabel", m, md) for m, md in cases]
     jobs += [(a, "cvxpy(fresh)", m, md) for m, md in cases for a in ["force_closure"]]
     jobs += [(a, "cvxpy(Parameter)", m, md) for m, md in cases for a in ["force_closure"]]
-    for analysis, backend, m, model in tqdm(jobs, desc="cases"):
+    fns = {}
+
+    def function(analysis, backend, m, model):
+        key = (analysis, backend, m)
+        if key not in fns:
+            if backend == "cvxpy(fresh)":
+                fns[key] = cvxpy_fresh
+            elif backend == "cvxpy(Parameter)":
+                fns[key] = CvxpyParametric(random_grasps(m, 1, seed=m, model=model)[0])
+            elif analysis.endswith("(with Grasp.from_arrays)"):
+                fns[key] = lambda a: go.force_closure(go.Grasp.from_arrays(*a[:2], **a[2]))  # noqa: E731
+            else:
+                fns[key] = lambda g, f=analyses[analysis], b=backend: f(g, b)  # noqa: E731
+        return fns[key]
+
+    rounds: dict = {}
+    # round-robin: every round measures every case once, so a slow spell of the machine hits
+    # different cases in different rounds and the best round per case is a fair figure
+    for rnd, (analysis, backend, m, model) in tqdm([(r, j) for r in range(args.rounds) for j in jobs],
+                                                   desc="rounds x cases"):
         n = args.n if not backend.startswith("cvxpy") else args.n_cvxpy  # cvxpy:* and the baselines
         build = analysis.endswith("(with Grasp.from_arrays)")
-        if backend == "cvxpy(fresh)":
-            fn = lambda g: cvxpy_fresh(g)  # noqa: E731
-        elif backend == "cvxpy(Parameter)":
-            fn = CvxpyParametric(random_grasps(m, 1, seed=m, model=model)[0])
-        elif build:
-            fn = lambda a: go.force_closure(go.Grasp.from_arrays(*a[:2], **a[2]))  # noqa: E731
-        else:
-            f = analyses[analysis]
-            fn = lambda g, f=f, b=backend: f(g, b)  # noqa: E731
-        rounds = []
-        for rnd in range(args.rounds):
-            grasps = random_grasps(m, n, seed=m, model=model)   # fresh objects: nothing cached on them
-            if build:
-                grasps = [(g.points.copy(), g.normals.copy(), dict(mu=g.mu.copy(), model=g.models,
-                           torsion=g.torsion.copy())) for g in grasps]
-            for g in random_grasps(m, 5, seed=100 + m, model=model) if not build else grasps[:5]:
-                try:  # warm caches (solver objects per structure)
-                    fn(g)
-                except Exception:
-                    pass
-            times = []
-            for i, g in enumerate(grasps):
-                t0 = time.perf_counter()
-                try:
-                    fn(g)
-                    ok = True
-                except Exception:
-                    ok = False
-                dt = time.perf_counter() - t0
-                times.append(dt)
-                wr.writerow([analysis, backend, m, model, rnd, i, f"{dt:.7f}", int(ok)])
-            fh.flush()
-            rounds.append(float(np.median(times)))
-        med[(analysis, backend, m)] = min(rounds)
+        fn = function(analysis, backend, m, model)
+        grasps = random_grasps(m, n, seed=m, model=model)   # fresh objects: nothing cached on them
+        if build:
+            grasps = [(g.points.copy(), g.normals.copy(), dict(mu=g.mu.copy(), model=g.models,
+                       torsion=g.torsion.copy())) for g in grasps]
+        for g in random_grasps(m, 5, seed=100 + m, model=model) if not build else grasps[:5]:
+            try:  # warm caches (solver objects per structure)
+                fn(g)
+            except Exception:
+                pass
+        times = []
+        for i, g in enumerate(grasps):
+            t0 = time.perf_counter()
+            try:
+                fn(g)
+                ok = True
+            except Exception:
+                ok = False
+            dt = time.perf_counter() - t0
+            times.append(dt)
+            wr.writerow([analysis, backend, m, model, rnd, i, f"{dt:.7f}", int(ok)])
+        fh.flush()
+        rounds.setdefault((analysis, backend, m), []).append(float(np.median(times)))
+    med = {k: min(v) for k, v in rounds.items()}
     fh.close()
     base = {m: med[("force_closure", "clarabel", m)] for m, _ in cases if ("force_closure", "clarabel", m) in med}
     print(f"\nmedian time per call in microseconds, best of {args.rounds} rounds (ratio to direct-Clarabel "
