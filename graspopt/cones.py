@@ -376,7 +376,12 @@ def build_layout(grasp: Grasp, cones: ConeSpec = "exact", *, common_friction: bo
         object.__setattr__(grasp, "_layouts", cache)
     lay = cache.get((spec, common_friction))
     if lay is None:
-        lay = cache[(spec, common_friction)] = _build_layout(grasp, spec, common_friction)
+        other = cache.get((spec, not common_friction))
+        if other is not None and other.key[1] == _kinds(grasp, common_friction):
+            lay = other   # every frictional contact has mu > 0: both layouts are the same
+        else:
+            lay = _build_layout(grasp, spec, common_friction)
+        cache[(spec, common_friction)] = lay
     return lay
 
 
@@ -508,7 +513,7 @@ def margin_roots(layout: Layout, x: NDArray[np.float64]) -> NDArray[np.float64]:
     if st.diagonal and st.plain and layout.dim == 3:   # exact point contacts only: f_n >= nu ||f_t||
         f = x.reshape(layout.m, 3)
         fn, ft = f[:, 0], np.hypot(f[:, 1], f[:, 2])
-        if fn.min() >= 0 and ft.min() > 0:   # the usual case: every root finite
+        if np.minimum.reduce(fn) >= 0 and np.minimum.reduce(ft) > 0:   # the usual case: every root finite
             return fn / ft
         pos = ft > 0
         return np.where(fn >= 0, np.where(pos, fn / np.where(pos, ft, 1.0), np.inf), -np.inf)
@@ -714,21 +719,26 @@ def purify_certificate(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-
     return certificate_root(layout, c, rtol)[1]
 
 
-def point_certificate_root(layout: Layout, g: NDArray[np.float64], rtol: float = 1e-6) -> float | None:
+def point_certificate_root(layout: Layout, g: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, bool]:
     """Fast :func:`certificate_root` for exact point contacts from ``g = W' c`` (any positive scale of ``c``).
 
-    ``None`` when some contact is idle (below ``rtol`` of the largest, 2-norm
-    per contact): then the certificate needs purifying, see :func:`certificate_root`.
+    Returns ``(root, exact)``.  ``exact`` is False when some contact is idle
+    (below ``rtol`` of the largest, 2-norm per contact): the certificate then
+    needs purifying (:func:`certificate_root`), and ``root`` is only the
+    estimate over the other contacts (the idle ones count as 0), for deciding
+    whether purifying is worth it.
     """
     ge = g.reshape(layout.m, 3)
     g0 = ge[:, 0]
     tn = np.hypot(ge[:, 1], ge[:, 2])
     size = np.hypot(g0, tn)
-    if np.minimum.reduce(size) <= rtol * np.maximum.reduce(size):
-        return None
+    busy = size > rtol * np.maximum.reduce(size)
+    exact = bool(busy.all())
+    if not exact:
+        g0, tn = g0[busy], tn[busy]
     if np.minimum.reduce(g0) <= 0:
-        return np.inf
-    return float(np.maximum.reduce(tn / g0))
+        return np.inf, exact
+    return float(np.maximum.reduce(tn / g0)), exact
 
 
 def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, NDArray[np.float64]]:

@@ -250,7 +250,7 @@ def _witness_root(layout: Layout, x: NDArray[np.float64], fn: NDArray[np.float64
         fn = x[layout.normal_idx]
     if float(np.minimum.reduce(fn)) < WITNESS_MIN_PUSH * total:
         return -np.inf
-    return float(margin_roots(layout, x).min())
+    return float(np.minimum.reduce(margin_roots(layout, x)))
 
 
 def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, hi: float = np.inf):
@@ -275,7 +275,7 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         if solved:
             x = witness_forces(mp, ri, sol)
             fn = x[st.normal_rows]
-            total = float(fn.sum())
+            total = float(np.add.reduce(fn))
             if total > 0:
                 root = _witness_root(layout, x, fn, total)   # scale-free: x need not be normalised first
                 wx = (root, x / total) if root > 0 else None
@@ -285,9 +285,11 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         gres = mp.wrench_residual(sol.z)   # = W' c for the multiplier c of W x = 0, up to the dual residual
         root = None
         if fast_cert:   # exact point contacts: judge W' c (the row-space part of gres) first, build c only if useful
-            root = point_certificate_root(layout, gres - ri.kernel @ (gres @ ri.kernel))
-            if root is not None and not root < hi:
+            root, exact = point_certificate_root(layout, gres - ri.kernel @ (gres @ ri.kernel))
+            if not root < hi * (1.0 if exact else 1.0 + 1e-4):
                 return wx, None, _newton(sol, mp, x)
+            if not exact:
+                root = None   # worth purifying (below)
         zw = ri.transpose_solve(gres)
         norm = float(np.sqrt(zw @ zw))
         if norm > 0 and np.isfinite(norm):
