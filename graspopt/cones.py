@@ -183,6 +183,7 @@ class Layout:
     gamma: NDArray[np.float64]
     cone_spec: tuple
     rank_info: object = None   # cache of graspopt.analysis.common.rank_info(self)
+    own_values: object = None  # cache of cone_values() for the grasp's own friction
 
     # the structural part (shared by every grasp with the same key)
     kinds = property(lambda self: self.structure.kinds)
@@ -203,8 +204,13 @@ class Layout:
     h = property(lambda self: self.structure.h)
 
     def cone_values(self, nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """COO values of ``M`` for per-contact ``nu`` (default: the grasp's own)."""
-        nu = self.nu if nu is None else nu
+        """COO values of ``M`` for per-contact ``nu`` (default: the grasp's own, computed once; read-only)."""
+        if nu is None:
+            own = self.own_values
+            if own is None:
+                own = self.own_values = self.m_const + self.nu[self.m_nu_contact] * self.m_nu
+                own.setflags(write=False)
+            return own
         return self.m_const + nu[self.m_nu_contact] * self.m_nu
 
     def cone_matrix(self, nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
@@ -387,7 +393,7 @@ def build_layout(grasp: Grasp, cones: ConeSpec = "exact", *, common_friction: bo
 
 def _kinds(grasp: Grasp, common_friction: bool) -> tuple:
     d, mu = grasp.dim, grasp.mu
-    if grasp.uniform_model is not None and (common_friction or mu.min() > 0):  # the common case
+    if grasp.uniform_model is not None and (common_friction or np.minimum.reduce(mu) > 0):  # the common case
         model = grasp.uniform_model
         kind = (FRICTIONLESS if model == "frictionless" else PLANAR_POINT if d == 2
                 else SOFT if model == "soft" else POINT)
@@ -412,7 +418,7 @@ def _build_layout(grasp: Grasp, spec: tuple, common_friction: bool) -> Layout:
     n = st.n
 
     r = grasp.points - grasp.reference
-    length = float(np.sqrt((r * r).sum(axis=1).max()))
+    length = float(np.sqrt(np.maximum.reduce(np.add.reduce(r * r, axis=1))))
     if not length > 1e-12 * max(1.0, grasp.extent):
         length = 1.0
     # per contact [I; [r_i / L]x] R_i: the wrench of a unit force along each frame column
@@ -439,7 +445,7 @@ def _build_layout(grasp: Grasp, spec: tuple, common_friction: bool) -> Layout:
             basis[3:, tv] = -grasp.normals[st.contact_of[tv]].T / length
         directions = np.ascontiguousarray(basis[:d].T)
 
-    if st.all_frictional and mu.min() > 0:
+    if st.all_frictional and np.minimum.reduce(mu) > 0:
         nu = 1.0 / mu
         mu_used = mu
     else:

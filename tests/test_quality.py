@@ -609,3 +609,22 @@ def test_planar_matches_hand_built_hull(seed, m, mu):
             W.append([f[0], f[1], (pi[0] * f[1] - pi[1] * f[0]) / L])
     want = inradius(np.array(W))
     assert q.lower <= want * (1 + 1e-9) and want <= q.upper * (1 + 1e-9)
+
+
+def test_metric_layout_does_not_reuse_the_cached_svd():
+    """Layouts are cached on the grasp with their SVD; the metric layout has another basis, so its SVD
+    must be its own (a stale one would mis-project forces in task_resistance)."""
+    from graspopt.analysis.common import rank_info
+    from graspopt.cones import build_layout
+    from graspopt.quality._model import metric_layout
+
+    ang = np.deg2rad([0.0, 120.0, 240.0])
+    n = np.stack([np.cos(ang), np.sin(ang), np.full(3, 0.3)], axis=1)
+    g = go.Grasp.from_arrays(0.05 * n, n, mu=0.6)
+    lay = build_layout(g)
+    rank_info(lay)                      # cached on the plain layout
+    met = metric_layout(g, lay.cone_spec, 1.0)
+    assert met.length == 1.0 and not np.allclose(met.basis, lay.basis)
+    ri = rank_info(met)
+    U, S, Vt = ri.U[:, :ri.rank], ri.S[:ri.rank], ri.Vt[:ri.rank]
+    assert np.allclose(U * S @ Vt, met.basis, atol=1e-12)

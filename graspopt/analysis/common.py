@@ -179,13 +179,13 @@ def project_kernel(ri: RankInfo, layout: Layout, x: NDArray[np.float64],
 def dual_certificate(layout: Layout, z_w: NDArray[np.float64], tol: float,
                      nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Normalise a dual wrench and check ``W' c`` lies in every dual cone (else CheckFailed)."""
-    big = float(np.abs(z_w).max()) if len(z_w) else 0.0
+    big = float(np.maximum.reduce(np.abs(z_w))) if len(z_w) else 0.0
     if not np.isfinite(big) or big == 0.0:
         raise CheckFailed("zero or non-finite dual wrench")
     c = z_w / big  # rescale first: Farkas rays can be huge
     c /= np.sqrt(c @ c)
     dm = dual_margins(layout, c, nu)
-    if not (dm >= -tol).all():
+    if not np.minimum.reduce(dm) >= -tol:
         raise CheckFailed(f"separating wrench leaves the dual cone of contact {int(np.argmin(dm))} "
                           f"by {-float(dm.min()):.2e}")
     return c

@@ -178,7 +178,7 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
         hit = st.cache[("fc-kernel", k)] = (prog0, template)
     hit, template = hit
     A = template.copy()
-    A[:k, 0] = kernel[st.normal_rows].sum(axis=0)
+    A[:k, 0] = np.add.reduce(kernel[st.normal_rows], axis=0)
     if st.diagonal:
         M = layout.cone_values(nu)       # the diagonal, in row order
         np.multiply(kernel.T, -M, out=A[:k, 1:])

@@ -93,7 +93,8 @@ def metric_layout(grasp: Grasp, spec: tuple, L: float) -> Layout:
     basis = lay.basis.copy()
     half = 3 if basis.shape[0] == 6 else 2
     basis[half:] *= lay.length / L
-    return dataclasses.replace(lay, basis=basis, length=L)
+    # a new basis: the cached SVD belongs to the old one
+    return dataclasses.replace(lay, basis=basis, length=L, rank_info=None)
 
 
 def _tangent_frame(z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
