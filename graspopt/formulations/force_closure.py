@@ -106,6 +106,7 @@ class MarginProgram:
 
 
 _CACHE: dict = {}
+_LAST_KERNEL: tuple = (None, None, None)   # (kernel, structure template, template with its normal sums)
 
 
 def kernel_form_smaller(layout: Layout, k: int) -> bool:
@@ -177,8 +178,14 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
         template[k, 1:] = layout.h
         hit = st.cache[("fc-kernel", k)] = (prog0, template)
     hit, template = hit
-    A = template.copy()
-    A[:k, 0] = np.add.reduce(kernel[st.normal_rows], axis=0)
+    global _LAST_KERNEL
+    last = _LAST_KERNEL   # one consistent tuple (rebound, never mutated: safe across threads)
+    if last[0] is kernel and last[1] is template:   # the friction search: same grasp, another nu
+        A = last[2].copy()
+    else:
+        A = template.copy()
+        A[:k, 0] = np.add.reduce(kernel[st.normal_rows], axis=0)
+        _LAST_KERNEL = (kernel, template, A.copy())   # holds the kernel, so its identity stays unique
     if st.diagonal:
         M = layout.cone_values(nu)       # the diagonal, in row order
         np.multiply(kernel.T, -M, out=A[:k, 1:])
