@@ -20,6 +20,7 @@ from .force_closure import evaluate_margin, solve_margin, witness_forces
 from .validate import wrench_vector
 
 REL_GAP = 9e-7       # final bracket width: upper/lower - 1 < 1e-6, so mu is within 1e-6 (relative) of mu*
+SKIP_CERT_MARGIN = 0.02   # trials this far inside (m s*) skip the certificate once hi is finite
 FINAL_BIAS = 1e-7    # relative offset below the root estimate for the last trial
 STALL_GAP = 1e-4     # accepted width when the solvers stop narrowing it (reported in .gap)
 MAX_STEPS = 80
@@ -319,6 +320,10 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         elif sol.status not in ("primal_infeasible", "almost_primal_infeasible"):
             raise CheckFailed("solver did not finish")
         wc = None
+        if solved and np.isfinite(hi) and layout.m * mp.margin(sol.x) > SKIP_CERT_MARGIN:
+            # clearly force closure at nu (< nu*) and a certificate already in hand: this dual
+            # separates only far above nu*, it cannot tighten hi
+            return wx, None, _newton(sol, mp, x)
         gres = mp.wrench_residual(sol.z)   # = W' c for the multiplier c of W x = 0, up to the dual residual
         root = None
         if fast_cert:   # exact point contacts: judge W' c (the row-space part of gres) first, build c only if useful
