@@ -113,7 +113,7 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     (in log scale for wide brackets) when Newton stops helping (plateaus of
     ``s* = 0``, tangent optima).  ``nu = 0`` (infinite friction) is solved
     only when no trial gives a witness.  It stops when the bracket is below
-    1e-6 wide; typically 3-6 solves.  ``rank G < D`` (e.g. two hard fingers
+    1e-6 wide; typically 3-5 solves.  ``rank G < D`` (e.g. two hard fingers
     in 3-D) gives ``inf`` with no solve.
 
     Wrench (``wrench=w``, the external wrench on the object, torques about
