@@ -204,13 +204,18 @@ class Layout:
     h = property(lambda self: self.structure.h)
 
     def cone_values(self, nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """COO values of ``M`` for per-contact ``nu`` (default: the grasp's own, computed once; read-only)."""
+        """COO values of ``M`` for per-contact ``nu`` (default: the grasp's own, computed once; read-only).
+
+        A float ``nu`` applies to every frictional contact (frictionless rows have no ``nu`` part).
+        """
         if nu is None:
             own = self.own_values
             if own is None:
                 own = self.own_values = self.m_const + self.nu[self.m_nu_contact] * self.m_nu
                 own.setflags(write=False)
             return own
+        if isinstance(nu, float):   # one common nu (the friction search): m_nu is 0 on frictionless rows
+            return self.m_const + nu * self.m_nu
         return self.m_const + nu[self.m_nu_contact] * self.m_nu
 
     def cone_matrix(self, nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:

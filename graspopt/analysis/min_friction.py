@@ -303,7 +303,7 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
     reliably, but these two roots still close in on ``nu*`` from both sides.
     Returns ``((root, x) or None, (root, c) or None, Newton estimate or None)``.
     """
-    nuv = _nu_vector(layout, nu)
+    nuv = float(nu)   # one common nu: cone_values takes it as a scalar (no per-contact vector needed)
     st = layout.structure
     fast_cert = st.diagonal and st.plain and layout.cone_spec[0] == "exact" and layout.dim == 3
 
