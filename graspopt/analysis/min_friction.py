@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..certificates import farkas_violation
 from ..cones import (ConeSpec, Layout, build_layout, certificate_root, cone_margins, dual_roots, margin_roots,
                      point_certificate_root)
-from ..errors import GraspInputError, SolverError
+from ..errors import SolverError
 from ..formulations import distribution_program
 from ..grasp import Grasp
 from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
