@@ -635,7 +635,7 @@ def _scaled_tangent(mu: NDArray[np.float64], gt: NDArray[np.float64]) -> NDArray
     return np.where(finite, out, np.where(np.abs(gt) <= _INF_FRICTION_TOL, 0.0, np.inf))
 
 
-def dual_roots(layout: Layout, c: NDArray[np.float64], g: NDArray[np.float64] | None = None, *,
+def dual_roots(layout: Layout, c: NDArray[np.float64] | None, g: NDArray[np.float64] | None = None, *,
                clean: bool = True) -> NDArray[np.float64]:
     """Per contact, the smallest ``nu`` from which ``W_i' c`` lies in the dual cone.
 
@@ -650,8 +650,7 @@ def dual_roots(layout: Layout, c: NDArray[np.float64], g: NDArray[np.float64] | 
         g = c @ layout.basis
     if clean:
         # a contact the certificate does not involve has g_i = 0; clear solver noise there
-        per = _contact_abs_max(layout, g)
-        idle = per <= DUAL_ZERO_RTOL * max(float(per.max()), 1e-300)
+        idle = _idle_contacts(layout, g, DUAL_ZERO_RTOL)
         if idle.any():
             g = np.where(idle[layout.contact_of], 0.0, g)
     name, k = layout.cone_spec
@@ -660,7 +659,7 @@ def dual_roots(layout: Layout, c: NDArray[np.float64], g: NDArray[np.float64] | 
         # one kind of exact point / soft contact: g0 >= ||(g_t / nu, gtau)||, i.e. nu >= |g_t| / sqrt(head2)
         ge = g.reshape(layout.m, -1)
         g0, tn = ge[:, 0], np.hypot(ge[:, 1], ge[:, 2])
-        if ge.shape[1] == 3 and g0.min() > 0:   # point contacts, the usual case
+        if ge.shape[1] == 3 and np.minimum.reduce(g0) > 0:   # point contacts, the usual case
             return tn / g0
         head2 = g0 * g0 - (ge[:, 3] * layout.gamma) ** 2 if ge.shape[1] == 4 else g0 * g0
         inside = (g0 > 0) & (head2 > 0)
@@ -730,33 +729,31 @@ def purify_certificate(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-
     return certificate_root(layout, c, rtol)[1]
 
 
-def point_certificate_root(layout: Layout, g: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, bool]:
-    """Fast :func:`certificate_root` for exact point contacts from ``g = W' c`` (any positive scale of ``c``).
+def certificate_root_estimate(layout: Layout, g: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, bool]:
+    """:func:`certificate_root` judged from ``g = W' c`` alone (any positive scale of ``c``).
 
     Returns ``(root, exact)``.  ``exact`` is False when some contact is idle
-    (below ``rtol`` of the largest, 2-norm per contact): the certificate then
-    needs purifying (:func:`certificate_root`), and ``root`` is only the
-    estimate over the other contacts (the idle ones count as 0), for deciding
-    whether purifying is worth it.
+    (see :func:`certificate_root`): the certificate then needs purifying, and
+    ``root`` is only the estimate with the idle contacts counted as 0, for
+    deciding whether purifying is worth it.
     """
-    ge = g.reshape(layout.m, 3)
-    g0 = ge[:, 0]
-    tn = np.hypot(ge[:, 1], ge[:, 2])
-    size = np.hypot(g0, tn)
-    busy = size > rtol * np.maximum.reduce(size)
-    exact = bool(busy.all())
+    idle = _idle_contacts(layout, g, rtol)
+    exact = not idle.any()
     if not exact:
-        g0, tn = g0[busy], tn[busy]
-    if np.minimum.reduce(g0) <= 0:
-        return np.inf, exact
-    return float(np.maximum.reduce(tn / g0)), exact
+        g = np.where(idle[layout.contact_of], 0.0, g)
+    return float(np.maximum.reduce(dual_roots(layout, None, g, clean=False))), exact
+
+
+def _idle_contacts(layout: Layout, g: NDArray[np.float64], rtol: float) -> NDArray[np.bool_]:
+    """Contacts whose part of ``g = W' c`` is below ``rtol`` of the largest (max-abs per contact)."""
+    per = _contact_abs_max(layout, g)
+    return per <= rtol * max(float(np.maximum.reduce(per)), 1e-300)
 
 
 def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, NDArray[np.float64]]:
     """``(max(dual_roots(layout, c')), c')`` for the purified certificate ``c'`` (:func:`purify_certificate`)."""
     g = c @ layout.basis
-    per = _contact_abs_max(layout, g)
-    idle = per <= rtol * max(float(np.maximum.reduce(per)), 1e-300)
+    idle = _idle_contacts(layout, g, rtol)
     if idle.any() and not idle.all():
         # project c onto the orthogonal complement of the idle contacts' wrench columns
         U, sv, _, info = _dgesdd(layout.basis[:, idle[layout.contact_of]], full_matrices=0)
@@ -772,10 +769,4 @@ def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6)
             return float(dual_roots(layout, c, g, clean=False).max()), c
         return float(dual_roots(layout, c, g).max()), c
     # no contact is below rtol (> DUAL_ZERO_RTOL) of the largest: dual_roots' cleanup would be a no-op
-    st = layout.structure
-    if st.diagonal and st.plain and layout.cone_spec[0] == "exact" and layout.dim == 3:
-        ge = g.reshape(layout.m, 3)   # exact point contacts: root |g_t| / g_n where every g_n > 0
-        if np.minimum.reduce(ge[:, 0]) > 0:
-            return float(np.maximum.reduce(np.hypot(ge[:, 1], ge[:, 2]) / ge[:, 0])), c
-        return np.inf, c
-    return float(dual_roots(layout, c, g, clean=False).max()), c
+    return float(np.maximum.reduce(dual_roots(layout, c, g, clean=False))), c

@@ -10,8 +10,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..certificates import farkas_violation
-from ..cones import (ConeSpec, Layout, build_layout, certificate_root, cone_margins, dual_roots, margin_roots,
-                     point_certificate_root)
+from ..cones import (ConeSpec, Layout, build_layout, certificate_root, certificate_root_estimate, cone_margins,
+                     dual_roots, margin_roots)
 from ..errors import SolverError
 from ..formulations import distribution_program
 from ..grasp import Grasp
@@ -305,7 +305,6 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
     """
     nuv = float(nu)   # one common nu: cone_values takes it as a scalar (no per-contact vector needed)
     st = layout.structure
-    fast_cert = st.diagonal and st.plain and layout.cone_spec[0] == "exact" and layout.dim == 3
 
     def check(sol, mp):
         wx = x = None
@@ -325,13 +324,12 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
             # separates only far above nu*, it cannot tighten hi
             return wx, None, _newton(sol, mp, x)
         gres = mp.wrench_residual(sol.z)   # = W' c for the multiplier c of W x = 0, up to the dual residual
-        root = None
-        if fast_cert:   # exact point contacts: judge W' c (the row-space part of gres) first, build c only if useful
-            root, exact = point_certificate_root(layout, gres - ri.kernel @ (gres @ ri.kernel))
-            if not root < hi * (1.0 if exact else 1.0 + 1e-4):
-                return wx, None, _newton(sol, mp, x)
-            if not exact:
-                root = None   # worth purifying (below)
+        # judge W' c (the row-space part of gres) first; build c only if it can tighten hi
+        root, exact = certificate_root_estimate(layout, gres - ri.kernel @ (gres @ ri.kernel))
+        if not root < hi * (1.0 if exact else 1.0 + 1e-4):
+            return wx, None, _newton(sol, mp, x)
+        if not exact:
+            root = None   # worth purifying (below)
         zw = ri.transpose_solve(gres)
         norm = float(np.sqrt(zw @ zw))
         if norm > 0 and np.isfinite(norm):
