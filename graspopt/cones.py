@@ -289,6 +289,7 @@ class _Structure:
     plain: bool                  # dir_rows == arange(n): every contact has all d force variables
     diagonal: bool               # M(nu) is diagonal (row i = variable i): exact point / soft cones only
     all_frictional: bool
+    point_exact: bool            # every contact an exact 3-D point contact (x is (f_n, f_t1, f_t2) per contact)
     normal_rows: object          # index of the normal-force variables: a slice when evenly spaced
     cache: dict = field(default_factory=dict)   # per-structure caches of the formulations
 
@@ -351,6 +352,7 @@ def _structure(d: int, kinds_t: tuple, spec: tuple) -> _Structure:
                     diagonal=bool(row0 == n and np.array_equal(m_rows, np.arange(n))
                                   and np.array_equal(m_cols, np.arange(n))),
                     all_frictional=bool(np.isin(kinds, (POINT, SOFT, PLANAR_POINT)).all()),
+                    point_exact=bool(d == 3 and (kinds == POINT).all() and spec[0] == "exact"),
                     normal_rows=(slice(0, n, int(nvar[0])) if (nvar == nvar[0]).all() else offset))
     if len(_STRUCTURES) > 1024:
         _STRUCTURES.clear()
@@ -521,7 +523,7 @@ def margin_roots(layout: Layout, x: NDArray[np.float64]) -> NDArray[np.float64]:
     closure (given full rank) for every ``nu`` below this root.
     """
     st = layout.structure
-    if st.diagonal and st.plain and layout.dim == 3:   # exact point contacts only: f_n >= nu ||f_t||
+    if st.point_exact:   # f_n >= nu ||f_t||
         f = x.reshape(layout.m, 3)
         fn, ft = f[:, 0], np.hypot(f[:, 1], f[:, 2])
         if np.minimum.reduce(fn) >= 0 and np.minimum.reduce(ft) > 0:   # the usual case: every root finite
@@ -737,6 +739,14 @@ def certificate_root_estimate(layout: Layout, g: NDArray[np.float64], rtol: floa
     ``root`` is only the estimate with the idle contacts counted as 0, for
     deciding whether purifying is worth it.
     """
+    if layout.structure.point_exact:   # the friction search's usual case, in a few numpy calls
+        ge = g.reshape(layout.m, 3)
+        per = np.maximum.reduce(np.abs(ge), axis=1)
+        if np.minimum.reduce(per) > rtol * max(float(np.maximum.reduce(per)), 1e-300):   # no idle contact
+            g0 = ge[:, 0]
+            if np.minimum.reduce(g0) > 0:
+                return float(np.maximum.reduce(np.hypot(ge[:, 1], ge[:, 2]) / g0)), True
+            return np.inf, True   # a contact with g0 < 0 (or g0 = 0 < |g_t|): no nu makes it a certificate
     idle = _idle_contacts(layout, g, rtol)
     exact = not idle.any()
     if not exact:

@@ -149,10 +149,24 @@ class RankInfo:
     def null_vector(self) -> NDArray[np.float64] | None:
         return self.U[:, -1].copy() if self.rank < len(self.S) else None
 
-    def transpose_solve(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Least-norm ``c`` minimising ``||W' c - g||`` (exact when ``g`` is orthogonal to ``ker W``)."""
+    @property
+    def row_basis(self) -> NDArray[np.float64]:
+        """Orthonormal basis of the row space of ``W``, as rows (rank, n)."""
+        return self.Vt[:self.rank]
+
+    def row_coordinates(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Coordinates of ``g``'s row-space part (``row_basis @ g``); ``coords @ row_basis`` is that part."""
+        return self.Vt[:self.rank] @ g
+
+    def transpose_solve(self, g: NDArray[np.float64], coords: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Least-norm ``c`` minimising ``||W' c - g||`` (exact when ``g`` is orthogonal to ``ker W``).
+
+        ``coords`` may pass ``row_coordinates(g)`` when already computed.
+        """
         k = self.rank
-        return self.U[:, :k] @ ((self.Vt[:k] @ g) / self.S[:k])
+        if coords is None:
+            coords = self.Vt[:k] @ g
+        return self.U[:, :k] @ (coords / self.S[:k])
 
 
 def rank_info(layout: Layout) -> RankInfo:
