@@ -760,10 +760,18 @@ def _idle_contacts(layout: Layout, g: NDArray[np.float64], rtol: float) -> NDArr
     return per <= rtol * max(float(np.maximum.reduce(per)), 1e-300)
 
 
-def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6) -> tuple[float, NDArray[np.float64]]:
-    """``(max(dual_roots(layout, c')), c')`` for the purified certificate ``c'`` (:func:`purify_certificate`)."""
+def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6,
+                     idle: NDArray[np.bool_] | None = None) -> tuple[float, NDArray[np.float64]]:
+    """``(max(dual_roots(layout, c')), c')`` for the purified certificate ``c'`` (:func:`purify_certificate`).
+
+    ``idle`` (m,) adds contacts to project off, whatever their part of ``W' c``
+    (the friction search passes those that complementary slackness makes idle).
+    """
     g = c @ layout.basis
-    idle = _idle_contacts(layout, g, rtol)
+    if idle is None:
+        idle = _idle_contacts(layout, g, rtol)
+    else:
+        idle = idle | _idle_contacts(layout, g, rtol)
     if idle.any() and not idle.all():
         # project c onto the orthogonal complement of the idle contacts' wrench columns
         U, sv, _, info = _dgesdd(layout.basis[:, idle[layout.contact_of]], full_matrices=0)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import graspopt as go
+from graspopt.cones import build_layout
 
 REL = 1e-6
 
@@ -159,3 +160,34 @@ def test_monotone_in_mu():
                 assert fc
             if mu < mu_star * (1 - 1e-3):
                 assert not fc
+
+
+def test_plateau_where_one_contact_idles():
+    """s*(nu) = 0 on a whole interval: contacts 0 and 2 hold the object strictly inside their cones
+    while contact 1 idles.  The interior-point duals there only certify the far end of the plateau
+    (the pair's own limit, mu = 1.9495); the search used to stall with a 4.7e-4 gap and raise.
+    Closed form: the certificate orthogonal to the pair's wrench columns, whose dual root at contact 1
+    is 1/mu*."""
+    points = np.array([[-0.03841820476597923, -0.003091956481018698, 0.0318509238120149],
+                       [0.020520928193294666, 0.04556255786026375, 0.0017160499164541338],
+                       [-0.03857760283813968, 0.00011406648392521383, -0.03180810506930589]])
+    normals = np.array([[-0.7812642042973398, 0.40011500251631976, 0.4790973051948947],
+                        [-0.2513094673314332, 0.9239997842289925, 0.28821511128732746],
+                        [-0.6945233110499256, 0.27504067433662105, -0.6648232831878746]])
+    g = go.Grasp.from_arrays(points, normals, mu=0.5)
+    r = go.min_friction(g)
+    lay = build_layout(g, "exact", common_friction=True)
+    U = np.linalg.svd(lay.basis[:, [0, 1, 2, 6, 7, 8]])[0]
+    c = U[:, -1]
+    gc = c @ lay.basis[:, 3:6]
+    gc = gc if gc[0] > 0 else -gc
+    mu_closed = gc[0] / np.hypot(gc[1], gc[2])   # contact 1's dual cone holds W_1'c for mu <= this
+    assert abs(r.mu / mu_closed - 1) < 1e-6 and r.lower <= mu_closed * (1 + 1e-12)
+    assert r.gap < 1e-6
+    # the pair alone holds from its antipodal value on (max tan of the angles to the pair's line), so
+    # between that and mu* the margin is zero: a plateau, not force closure
+    line = points[2] - points[0]
+    mu_pair = max(np.tan(_angle(-normals[0], line)), np.tan(_angle(-normals[2], -line)))
+    assert 1.9494 < mu_pair < mu_closed * (1 - 4e-4)
+    assert not go.force_closure(g.with_mu(0.5 * (mu_pair + mu_closed))).is_force_closure
+    assert go.force_closure(g.with_mu(r.mu * (1 + 1e-3)), tol=1e-9).is_force_closure

@@ -162,7 +162,7 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
                 return _result(layout, grasp, np.inf, np.inf, None, ev.c, stats, t0, spec)
             x, lo, newton = ev.x, max(lo, _witness_root(layout, ev.x)), None
         else:
-            wx, wc, model = _bracket_step(layout, ri, probe, name, stats, hi)
+            wx, wc, model = _bracket_step(layout, ri, probe, name, stats, hi, slack=stalled > 0)
             if model is not None:
                 models.append(model)
             newton = _root_estimate(models) if model is not None else None
@@ -302,7 +302,11 @@ def _witness_root(layout: Layout, x: NDArray[np.float64], fn: NDArray[np.float64
     return float(np.minimum.reduce(margin_roots(layout, x)))
 
 
-def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, hi: float = np.inf):
+SLACK_MARGIN = 1e-6   # a contact this far (unit total normal force) above the least margin is slack
+
+
+def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, hi: float = np.inf,
+                  slack: bool = False):
     """One solve of the margin program at ``nu``; both sides give exact bounds.
 
     Whatever the sign of the optimal margin, the primal ``x`` (in ``ker W``)
@@ -312,6 +316,15 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
     (:func:`~graspopt.cones.dual_roots`); both roots are computed in numpy.
     Near a degenerate optimum the margin itself is too flat to be signed
     reliably, but these two roots still close in on ``nu*`` from both sides.
+
+    ``slack=True`` (after solves that did not narrow the bracket) also tries
+    the certificate that complementary slackness predicts: contacts whose
+    margin in ``x`` is clearly above the least one have zero multipliers, so
+    ``c`` is projected off their wrench columns.  On a plateau ``s* = 0``
+    (one contact idles while the others hold the object strictly inside
+    their cones) the interior-point dual mixes in those contacts and its
+    root stays at the plateau's far end; the projected one is exact at
+    ``nu*``.  Either way the root is computed from ``c`` in numpy.
     Returns ``((root, x) or None, (root, c) or None, Newton estimate or None)``.
     """
     nuv = float(nu)   # one common nu: cone_values takes it as a scalar (no per-contact vector needed)
@@ -338,7 +351,13 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         # judge W' c (the row-space part of gres) first; build c only if it can tighten hi
         coords = ri.row_coordinates(gres)
         root, exact = certificate_root_estimate(layout, coords @ ri.row_basis)
-        if not root < hi * (1.0 if exact else 1.0 + 1e-4):
+        idle = None
+        if slack and wx is not None:
+            margins = cone_margins(layout, wx[1], nuv)
+            idle = margins > float(np.minimum.reduce(margins)) + SLACK_MARGIN
+            if not idle.any():
+                idle = None
+        if not root < hi * (1.0 if exact else 1.0 + 1e-4) and idle is None:
             return wx, None, _newton(sol, mp, x)
         if not exact:
             root = None   # worth purifying (below)
@@ -349,6 +368,10 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
                 root, c = certificate_root(layout, zw / norm)
             else:
                 c = zw / norm
+            if idle is not None:
+                root2, c2 = certificate_root(layout, zw / norm, idle=idle)
+                if not root2 >= root:
+                    root, c = root2, c2
             wc = (root, c) if np.isfinite(root) else None
         return wx, wc, _newton(sol, mp, x)
 
