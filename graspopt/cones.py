@@ -783,6 +783,11 @@ def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6,
         if norm > 1e-12:
             c = out / norm
             g = c @ layout.basis
+            if layout.structure.point_exact:   # the idle contacts (zero up to rounding now) have root 0
+                act = g.reshape(layout.m, 3)[~idle]
+                g0 = act[:, 0]
+                return (float(np.maximum.reduce(np.hypot(act[:, 1], act[:, 2]) / g0))
+                        if np.minimum.reduce(g0) > 0 else np.inf), c
             g[idle[layout.contact_of]] = 0.0   # zero up to rounding after the projection
             return float(dual_roots(layout, c, g, clean=False).max()), c
         return float(dual_roots(layout, c, g).max()), c

@@ -191,3 +191,20 @@ def test_plateau_where_one_contact_idles():
     assert 1.9494 < mu_pair < mu_closed * (1 - 4e-4)
     assert not go.force_closure(g.with_mu(0.5 * (mu_pair + mu_closed))).is_force_closure
     assert go.force_closure(g.with_mu(r.mu * (1 + 1e-3)), tol=1e-9).is_force_closure
+
+
+@pytest.mark.parametrize("index, upper", [(106, 2e-6), (703, 1e-3)])
+def test_force_closure_for_every_positive_mu(index, upper):
+    """Five hard fingers on a prism, force closure for every mu > 0 (or nearly) but not without friction:
+    s*(nu) decays to zero as nu grows and no trial yields a certificate.  The search used to repeat
+    one probe until it raised SolverError; now it settles mu = 0 with the frictionless program and
+    returns the certified bracket [0, upper]."""
+    from graspopt.problemfile import load_sampled
+
+    p = load_sampled("point5")[index]
+    g = p.grasp()
+    r = go.min_friction(g)
+    assert r.lower == 0.0 and 0.0 < r.mu < upper and r.gap == np.inf
+    assert r.mu >= p.reference_values["mu_star"]
+    assert r.certificate is not None   # not force closure at mu = 0 (five frictionless contacts)
+    assert not go.force_closure(g.with_mu(0.0)).is_force_closure

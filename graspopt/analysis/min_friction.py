@@ -114,7 +114,14 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     (in log scale for wide brackets) when Newton stops helping (plateaus of
     ``s* = 0``, tangent optima).  ``nu = 0`` (infinite friction) is solved
     only when no trial gives a witness.  It stops when the bracket is below
-    1e-6 wide; typically 3-5 solves.  ``rank G < D`` (e.g. two hard fingers
+    1e-6 wide; typically 3-5 solves.  Where ``mu*`` is at or below what the
+    solvers resolve (witnesses down to ``mu < 1e-6``, or ``s*(nu)`` decaying
+    to zero with no certificate anywhere), ``mu = 0`` is decided with the
+    frictionless program: ``mu = lower = 0``, or the bracket ``[0, mu]``
+    (``gap = inf``).  Degenerate optima (plateaus of ``s* = 0``, tangent
+    optima) can stop at a gap up to 1e-4 (reported), and on rare plateaus
+    where two contacts almost squeeze each other the search raises
+    :class:`~graspopt.errors.SolverError` (3 of the 12 000 sampled problems).  ``rank G < D`` (e.g. two hard fingers
     in 3-D) gives ``inf`` with no solve.
 
     Wrench (``wrench=w``, the external wrench on the object, torques about
@@ -182,6 +189,10 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
                 newton_misses += used_newton and np.isfinite(hi)
             if stalled > 12:
                 break
+            if stalled >= 3 and hi == np.inf and lo > 0:
+                # no certificate anywhere and the witnesses stopped improving: s*(nu) decays to zero
+                # (force closure for every mu > 0 but not at 0, or mu* below what the solvers resolve)
+                return _frictionless_end(grasp, layout, x, lo, name, tol, stats, t0, spec)
             if x is None:
                 # follow Newton down while it moves by 2% to a factor 4, else settle nu = 0: on a plateau
                 # s* = 0 (a contact idles and the others sit on their cones) Newton does not move
@@ -260,7 +271,7 @@ def _next_probe(lo: float, hi: float, newton: float | None, stalled: int, last: 
     error 2e-7 for steps of 3e-4..1e-3, 5e-8 below): the final approach.
     """
     if hi == np.inf and not (newton is not None and lo < newton < 8.0 * lo and not stalled):
-        return 2.0 * lo
+        return 2.0 ** (1 + stalled) * lo
     if lo > 0 and not stalled and newton is not None and abs(newton - last) < FINAL_STEP * newton:
         # final approach: aim just below the estimate, so that the trial lands on the force-closure
         # side (a trial above nu* gives a tight certificate but a poor witness; one just below
@@ -332,6 +343,7 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
 
     def check(sol, mp):
         wx = x = None
+        total = 0.0
         solved = sol.status in ("solved", "almost_solved")
         if solved:
             x = witness_forces(mp, ri, sol)
@@ -352,8 +364,8 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         coords = ri.row_coordinates(gres)
         root, exact = certificate_root_estimate(layout, coords @ ri.row_basis)
         idle = None
-        if slack and wx is not None:
-            margins = cone_margins(layout, wx[1], nuv)
+        if slack and x is not None and total > 0:
+            margins = cone_margins(layout, x / total, nuv)
             idle = margins > float(np.minimum.reduce(margins)) + SLACK_MARGIN
             if not idle.any():
                 idle = None
@@ -386,7 +398,14 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
 
 
 def _frictionless_end(grasp, layout, x, root, backend, tol, stats, t0, spec) -> MinFrictionResult:
-    """mu* < 1e-9: decide mu = 0 exactly with the frictionless program."""
+    """``mu*`` at or below the solvers' resolution: decide ``mu = 0`` exactly with the frictionless program.
+
+    Reached when the witnesses show force closure down to ``mu < 1e-6``, or when
+    no trial gives a certificate and the witnesses stop improving (``s*(nu)``
+    decaying to zero as ``nu`` grows: the frictionless grasp is on the boundary).
+    Force closure without friction gives ``mu = lower = 0``; otherwise the
+    result is the certified bracket ``[0, 1/root]`` (``gap = inf``).
+    """
     zero = build_layout(grasp.with_mu(0.0), spec)
     ri0 = rank_info(zero)
     if ri0.rank == zero.basis.shape[0]:
