@@ -20,7 +20,7 @@ from .force_closure import evaluate_margin, solve_margin, witness_forces
 from .validate import wrench_vector
 
 REL_GAP = 9e-7       # final bracket width: upper/lower - 1 < 1e-6, so mu is within 1e-6 (relative) of mu*
-SKIP_CERT_MARGIN = 0.02   # trials this far inside (m s*) skip the certificate once hi is finite
+SKIP_CERT_MARGIN = 1e-3   # trials this far inside (m s*) skip the certificate: it separates only far above nu*
 FINAL_BIAS = 1e-7    # relative offset below the root estimate for the last trial
 FINAL_STEP = 1e-3    # a Newton step shorter than this (relative) starts the final approach
 STALL_GAP = 1e-4     # accepted width when the solvers stop narrowing it (reported in .gap)
@@ -121,7 +121,7 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     (``gap = inf``).  Degenerate optima (plateaus of ``s* = 0``, tangent
     optima) can stop at a gap up to 1e-4 (reported), and on rare plateaus
     where two contacts almost squeeze each other the search raises
-    :class:`~graspopt.errors.SolverError` (3 of the 12 000 sampled problems).  ``rank G < D`` (e.g. two hard fingers
+    :class:`~graspopt.errors.SolverError` (4 of the 12 000 sampled problems).  ``rank G < D`` (e.g. two hard fingers
     in 3-D) gives ``inf`` with no solve.
 
     Wrench (``wrench=w``, the external wrench on the object, torques about
@@ -355,9 +355,9 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         elif sol.status not in ("primal_infeasible", "almost_primal_infeasible"):
             raise CheckFailed("solver did not finish")
         wc = None
-        if solved and np.isfinite(hi) and layout.m * mp.margin(sol.x) > SKIP_CERT_MARGIN:
-            # clearly force closure at nu (< nu*) and a certificate already in hand: this dual
-            # separates only far above nu*, it cannot tighten hi
+        if solved and layout.m * mp.margin(sol.x) > SKIP_CERT_MARGIN:
+            # clearly force closure at nu (< nu*): this dual separates only far above nu*, if at all
+            # (skipping it changed no solve count on 2700 random and 2800 sampled grasps)
             return wx, None, _newton(sol, mp, x)
         gres = mp.wrench_residual(sol.z)   # = W' c for the multiplier c of W x = 0, up to the dual residual
         # judge W' c (the row-space part of gres) first; build c only if it can tighten hi

@@ -106,7 +106,7 @@ class MarginProgram:
 
 
 _CACHE: dict = {}
-_LAST_KERNEL: tuple = (None, None, None)   # (kernel, structure template, template with its normal sums)
+_LAST_KERNEL: tuple = (None, None, None, None)   # (kernel, structure template, A0, A1) of the friction search
 
 
 def kernel_form_smaller(layout: Layout, k: int) -> bool:
@@ -180,19 +180,30 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
     hit, template = hit
     global _LAST_KERNEL
     last = _LAST_KERNEL   # one consistent tuple (rebound, never mutated: safe across threads)
-    if last[0] is kernel and last[1] is template:   # the friction search: same grasp, another nu
-        A = last[2].copy()
+    if st.diagonal and isinstance(nu, float):
+        # one common nu (the friction search): A is affine in nu, A = A0 + nu A1, kept for this kernel
+        if not (last[0] is kernel and last[1] is template):
+            A0 = template.copy()
+            A0[:k, 0] = np.add.reduce(kernel[st.normal_rows], axis=0)
+            A1 = np.zeros_like(A0)
+            np.multiply(kernel.T, -layout.m_const, out=A0[:k, 1:])
+            np.multiply(kernel.T, -st.m_nu, out=A1[:k, 1:])
+            # holds the kernel, so its identity stays unique
+            last = _LAST_KERNEL = (kernel, template, A0.ravel(), A1.ravel())
+        A_data = last[3] * nu
+        A_data += last[2]
+        M = layout.cone_values(nu)
     else:
         A = template.copy()
         A[:k, 0] = np.add.reduce(kernel[st.normal_rows], axis=0)
-        _LAST_KERNEL = (kernel, template, A.copy())   # holds the kernel, so its identity stays unique
-    if st.diagonal:
-        M = layout.cone_values(nu)       # the diagonal, in row order
-        np.multiply(kernel.T, -M, out=A[:k, 1:])
-    else:
-        M = dense_cone_matrix(layout, nu)
-        A[:k, 1:] = -(M @ kernel).T
-    prog = ConicProgram(A_pattern=hit.A_pattern, A_data=A.ravel(), b=hit.b, q=hit.q, cones=hit.cones,
+        if st.diagonal:
+            M = layout.cone_values(nu)       # the diagonal, in row order
+            np.multiply(kernel.T, -M, out=A[:k, 1:])
+        else:
+            M = dense_cone_matrix(layout, nu)
+            A[:k, 1:] = -(M @ kernel).T
+        A_data = A.ravel()
+    prog = ConicProgram(A_pattern=hit.A_pattern, A_data=A_data, b=hit.b, q=hit.q, cones=hit.cones,
                         name=hit.name)
     return MarginProgram(program=prog, kernel=kernel, cone_matrix=M, layout=layout)
 
