@@ -743,15 +743,24 @@ def certificate_root_estimate(layout: Layout, g: NDArray[np.float64], rtol: floa
         ge = g.reshape(layout.m, 3)
         per = np.maximum.reduce(np.abs(ge), axis=1)
         if np.minimum.reduce(per) > rtol * max(float(np.maximum.reduce(per)), 1e-300):   # no idle contact
-            g0 = ge[:, 0]
-            if np.minimum.reduce(g0) > 0:
-                return float(np.maximum.reduce(np.hypot(ge[:, 1], ge[:, 2]) / g0)), True
-            return np.inf, True   # a contact with g0 < 0 (or g0 = 0 < |g_t|): no nu makes it a certificate
+            return _point_certificate_root(ge), True
     idle = _idle_contacts(layout, g, rtol)
     exact = not idle.any()
     if not exact:
         g = np.where(idle[layout.contact_of], 0.0, g)
     return float(np.maximum.reduce(dual_roots(layout, None, g, clean=False))), exact
+
+
+def _point_certificate_root(ge: NDArray[np.float64]) -> float:
+    """``max`` of :func:`dual_roots`' point-contact root ``|g_t| / g0`` over the rows of ``ge`` (k, 3).
+
+    For contacts that are not idle (no all-zero row): a row with ``g0 <= 0``
+    is in no dual cone, whatever ``nu``, so the root is ``inf``.
+    """
+    g0 = ge[:, 0]
+    if np.minimum.reduce(g0) > 0:
+        return float(np.maximum.reduce(np.hypot(ge[:, 1], ge[:, 2]) / g0))
+    return np.inf
 
 
 def _idle_contacts(layout: Layout, g: NDArray[np.float64], rtol: float) -> NDArray[np.bool_]:
@@ -784,10 +793,7 @@ def certificate_root(layout: Layout, c: NDArray[np.float64], rtol: float = 1e-6,
             c = out / norm
             g = c @ layout.basis
             if layout.structure.point_exact:   # the idle contacts (zero up to rounding now) have root 0
-                act = g.reshape(layout.m, 3)[~idle]
-                g0 = act[:, 0]
-                return (float(np.maximum.reduce(np.hypot(act[:, 1], act[:, 2]) / g0))
-                        if np.minimum.reduce(g0) > 0 else np.inf), c
+                return _point_certificate_root(g.reshape(layout.m, 3)[~idle]), c
             g[idle[layout.contact_of]] = 0.0   # zero up to rounding after the projection
             return float(dual_roots(layout, c, g, clean=False).max()), c
         return float(dual_roots(layout, c, g).max()), c

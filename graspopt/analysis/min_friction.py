@@ -305,11 +305,6 @@ def _witness_root(layout: Layout, x: NDArray[np.float64], fn: NDArray[np.float64
         fn = x[layout.normal_idx]
     if float(np.minimum.reduce(fn)) < WITNESS_MIN_PUSH * total:
         return -np.inf
-    if layout.structure.point_exact:   # f_n >= nu ||f_t|| with every f_n > 0 (margin_roots' formula)
-        f = x.reshape(layout.m, 3)
-        ft = np.hypot(f[:, 1], f[:, 2])
-        if np.minimum.reduce(ft) > 0:
-            return float(np.minimum.reduce(fn / ft))
     return float(np.minimum.reduce(margin_roots(layout, x)))
 
 
@@ -376,10 +371,9 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
         zw = ri.transpose_solve(gres, coords)
         norm = float(np.sqrt(zw @ zw))
         if norm > 0 and np.isfinite(norm):
+            c = zw / norm
             if root is None:
-                root, c = certificate_root(layout, zw / norm)
-            else:
-                c = zw / norm
+                root, c = certificate_root(layout, c)
             if idle is not None:
                 root2, c2 = certificate_root(layout, zw / norm, idle=idle)
                 if not root2 >= root:
