@@ -35,3 +35,15 @@ class SolverError(RuntimeError):
 
 class BackendUnavailable(GraspInputError):
     """The requested backend is unknown or its package is not installed."""
+
+
+class MissingDependency(ImportError):
+    """A feature needs an optional package that is not installed.
+
+    The message is one line ending in the ``pip install "graspopt[...]"`` command that
+    provides it; ``module`` is the missing import name.
+    """
+
+    def __init__(self, message: str, *, module: str = ""):
+        super().__init__(message, name=module or None)
+        self.module = module
