@@ -5,7 +5,8 @@ along ``-n``), SI units, torques about ``Grasp.reference`` (default the
 contacts' centroid).  See :mod:`graspopt.grasp`.
 """
 
-from .errors import GraspInputError, SolverError
+from ._caches import cache_info, clear_caches
+from .errors import GraspInputError, MissingDependency, SolverError
 from .grasp import Contact, Grasp
 from .backends import available_backends
 from .analysis.force_closure import ForceClosureResult, force_closure
@@ -25,4 +26,5 @@ __all__ = ["Contact", "Grasp", "GraspInputError", "SolverError", "available_back
            "ForceClosureResult", "min_friction", "MinFrictionResult", "distribute_forces",
            "DistributionResult", "wrench_resistance", "ResistanceResult", "to_cvxpy", "planar", "ObjectMesh",
            "MeshError", "ParallelJawGripper", "synthesize_antipodal", "synthesize_multifinger", "SynthesisResult",
-           "SynthesizedGrasp", "save_grasps", "load_grasps", "__version__"]
+           "SynthesizedGrasp", "save_grasps", "load_grasps", "clear_caches", "cache_info", "MissingDependency",
+           "__version__"]

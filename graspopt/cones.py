@@ -34,13 +34,13 @@ normals (``k >= 6``), scaled to be inscribed (inner) or circumscribed
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Tuple, Union
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg.lapack import dgesdd as _dgesdd
 
+from ._caches import BoundedCache, lru
 from .errors import GraspInputError
 from .grasp import Grasp
 
@@ -79,7 +79,7 @@ def _fibonacci(k: int) -> NDArray[np.float64]:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
 
 
-@lru_cache(maxsize=64)
+@lru("soft-finger polytopes", 64)
 def _soft_polytope(k: int) -> tuple[NDArray[np.float64], float, NDArray[np.float64]]:
     """Facet normals, inscribed offset and unit-offset vertices of the soft polytope."""
     from scipy.spatial import HalfspaceIntersection
@@ -93,7 +93,7 @@ def _soft_polytope(k: int) -> tuple[NDArray[np.float64], float, NDArray[np.float
     return normals, 1.0 / radius, verts
 
 
-@lru_cache(maxsize=64)
+@lru("cone templates", 64)
 def _template(kind: int, cone: tuple[str, int]) -> tuple[str, int, NDArray[np.int64], NDArray[np.int64],
                                                           NDArray[np.float64], NDArray[np.int64]]:
     """(cone kind, rows, row, col, coeff, scale) of one contact's cone block."""
@@ -294,8 +294,8 @@ class _Structure:
     cache: dict = field(default_factory=dict)   # per-structure caches of the formulations
 
 
-_STRUCTURES: dict = {}
-_ONES: dict = {}
+_STRUCTURES: BoundedCache["_Structure"] = BoundedCache("layout structures", 1024)
+_ONES: BoundedCache[NDArray[np.float64]] = BoundedCache("unit torsion vectors", 256)
 
 
 def _structure(d: int, kinds_t: tuple, spec: tuple) -> _Structure:
@@ -354,10 +354,7 @@ def _structure(d: int, kinds_t: tuple, spec: tuple) -> _Structure:
                     all_frictional=bool(np.isin(kinds, (POINT, SOFT, PLANAR_POINT)).all()),
                     point_exact=bool(d == 3 and (kinds == POINT).all() and spec[0] == "exact"),
                     normal_rows=(slice(0, n, int(nvar[0])) if (nvar == nvar[0]).all() else offset))
-    if len(_STRUCTURES) > 1024:
-        _STRUCTURES.clear()
-    _STRUCTURES[key] = st
-    return st
+    return _STRUCTURES.put(key, st)
 
 
 def _levi_civita() -> NDArray[np.float64]:
@@ -467,9 +464,7 @@ def _build_layout(grasp: Grasp, spec: tuple, common_friction: bool) -> Layout:
         gamma = np.where(grasp.torsion > 0, grasp.torsion, 1.0)
         m_const = st.const_base + st.gamma_coef / gamma[st.m_contact]
     else:
-        gamma = _ONES.get(m)
-        if gamma is None:
-            gamma = _ONES[m] = np.ones(m)
+        gamma = _ONES.get_or_build(m, lambda: np.ones(m))
         m_const = st.const_base
     return Layout(key=(d, kinds_t, spec), m=m, dim=d, structure=st, basis=basis, length=length,
                   directions=directions, m_const=m_const, nu=nu, mu=mu_used, gamma=gamma, cone_spec=spec)

@@ -28,7 +28,6 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, replace
 from typing import Callable, Optional
 
@@ -37,6 +36,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from .. import certificates as _certs
+from .._caches import BoundedCache
 from ..errors import GraspInputError
 from ..program import ConicProgram, ConicSolution, build_program
 
@@ -144,7 +144,7 @@ class RowSplit:
         return sp.csc_matrix((data[~self.eq_sel], self.in_indices, self.in_indptr), shape=(self.n_ineq, self.n))
 
 
-_SPLITS: "OrderedDict[object, RowSplit]" = OrderedDict()
+_SPLITS: BoundedCache[RowSplit] = BoundedCache("row splits", 1024)
 
 
 def row_split(program: ConicProgram) -> RowSplit:
@@ -172,10 +172,7 @@ def row_split(program: ConicProgram) -> RowSplit:
                   eq_indptr=indptr(sel), eq_indices=pat.indices[sel].astype(np.int64),
                   in_indptr=indptr(~sel), in_indices=(pat.indices[~sel] - nz).astype(np.int64),
                   rows=pat.indices.astype(np.int64), cols=cols.astype(np.int64), soc_groups=groups)
-    _SPLITS[key] = rs
-    if len(_SPLITS) > 1024:
-        _SPLITS.popitem(last=False)
-    return rs
+    return _SPLITS.put(key, rs)
 
 
 def has_soc(program: ConicProgram) -> bool:

@@ -12,10 +12,9 @@ retries, keeps Clarabel's defaults with tolerances 1e-10.
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
-
 import numpy as np
 
+from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution
 
 import clarabel  # noqa: E402  (the registry imports this module inside a try)
@@ -30,8 +29,8 @@ _STATUS = {
     "AlmostDualInfeasible": "almost_dual_infeasible",
 }
 _TOL = {"default": 1e-8, "high": 1e-10, "low": 1e-5}
-_CACHE: "OrderedDict[object, object]" = OrderedDict()
-_CACHE_SIZE = 64
+# live solvers are updated in place before each solve: one map per thread
+_CACHE: BoundedCache[list] = BoundedCache("clarabel solvers", 64, per_thread=True)
 
 
 def _settings(accuracy: str, max_iter: int, time_limit: float):
@@ -85,11 +84,8 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     if entry is None:
         solver = clarabel.DefaultSolver(program.P(), program.q, program.A(), program.b,
                                         _cones(program.cones), _settings(accuracy, max_iter, time_limit))
-        _CACHE[key] = [solver, program.b, program.q, pat, cones]
-        if len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
+        _CACHE.put(key, [solver, program.b, program.q, pat, cones])
     else:
-        _CACHE.move_to_end(key)
         solver, last_b, last_q = entry[0], entry[1], entry[2]
         if program.b is last_b and program.q is last_q and program.P_diag is None:
             solver.update(A=program.A_data)   # the cached programs share b and q: skip identical updates

@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution
 from . import _common as C
 
@@ -46,9 +47,16 @@ _STATUS = {
     _MS.kUnknown: "unknown",
 }
 
-with C.quiet_stdout():
-    _HIGHS = highspy.Highs()
-_HIGHS.setOptionValue("output_flag", False)
+with C.quiet_stdout():  # HiGHS prints a banner once, at its first construction
+    highspy.Highs()
+# a Highs object holds the model it solves: one per thread
+_SOLVERS: BoundedCache[object] = BoundedCache("highs solvers", 1, per_thread=True)
+
+
+def _new_highs() -> "highspy.Highs":
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    return h
 
 
 def _model(program: ConicProgram) -> "highspy.HighsModel":
@@ -112,7 +120,7 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
     t0 = time.perf_counter()
     if C.has_soc(program):
         return C.unsupported(program, NAME, "HiGHS takes no second-order cones", t0)
-    h = _HIGHS
+    h = _SOLVERS.get_or_build("highs", _new_highs)
     h.clearModel()
     _set_options(h, accuracy, max_iter, time_limit)
     h.passModel(_model(program))

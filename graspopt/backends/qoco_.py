@@ -31,10 +31,10 @@ certificate.  ``time_limit`` is otherwise only enforced through
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 
 import numpy as np
 
+from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution
 from . import _common as C
 
@@ -48,8 +48,8 @@ _STATUS = {
     "QOCO_NUMERICAL_ERROR": "numerical_error",
     "QOCO_UNSOLVED": "unsolved",
 }
-_CACHE: "OrderedDict[object, dict]" = OrderedDict()
-_CACHE_SIZE = 64
+# live solvers are updated in place before each solve: one map per thread
+_CACHE: BoundedCache[dict] = BoundedCache("qoco solvers", 64, per_thread=True)
 
 
 def _settings(accuracy: str, max_iter: int) -> dict:
@@ -83,7 +83,6 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
         # whenever the matrix changes, keep the solver for vector-only updates.
         entry = None
     if entry is not None:
-        _CACHE.move_to_end(key)
         solver = entry["solver"]
         nz = rs.n_zero
         try:
@@ -99,9 +98,7 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
     if entry is None:
         entry = {"solver": _setup(program, rs, accuracy, max_iter), "max_iter": max_iter,
                  "A": program.A_data.copy()}
-        _CACHE[key] = entry
-        if len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
+        _CACHE.put(key, entry)
     solver = entry["solver"]
     iters = 0
     for attempt in range(2):
@@ -122,7 +119,7 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
         if status != "numerical_error":
             break
     if status == "numerical_error":
-        _CACHE.pop(key, None)
+        _CACHE.pop(key)
     return C.make_solution(program, status, x, z, t0=t0, backend=NAME, iterations=iters,
                            raw_status=raw, info=info)
 

@@ -23,10 +23,10 @@ matrices); otherwise it is rebuilt.
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 
 import numpy as np
 
+from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution
 from . import _common as C
 
@@ -44,8 +44,8 @@ _STATUS = {
     -4: "interrupted",
     -5: "failed",
 }
-_CACHE: "OrderedDict[object, dict]" = OrderedDict()
-_CACHE_SIZE = 32
+# live solvers are updated in place before each solve: one map per thread
+_CACHE: BoundedCache[dict] = BoundedCache("scs solvers", 32, per_thread=True)
 
 
 def _settings(accuracy: str, max_iter: int, time_limit: float) -> dict:
@@ -64,7 +64,6 @@ def _scs_solver(program: ConicProgram, accuracy: str, max_iter: int, time_limit:
     key = (program.structure_key, accuracy, max_iter, time_limit)
     entry = _CACHE.get(key)
     if entry is not None and _same(entry["A"], program.A_data) and _same(entry["P"], program.P_diag):
-        _CACHE.move_to_end(key)
         entry["solver"].update(b=program.b, c=program.q)
         return entry["solver"]
     rs = C.row_split(program)
@@ -73,10 +72,8 @@ def _scs_solver(program: ConicProgram, accuracy: str, max_iter: int, time_limit:
         data["P"] = program.P()
     cone = {"z": rs.n_zero, "l": rs.n_nonneg, "q": [int(d) for d in rs.soc_dims]}
     solver = scs.SCS(data, cone, **_settings(accuracy, max_iter, time_limit))
-    _CACHE[key] = {"solver": solver, "A": np.array(program.A_data),
-                   "P": None if program.P_diag is None else np.array(program.P_diag)}
-    if len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
+    _CACHE.put(key, {"solver": solver, "A": np.array(program.A_data),
+                     "P": None if program.P_diag is None else np.array(program.P_diag)})
     return solver
 
 

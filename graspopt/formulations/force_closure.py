@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from ..cones import Layout
 from ..program import ConicProgram, build_program
+from .._caches import BoundedCache
 from ._blocks import cone_rows, equilibrium_rows, stack
 
 
@@ -105,7 +106,7 @@ class MarginProgram:
         return float(self.cone_duals(z_sol) @ m1x)
 
 
-_CACHE: dict = {}
+_CACHE: BoundedCache[ConicProgram] = BoundedCache("dense margin programs", 1024)
 _LAST_KERNEL: tuple = (None, None, None, None)   # (kernel, structure template, A0, A1) of the friction search
 
 
@@ -139,10 +140,7 @@ def _dense_structure(key, shape: tuple[int, int], b: NDArray, q: NDArray, cones:
         rows, cols = shape
         r = np.tile(np.arange(rows), cols)
         c = np.repeat(np.arange(cols), rows)
-        hit = build_program(key, r, c, np.zeros(rows * cols), shape, b, q, cones, name=name)
-        if len(_CACHE) > 1024:
-            _CACHE.clear()
-        _CACHE[key] = hit
+        hit = _CACHE.put(key, build_program(key, r, c, np.zeros(rows * cols), shape, b, q, cones, name=name))
     return hit
 
 
