@@ -9,6 +9,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._blas import pinned
 from ..certificates import duality_gap, farkas_violation
 from ..cones import ConeSpec, build_layout, cone_margins
 from ..errors import GraspInputError
@@ -64,6 +65,7 @@ class DistributionResult:
     cones: tuple
 
 
+@pinned()
 def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_total_normal",
                       max_normal_force: ArrayLike | None = None, hand_jacobian: ArrayLike | None = None,
                       joint_torque_limits: ArrayLike | None = None, cones: ConeSpec = "exact",
@@ -202,6 +204,7 @@ class ResistanceResult:
     cones: tuple
 
 
+@pinned()
 def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "exact",
                       backend: str | None = None) -> ResistanceResult:
     """Largest external wrench along ``direction`` resisted with unit total normal force.

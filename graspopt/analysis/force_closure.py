@@ -9,6 +9,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blas import pinned
 from ..cones import ConeSpec, Layout, build_layout, cone_margins
 from ..formulations import force_closure_program
 from ..formulations.force_closure import kernel_form_smaller
@@ -163,6 +164,7 @@ def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: str,
     return solve_checked(fast.program, backend, lambda sol: check(sol, fast), stats, retry=retry)
 
 
+@pinned()
 def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | None = None,
                   tol: float | None = None) -> ForceClosureResult:
     """Decide force closure, with a checked certificate either way.

@@ -68,6 +68,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blas import pinned
 from .. import backends
 from ..analysis.common import resolve
 from ..analysis.force_closure import force_closure
@@ -170,6 +171,7 @@ def _check_positive(value, field: str, upper: float | None = None, integer: bool
     return int(v) if integer else v
 
 
+@pinned(0)
 def epsilon(grasp: Grasp, *, norm: str = "L1", cones="exact", torque_scale: float | None = None,
             rtol: float = 1e-3, method: str = "auto", max_iter: int = 60, backend: str | None = None,
             tol: float | None = None) -> EpsilonResult:

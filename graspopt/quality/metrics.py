@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blas import pinned
 from ..analysis.common import Attempts, resolve
 from ..errors import GraspInputError
 from ..grasp import Grasp
@@ -131,6 +132,7 @@ def _poly_volume(model: WrenchModel) -> tuple[float, float]:
     return float(h.volume), shrink
 
 
+@pinned(0)
 def volume(grasp: Grasp, *, cones="exact", torque_scale: float | None = None, k: int = 16) -> VolumeResult:
     """Volume of the L1 grasp wrench space (total normal force <= 1).
 
@@ -170,6 +172,7 @@ def _singular_values(grasp: Grasp, torque_scale) -> tuple[NDArray[np.float64], i
     return sv, rank, L
 
 
+@pinned()
 def isotropy(grasp: Grasp, *, torque_scale: float | None = None) -> GraspMapResult:
     """``sigma_min / sigma_max`` of the scaled grasp map (see :class:`GraspMapResult`); 0 if rank-deficient.
 
@@ -180,6 +183,7 @@ def isotropy(grasp: Grasp, *, torque_scale: float | None = None) -> GraspMapResu
     return GraspMapResult(value=val, singular_values=sv, rank=rank, torque_scale=L)
 
 
+@pinned()
 def min_singular_value(grasp: Grasp, *, torque_scale: float | None = None) -> GraspMapResult:
     """Smallest singular value of the scaled grasp map (see :class:`GraspMapResult`); 0 if rank-deficient."""
     sv, rank, L = _singular_values(grasp, torque_scale)
@@ -187,6 +191,7 @@ def min_singular_value(grasp: Grasp, *, torque_scale: float | None = None) -> Gr
                           torque_scale=L)
 
 
+@pinned(0)
 def min_weight(grasp: Grasp, *, cones="exact", torque_scale: float | None = None,
                backend: str | None = None) -> MinWeightResult:
     """Min-weight metric: a certified lower bound on the L1 epsilon from one SOCP.

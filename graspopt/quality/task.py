@@ -30,6 +30,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._blas import pinned
 from ..analysis.common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
 from ..certificates import duality_gap
 from ..cones import Layout, build_layout, cone_margins
@@ -228,6 +229,7 @@ def _task_array(task, D: int) -> NDArray[np.float64]:
     return V
 
 
+@pinned(0)
 def task_resistance(grasp: Grasp, task, *, cones="exact", backend: str | None = None) -> TaskResult:
     """Largest scale ``t`` of the task wrench set that the grasp resists with total normal force <= 1.
 

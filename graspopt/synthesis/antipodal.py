@@ -25,6 +25,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blas import pinned
 from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..errors import GraspInputError
@@ -62,6 +63,7 @@ def antipodal_angles(p1: NDArray, n1: NDArray, p2: NDArray, n2: NDArray) -> tupl
     return a1, a2
 
 
+@pinned(0)
 def synthesize_antipodal(obj: ObjectMesh, gripper: ParallelJawGripper | None = None, *, mu: float = 0.5,
                          top_k: int = 10, seed: int = 0, n_samples: int = 600, rays_per_sample: int = 3,
                          n_approach: int = 12, n_score: int | None = None, rank_by: str = "margin",

@@ -27,6 +27,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blas import pinned
 from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..analysis.sensitivity import margin_gradient
@@ -77,6 +78,7 @@ class _Evaluator:
             return -np.inf, None
 
 
+@pinned(0)
 def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0.5, model: str = "point",
                            torsion: float | None = None, objective: str = "margin", top_k: int = 5,
                            n_starts: int = 24, n_iters: int = 25, n_candidates: int | None = None,
