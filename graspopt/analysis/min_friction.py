@@ -9,6 +9,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._blas import pinned
 from ..certificates import farkas_violation
 from ..cones import (ConeSpec, Layout, build_layout, certificate_root, certificate_root_estimate, cone_margins,
                      dual_roots, margin_roots)
@@ -26,6 +27,7 @@ FINAL_STEP = 1e-3    # a Newton step shorter than this (relative) starts the fin
 STALL_GAP = 1e-4     # accepted width when the solvers stop narrowing it (reported in .gap)
 MAX_STEPS = 80
 NU_CAP = 1e6         # mu below 1e-6 is settled by a solve at mu = 0
+RESOLUTION = 1.0 / NU_CAP   # upper ends below this are reported as exactly 0 (rounding, not friction)
 
 
 @dataclass(frozen=True)
@@ -38,7 +40,11 @@ class MinFrictionResult:
         Certified upper end of the bracket on ``mu*``: the returned witness
         shows force closure (or resistance of ``wrench``) for every friction
         coefficient ``> mu`` (``>= mu`` for a wrench).  ``inf`` when no
-        friction suffices, ``0.0`` when none is needed.
+        friction suffices.  ``0.0`` when none is needed, and whenever the upper
+        end is below 1e-6, the resolution of the search (then ``mu*`` < 1e-6
+        and the witness holds from its own, smaller, value on: for example
+        three fingers squeezing in a plane are force closure for every
+        ``mu > 0``).
     lower : float
         Certified lower end: at ``lower`` a separating wrench (or Farkas
         certificate) shows the property fails (see ``gap``).
@@ -79,6 +85,8 @@ def _inv(nu: float) -> float:
 
 
 def _result(layout, grasp, mu, lower, x, cert, stats, t0, spec) -> MinFrictionResult:
+    if mu < RESOLUTION:  # e.g. 3e-16 from a pure squeeze whose tangential forces are rounding noise
+        mu = lower = 0.0
     forces = layout.world_forces(x) if x is not None else None
     moments = layout.torsion_moments(x) if (x is not None and "soft" in grasp.models) else None
     c = layout.unscale_wrench(cert) if cert is not None else None
@@ -91,6 +99,7 @@ def _result(layout, grasp, mu, lower, x, cert, stats, t0, spec) -> MinFrictionRe
                              solve_time=time.perf_counter() - t0, cones=spec, gap=float(gap))
 
 
+@pinned()
 def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSpec = "exact",
                  backend: str | None = None, tol: float | None = None) -> MinFrictionResult:
     """Smallest common friction coefficient giving force closure (or resisting ``wrench``).
@@ -431,17 +440,23 @@ def _min_friction_wrench(grasp, layout, w, backend, stats, t0, spec) -> MinFrict
     def feasible(nu: float):
         """("x", x, root) or ("c", c, root), or None when no solver decides this nu."""
         nuv = _nu_vector(layout, nu)
-        prog = distribution_program(layout, w_s, "min_total_normal", nu=nuv)
+        # Resisting w is invariant to scaling w (no force limits here), and the forces needed grow
+        # like |w| nu: solve for w / k, k = max(1, nu), so that they stay of the order of |w|, and
+        # scale the witness back.  Unscaled, friction below ~1e-4 needs forces the solvers cannot
+        # resolve.
+        k = max(1.0, nu)
+        w_k = w_s / k
+        prog = distribution_program(layout, w_k, "min_total_normal", nu=nuv)
 
         def check(sol):
             if sol.status in ("solved", "almost_solved"):
-                x = project_kernel(ri, layout, sol.x[:layout.n], -w_s)
-                scale = max(size, float(np.abs(x).max()))
-                if np.linalg.norm(layout.basis @ x + w_s) > 1e-9 * scale:
+                x = project_kernel(ri, layout, sol.x[:layout.n], -w_k)
+                scale = max(size / k, float(np.abs(x).max()))
+                if np.linalg.norm(layout.basis @ x + w_k) > 1e-9 * scale:
                     raise CheckFailed("wrench not in the span of the contacts")
                 if cone_margins(layout, x, nuv).min() < -1e-9 * scale:
                     raise CheckFailed("witness outside the cones")
-                return "x", x, float(margin_roots(layout, x).min())
+                return "x", k * x, float(margin_roots(layout, x).min())
             if sol.status in ("primal_infeasible", "almost_primal_infeasible"):
                 if farkas_violation(prog, sol.z) > 1e-7:
                     raise CheckFailed("Farkas certificate does not check")
