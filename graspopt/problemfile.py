@@ -47,7 +47,6 @@ import os
 import re
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, NoReturn, Sequence
@@ -56,6 +55,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import GraspInputError, SolverError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10: the same parser, as a package (a core dependency there)
+    import tomli as tomllib
 from .grasp import MODELS, Grasp
 
 FORMAT = "graspopt.problem/1"

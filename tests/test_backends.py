@@ -208,11 +208,14 @@ def _base(status: str) -> str:
 
 # ---------------------------------------------------------------- tests
 
-def test_registry_lists_every_backend_family():
-    for name in ("clarabel", "qoco", "ecos", "scs", "highs"):
-        assert name in BACKENDS
-    assert any(n.startswith("cvxpy:") for n in BACKENDS)
-    assert any(n.startswith("qpsolvers:") for n in BACKENDS)
+def test_registry_lists_every_installed_backend_family():
+    from graspopt._optional import available
+
+    assert "clarabel" in BACKENDS   # a core dependency
+    for name, module in (("qoco", "qoco"), ("ecos", "ecos"), ("scs", "scs"), ("highs", "highspy")):
+        assert (name in BACKENDS) == available(module), name
+    assert any(n.startswith("cvxpy:") for n in BACKENDS) == available("cvxpy")
+    assert any(n.startswith("qpsolvers:") for n in BACKENDS) == available("qpsolvers")
     assert set(CONIC) == {n for n in BACKENDS if backends.supports_soc(n)}
 
 

@@ -1,6 +1,5 @@
 """Force distribution and wrench resistance: residuals, cones, cvxpy reference, certificates."""
 
-import cvxpy as cp
 import numpy as np
 import pytest
 
@@ -28,6 +27,8 @@ def _inside_cones(g, f, slack=1e-8):
 
 
 def _cvxpy_reference(g, w, objective, fmax=None):
+    import cvxpy as cp
+
     mdl = go.to_cvxpy(g, wrench=w)
     cons = list(mdl.constraints)
     if fmax is not None:
@@ -54,6 +55,7 @@ def test_symmetric_ring_closed_form():
 
 @pytest.mark.parametrize("objective", ["min_total_normal", "min_max_normal", "min_norm"])
 def test_against_cvxpy_reference(objective):
+    pytest.importorskip("cvxpy", reason='the cvxpy reference needs pip install "graspopt[cvxpy]"')
     rng = np.random.default_rng(3)
     done = 0
     while done < 8:
@@ -166,6 +168,7 @@ def test_cached_structure_takes_each_grasps_own_numbers():
     """Programs are cached per structure (kinds, objective, options); the numbers (torsion in the
     min_norm weights and the cone rows, friction, geometry) must come from each grasp: two soft grasps of
     one structure, solved alternately, each match a cvxpy reference with their own torsion."""
+    cp = pytest.importorskip("cvxpy", reason='the cvxpy reference needs pip install "graspopt[cvxpy]"')
     rng = np.random.default_rng(11)
     grasps = []
     for tors in (0.02, 0.002, 0.01):

@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 import pytest
+from needs import needs
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -23,6 +24,7 @@ def test_there_are_notebooks():
                                            "03_benchmark_report.ipynb"]
 
 
+@needs("matplotlib", "fcl", "highspy", "ecos", "qoco", "qpsolvers")
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs(path, monkeypatch, tmp_path):
     nbclient = pytest.importorskip("nbclient", reason="nbclient is not installed: pip install '.[test]' "

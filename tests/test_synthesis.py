@@ -8,6 +8,7 @@ import trimesh
 
 import graspopt as go
 from graspopt.mesh import primitive
+from needs import FCL
 
 MESHES = Path(__file__).resolve().parents[1] / "problems" / "meshes"
 
@@ -69,6 +70,7 @@ def check_antipodal_result(obj, gripper, res, mu):
         assert not _jaw_collides(obj, gripper, g)
 
 
+@FCL
 def test_antipodal_on_real_meshes(cylinder, bottle):
     gripper = go.ParallelJawGripper(max_width=0.085)
     for obj in (cylinder, bottle):
@@ -76,6 +78,7 @@ def test_antipodal_on_real_meshes(cylinder, bottle):
         check_antipodal_result(obj, gripper, res, 0.5)
 
 
+@FCL
 def test_antipodal_cracker_box_scan(cracker):
     gripper = go.ParallelJawGripper(max_width=0.085)
     res = go.synthesize_antipodal(cracker, gripper, mu=0.5, top_k=5, seed=1)
@@ -84,6 +87,7 @@ def test_antipodal_cracker_box_scan(cracker):
     assert all(abs(g.axis[0]) > 0.95 for g in res)
 
 
+@FCL
 def test_box_best_grasps_are_across_opposite_faces():
     obj = primitive("box", extents=(0.05, 0.12, 0.04))
     gripper = go.ParallelJawGripper(max_width=0.085)
@@ -95,6 +99,7 @@ def test_box_best_grasps_are_across_opposite_faces():
         assert g.scores["mu_star"] < 1e-6 and g.scores["margin"] > 0.99
 
 
+@FCL
 def test_sphere_pairs_are_diametral():
     r = 0.03
     obj = primitive("sphere", radius=r)
@@ -107,6 +112,7 @@ def test_sphere_pairs_are_diametral():
         assert g.width == pytest.approx(2 * r, rel=0.02)
 
 
+@FCL
 def test_same_seed_same_grasps(cylinder):
     a = go.synthesize_antipodal(cylinder, mu=0.5, top_k=4, seed=3, n_samples=200)
     b = go.synthesize_antipodal(cylinder, mu=0.5, top_k=4, seed=3, n_samples=200)
@@ -115,6 +121,7 @@ def test_same_seed_same_grasps(cylinder):
         assert np.array_equal(x.points, y.points) and np.array_equal(x.pose, y.pose)
 
 
+@FCL
 def test_gripper_too_small_gives_empty_result_with_reason(cylinder):
     res = go.synthesize_antipodal(cylinder, go.ParallelJawGripper(max_width=0.01), mu=0.5, seed=0, n_samples=200)
     assert len(res) == 0 and "opening" in res.reason
@@ -152,6 +159,7 @@ def test_local_search_beats_sampling_at_equal_budget():
     assert np.mean(best_ls) > np.mean(best_s)
 
 
+@FCL
 def test_json_round_trip(tmp_path, cylinder):
     res = go.synthesize_antipodal(cylinder, mu=0.5, top_k=3, seed=0, n_samples=200)
     path = go.save_grasps(res, tmp_path / "g.json")
@@ -210,6 +218,7 @@ def test_parameters_out_of_range(cylinder):
         go.synthesize_multifinger(cylinder, 3, objective="prettiest")
 
 
+@FCL
 def test_torus_antipodal_and_multifinger():
     """A torus (non-convex, genus 1): grasps across the tube or across the hole, all re-checked."""
     obj = primitive("torus", major_radius=0.04, minor_radius=0.012)
