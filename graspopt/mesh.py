@@ -11,18 +11,27 @@ import hashlib
 import os
 import warnings
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._repair import MeshError, repair
 from .errors import GraspInputError
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "inch": 0.0254, "ft": 0.3048}
 
 
-class MeshError(GraspInputError):
-    """A mesh file is missing, unreadable, empty or unusable."""
+#: plausible object sizes (bounding-box diagonal, metres); outside, the file's units are likely not metres
+PLAUSIBLE_SIZE = (0.005, 3.0)
+
+
+class MeshRepairWarning(UserWarning):
+    """Loading changed the mesh's surface (dropped parts, closed holes, flipped faces)."""
+
+
+class MeshUnitsWarning(UserWarning):
+    """The object's size suggests its file is not in metres."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,14 +58,23 @@ class ObjectMesh:
     scale: float = 1.0
     notes: tuple = field(default_factory=tuple)
 
+    def __post_init__(self) -> None:
+        import trimesh
+
+        m = self.mesh
+        if not isinstance(m, trimesh.Trimesh):
+            raise MeshError(f"mesh: expected a trimesh.Trimesh, got {type(m).__name__}")
+        if not (m.is_watertight and m.is_winding_consistent) or not (m.volume > 0):
+            raise MeshError("mesh: not a closed, outward-oriented surface; build the ObjectMesh with "
+                            "ObjectMesh.from_trimesh(mesh) (or ObjectMesh.load(path)), which repairs it")
+
     # ------------------------------------------------------------ construction
     @classmethod
     def load(cls, path: str | os.PathLike, *, units: str | None = None, scale: float | None = None) -> "ObjectMesh":
         """Load any format trimesh reads, repair it and orient it outward.
 
-        Vertices are merged regardless of UV seams and vertex normals (OBJ
-        scans otherwise load as open meshes); if the result is not watertight
-        the largest watertight component is kept, with a warning.
+        The repair is that of :meth:`from_trimesh`: open scans are closed, flipped faces turned,
+        loose parts dropped, each with a :class:`MeshRepairWarning` and a line in :attr:`notes`.
 
         Parameters
         ----------
@@ -65,15 +83,27 @@ class ObjectMesh:
             Units of the file's coordinates (default metres).
         scale : float, optional
             Extra factor applied after ``units``.
+
+        Raises
+        ------
+        MeshError
+            Missing or unreadable file, no triangles, or a surface that cannot be closed.
         """
         import trimesh
 
+        if not isinstance(path, (str, os.PathLike)):
+            raise MeshError(f"path: expected a file name, got {type(path).__name__}")
         path = os.fspath(path)
+        if os.path.isdir(path):
+            raise MeshError(f"path: {path!r} is a folder, not a mesh file")
         if not os.path.isfile(path):
             raise MeshError(f"path: no such mesh file: {path!r}")
         factor = _scale_factor(units, scale)
-        with open(path, "rb") as fh:
-            digest = hashlib.sha256(fh.read()).hexdigest()
+        try:
+            with open(path, "rb") as fh:
+                digest = hashlib.sha256(fh.read()).hexdigest()
+        except OSError as exc:
+            raise MeshError(f"path: cannot read {path!r} ({exc.strerror or exc})") from None
         try:
             loaded = trimesh.load(path, force="mesh", skip_materials=True)
         except Exception as exc:  # trimesh raises many types for bad files
@@ -83,43 +113,42 @@ class ObjectMesh:
         return cls.from_trimesh(loaded, scale=factor, source=path, sha256=digest)
 
     @classmethod
-    def from_trimesh(cls, mesh, *, scale: float = 1.0, source: str | None = None,
+    def from_trimesh(cls, mesh: Any, *, scale: float = 1.0, source: str | None = None,
                      sha256: str | None = None) -> "ObjectMesh":
-        """Wrap (a copy of) a trimesh mesh, applying the same repair as :meth:`load`."""
+        """Wrap a repaired copy of a ``trimesh.Trimesh`` (the same repair as :meth:`load`).
+
+        Repairs (each listed in :attr:`notes`; all but merged UV seams also warn with
+        :class:`MeshRepairWarning`): vertices merged regardless of UV seams and normals, degenerate
+        and duplicate faces dropped, only the largest separate part kept (by area), winding made
+        consistent, holes closed (a fan of triangles around each hole's centroid), faces oriented
+        outward.  A size outside 5 mm .. 3 m warns with :class:`MeshUnitsWarning` (pass ``units=``
+        or ``scale=``).
+
+        Raises
+        ------
+        MeshError
+            Not a triangle mesh, no faces, NaN vertices, or a surface that cannot be closed.
+        """
         import trimesh
 
+        if not isinstance(mesh, trimesh.Trimesh):
+            raise MeshError(f"mesh: expected a trimesh.Trimesh, got {type(mesh).__name__}")
+        if isinstance(scale, bool) or not isinstance(scale, (int, float, np.integer, np.floating)) \
+                or not (np.isfinite(scale) and scale > 0):
+            raise GraspInputError(f"scale: must be positive and finite, got {scale!r}")
         m = mesh.copy()
-        notes = []
-        if len(m.faces) == 0 or len(m.vertices) == 0:
-            raise MeshError("mesh: it has no faces")
-        if not np.isfinite(m.vertices).all():
-            raise MeshError("mesh: vertices contain NaN or inf")
-        if not (np.isfinite(scale) and scale > 0):
-            raise GraspInputError(f"scale: must be positive and finite, got {scale}")
         if scale != 1.0:
-            m.apply_scale(scale)
-        nv = len(m.vertices)
-        m.merge_vertices(merge_tex=True, merge_norm=True)
-        if len(m.vertices) < nv:
-            notes.append(f"merged {nv - len(m.vertices)} duplicate vertices (UV seams)")
-        m.remove_unreferenced_vertices()
-        if not m.is_watertight:
-            with np.errstate(divide="ignore", invalid="ignore"):  # slivers have zero volume
-                parts = [p for p in m.split(only_watertight=False) if p.is_watertight]
-                if not parts:
-                    raise MeshError("mesh: no watertight component; graspopt needs a closed surface")
-                best = max(parts, key=lambda p: abs(p.volume))
-            msg = (f"mesh is not watertight: kept the largest watertight component "
-                   f"({len(best.faces)} of {len(m.faces)} faces)")
-            warnings.warn(msg, stacklevel=3)
+            m.apply_scale(float(scale))
+        m, notes, warn = repair(m)
+        where = f"{source}: " if source else ""
+        if warn:
+            warnings.warn(f"{where}mesh repaired: " + "; ".join(warn), MeshRepairWarning, stacklevel=3)
+        size = float(np.linalg.norm(m.extents))
+        lo, hi = PLAUSIBLE_SIZE
+        if not lo <= size <= hi:
+            msg = f"object is {size:.4g} m across, outside {lo * 1000:g} mm .. {hi:g} m: {_units_hint(size)}"
+            warnings.warn(f"{where}{msg}", MeshUnitsWarning, stacklevel=3)
             notes.append(msg)
-            m = best
-        if m.volume < 0:
-            m.invert()
-            notes.append("inverted faces to point outward")
-        trimesh.repair.fix_normals(m)
-        if m.volume <= 0 or not np.isfinite(m.volume):
-            raise MeshError("mesh: encloses no volume")
         return cls(mesh=m, source=source, sha256=sha256, scale=float(scale), notes=tuple(notes))
 
     # ------------------------------------------------------------ properties
@@ -144,9 +173,16 @@ class ObjectMesh:
 
         if int(count) < 1:
             raise GraspInputError(f"count: must be >= 1, got {count}")
-        pts, fid = trimesh.sample.sample_surface_even(self.mesh, int(count), seed=seed)
+        from trimesh.points import remove_close
+
+        # trimesh's sample_surface_even, without its log line when it returns fewer points:
+        # 3 count random samples, thinned to a spacing of sqrt(area / (3 count))
+        count = int(count)
+        pts, fid = trimesh.sample.sample_surface(self.mesh, 3 * count, seed=seed)
+        pts, keep = remove_close(pts, float(np.sqrt(self.mesh.area / (3 * count))))
+        pts, fid = pts[:count], np.asarray(fid)[keep][:count]
         if len(pts) < max(1, count // 4):  # even sampling can reject too much on thin meshes
-            pts, fid = trimesh.sample.sample_surface(self.mesh, int(count), seed=seed)
+            pts, fid = trimesh.sample.sample_surface(self.mesh, count, seed=seed)
         fid = np.asarray(fid)
         return np.asarray(pts), self.face_normals[fid], fid
 
@@ -188,6 +224,31 @@ class ObjectMesh:
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether each point is inside the object."""
         return np.asarray(self.mesh.contains(np.asarray(points, dtype=float).reshape(-1, 3)))
+
+
+def as_object_mesh(obj: Any, field: str = "obj") -> "ObjectMesh":
+    """An :class:`ObjectMesh` from an ObjectMesh, a ``trimesh.Trimesh`` (repaired) or a mesh file path."""
+    if isinstance(obj, ObjectMesh):
+        return obj
+    if isinstance(obj, (str, os.PathLike)):
+        return ObjectMesh.load(obj)
+    try:
+        import trimesh
+    except ImportError:  # pragma: no cover - a core dependency
+        trimesh = None
+    if trimesh is not None and isinstance(obj, trimesh.Trimesh):
+        return ObjectMesh.from_trimesh(obj)
+    raise GraspInputError(f"{field}: expected an ObjectMesh, a trimesh.Trimesh or a mesh file path, "
+                          f"got {type(obj).__name__}")
+
+
+def _units_hint(size: float) -> str:
+    """Which file unit would make an object of ``size`` (read as metres) about 20 cm across."""
+    names = {"mm": "millimetres", "cm": "centimetres", "in": "inches"}
+    if size > PLAUSIBLE_SIZE[1]:
+        u = min(names, key=lambda k: abs(np.log(size * UNITS[k] / 0.2)))
+        return f"if the file is in {names[u]}, pass units={u!r} (or scale=)"
+    return "if the file is not in metres, pass scale= (metres per file unit)"
 
 
 def _scale_factor(units: str | None, scale: float | None) -> float:
