@@ -198,7 +198,7 @@ def test_units_scale_the_mesh():
 
 
 def test_open_scan_keeps_largest_watertight_component():
-    with pytest.warns(UserWarning, match="watertight"):
+    with pytest.warns(UserWarning, match="separate parts"):
         obj = go.ObjectMesh.load(MESHES / "ycb_009_gelatin_box.obj")
     assert obj.mesh.is_watertight and obj.mesh.volume > 0
 

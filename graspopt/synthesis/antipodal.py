@@ -6,21 +6,32 @@ Pipeline (each stage vectorised over all candidates):
 2. cast rays from ``p1`` into the object, along ``-n1`` and tilted inside the
    friction cone; the opposite contact ``p2`` is where each ray leaves the
    object (then projected exactly onto the surface);
-3. keep pairs whose width fits the gripper and that pass the exact
-   antipodal test: with ``d = (p2 - p1)/|p2 - p1|``, ``angle(-n1, d) <= atan mu``
-   and ``angle(-n2, -d) <= atan mu`` (seed erratum 2: the seed tests ``angle(n2, -d)``);
-4. try ``n_approach`` approach directions about each axis; the jaw and palm
-   boxes are tested against the mesh exactly (python-fcl); among the
-   collision-free approaches keep the one with the most room between palm
-   and object (``clearance``);
+3. keep pairs whose width fits the gripper and that pass the antipodal test
+   for outward normals: with ``d = (p2 - p1)/|p2 - p1|`` (from contact 1 to 2),
+   ``angle(-n1, d) <= atan mu`` and ``angle(-n2, -d) <= atan mu``.  Both say that
+   the line between the contacts lies inside both friction cones; a test of
+   ``angle(n2, -d)`` instead rejects every good pair;
+4. try ``n_approach`` approach directions about each axis (only those inside
+   ``approach_cone``, plus the one closest to its axis); drop poses whose jaws
+   or palm reach below ``support_plane``; test the jaw and palm boxes against the
+   mesh exactly (python-fcl); among the collision-free approaches keep the one
+   with the most room between palm and object (``clearance``);
 5. score with the exact programs on soft fingers (torsion from the pad):
    force-closure margin at ``mu`` and minimum friction ``mu*``;
 6. non-maximum suppression over poses, keep the top ``top_k``.
+
+When fewer than ``top_k`` distinct grasps survive, stages 1-5 run again on fresh
+samples until ``top_k`` are found or ``max_samples`` surface samples are spent;
+``result.reason`` says which.  ``result.stats`` counts, per stage, how many
+candidates it rejected (``stats["rejected"]``).
 """
 
 from __future__ import annotations
 
 import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,11 +41,19 @@ from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..errors import GraspInputError
 from ..grasp import Grasp
-from ..mesh import ObjectMesh
+from ..mesh import MeshUnitsWarning, ObjectMesh, as_object_mesh
+from .constraints import ApproachCone, SupportPlane
 from .gripper import Collider, ParallelJawGripper, approach_directions, poses
 from .results import SynthesisResult, SynthesizedGrasp, nms_parallel
 
 RANKINGS = ("margin", "min_friction", "clearance")
+#: object size / gripper opening outside this range suggests the mesh is not in metres
+SIZE_RATIO = (0.05, 30.0)
+#: stop when this many sampling rounds in a row added no distinct grasp
+SATURATION = 2
+#: stages in the order candidates meet them (keys of ``stats["rejected"]``)
+STAGES = ("no_exit", "width", "antipodal", "duplicate", "approach", "support_plane", "collision",
+          "not_checked", "suppressed", "below_top_k")
 
 
 def _unit(v: NDArray) -> NDArray:
@@ -63,29 +82,250 @@ def antipodal_angles(p1: NDArray, n1: NDArray, p2: NDArray, n2: NDArray) -> tupl
     return a1, a2
 
 
+@dataclass
+class _Pool:
+    """Collision-free candidates gathered over the sampling rounds (one row each)."""
+
+    rows: list = field(default_factory=list)   # (p1, p2, n1, n2, width, axis, centre, angle, pose, clearance)
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def column(self, k: int) -> NDArray:
+        return np.asarray([r[k] for r in self.rows])
+
+
+@dataclass(frozen=True)
+class _Settings:
+    obj: ObjectMesh
+    gripper: ParallelJawGripper
+    mu: float
+    n_samples: int
+    rays_per_sample: int
+    n_approach: int
+    n_score: int
+    nms_distance: float
+    nms_angle: float
+    min_normal_angle: float | None
+    cone: ApproachCone | None
+    plane: SupportPlane | None
+
+
+def _count(stats: dict, key: str, n: int) -> None:
+    stats[key] = stats.get(key, 0) + int(n)
+
+
+def _reject(stats: dict, stage: str, n: int) -> None:
+    stats["rejected"][stage] += int(n)
+
+
+def _antipodal_pairs(s: _Settings, seed: int, rng: np.random.Generator, stats: dict) -> tuple | None:
+    """Stages 1-3: candidate contact pairs that fit the opening and pass the antipodal test."""
+    obj, gripper, phi = s.obj, s.gripper, float(np.arctan(s.mu))
+    p1, n1, _ = obj.sample_surface(s.n_samples, seed=seed)
+    dirs = _cone_directions(n1, 0.9 * phi, s.rays_per_sample, rng).reshape(-1, 3)   # (N k, 3)
+    origins = np.repeat(p1, s.rays_per_sample, axis=0)
+    eps = 1e-6 * obj.size
+    hit, p2, _ = obj.first_hits(origins + eps * dirs, dirs, max_distance=gripper.max_width * 1.5)
+    _count(stats, "samples", len(p1))
+    _count(stats, "rays", len(dirs))
+    _count(stats, "ray_hits", int(hit.sum()))
+    _reject(stats, "no_exit", len(dirs) - int(hit.sum()))
+    if not hit.any():
+        return None
+    a, q2 = origins[hit], p2[hit]
+    na = np.repeat(n1, s.rays_per_sample, axis=0)[hit]
+    q2, nb, _, _ = obj.project(q2)                                      # exact surface points
+    width = np.linalg.norm(q2 - a, axis=1)
+    ok = (width >= max(gripper.min_width, 1e-9 * obj.size)) & (width <= gripper.max_width)
+    _count(stats, "width_ok", int(ok.sum()))
+    _reject(stats, "width", len(ok) - int(ok.sum()))
+    a, q2, na, nb, width = a[ok], q2[ok], na[ok], nb[ok], width[ok]
+    a1, a2 = antipodal_angles(a, na, q2, nb)
+    ok = (a1 <= phi) & (a2 <= phi)
+    if s.min_normal_angle is not None:
+        ok &= np.arccos(np.clip((na * nb).sum(axis=1), -1, 1)) >= s.min_normal_angle
+    _count(stats, "antipodal", int(ok.sum()))
+    _reject(stats, "antipodal", len(ok) - int(ok.sum()))
+    if not ok.any():
+        return None
+    a, q2, na, nb, width = a[ok], q2[ok], na[ok], nb[ok], width[ok]
+    geo = np.maximum(a1[ok], a2[ok])
+    axis = _unit(q2 - a)
+    center = 0.5 * (a + q2)
+    # preselect distinct candidates by the geometric score before the collision check
+    order = np.argsort(geo, kind="stable")
+    distinct = nms_parallel(center, axis, order, 0.5 * s.nms_distance, 0.5 * s.nms_angle, limit=len(order))
+    pre = distinct[:4 * s.n_score]
+    _reject(stats, "duplicate", len(geo) - len(distinct))
+    _reject(stats, "not_checked", len(distinct) - len(pre))
+    return tuple(v[pre] for v in (a, q2, na, nb, width, axis, center, geo))
+
+
+def _approaches(s: _Settings, axis: NDArray, rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+    """Stage 4a: approach directions (C, A, 3) per closing axis and which are allowed (C, A)."""
+    appr = approach_directions(axis, s.n_approach, offset=rng.uniform(0, 2 * np.pi))   # (C, A, 3)
+    if s.cone is None:
+        return appr, np.ones(appr.shape[:2], dtype=bool)
+    best = s.cone.nearest(axis)[:, None, :]                                        # (C, 1, 3)
+    appr = np.concatenate([appr, np.where(np.isnan(best), appr[:, :1], best)], axis=1)
+    allowed = s.cone.allows(appr)
+    allowed[:, -1] &= ~np.isnan(best[:, 0, 0])
+    return appr, allowed
+
+
+def _free_poses(s: _Settings, cand: tuple, collider: Collider, rng: np.random.Generator, pool: _Pool,
+                stats: dict) -> None:
+    """Stage 4: best-first, the collision-free pose with the most palm clearance, until ``n_score``."""
+    a, q2, na, nb, width, axis, center, geo = cand
+    appr, allowed = _approaches(s, axis, rng)
+    C, A = allowed.shape
+    T = poses(np.repeat(center, A, axis=0), np.repeat(axis, A, axis=0), appr.reshape(-1, 3)).reshape(C, A, 4, 4)
+    no_dir = ~allowed.any(axis=1)
+    _reject(stats, "approach", int(no_dir.sum()))
+    if s.plane is not None:
+        boxes = s.gripper.boxes(np.repeat(width, A))
+        above = s.plane.clear(boxes, T.reshape(-1, 4, 4)).reshape(C, A)
+        below = ~no_dir & ~(allowed & above).any(axis=1)
+        _reject(stats, "support_plane", int(below.sum()))
+        allowed &= above
+    order = np.argsort(geo, kind="stable")
+    order = order[allowed[order].any(axis=1)]
+    block = max(8, s.n_score // 4)
+    checked = 0
+    for s0 in range(0, len(order), block):  # candidates best-first, in blocks, until n_score are free
+        if len(pool) >= s.n_score:
+            break
+        blk = order[s0:s0 + block]
+        checked += len(blk)
+        cand_idx, appr_idx = np.nonzero(allowed[blk])
+        Tb = T[blk[cand_idx], appr_idx]
+        wb = width[blk[cand_idx]]
+        free = ~collider.collides(s.gripper, Tb, wb)
+        clear = np.full((len(blk), A), -np.inf)
+        if free.any():
+            clear[cand_idx[free], appr_idx[free]] = collider.palm_clearance(s.gripper, Tb[free], wb[free])
+        _count(stats, "poses_checked", len(Tb))
+        for j, c in enumerate(blk):
+            k = int(np.argmax(clear[j]))
+            if np.isfinite(clear[j, k]):
+                pool.rows.append((a[c], q2[c], na[c], nb[c], width[c], axis[c], center[c], geo[c], T[c, k],
+                                  clear[j, k]))
+            else:
+                _reject(stats, "collision", 1)
+            if len(pool) >= s.n_score:
+                checked -= len(blk) - j - 1     # their collision results are not used
+                break
+    _reject(stats, "not_checked", len(order) - checked)
+    _count(stats, "collision_checked", checked)
+
+
+def _score(s: _Settings, pool: _Pool, start: int, scores: list) -> None:
+    """Stage 5: exact soft-finger margin and mu* of pool rows ``start:`` (appended to ``scores``)."""
+    torsion = s.gripper.torsion(s.mu)
+    ref = s.obj.center_mass
+    for row in pool.rows[start:]:  # one exact SOCP pair per candidate (the programs are tiny)
+        g = Grasp.from_arrays(np.stack([row[0], row[1]]), np.stack([row[2], row[3]]), mu=s.mu, model="soft",
+                              torsion=torsion, reference=ref)
+        scores.append((g, force_closure(g).margin, min_friction(g).mu))
+
+
+def _ranked(s: _Settings, pool: _Pool, scores: list, rank_by: str, top_k: int) -> list[int]:
+    """Stage 6: pool rows best first after non-maximum suppression."""
+    margins = np.array([sc[1] for sc in scores])
+    mus = np.array([sc[2] for sc in scores])
+    cl = pool.column(9)
+    keys = {"margin": (-cl, mus, -margins), "min_friction": (-cl, -margins, mus),
+            "clearance": (mus, -margins, -cl)}[rank_by]
+    order = np.lexsort(keys)
+    return nms_parallel(pool.column(6), pool.column(5), order, s.nms_distance, s.nms_angle, limit=top_k)
+
+
+def _units_note(obj: ObjectMesh, gripper: ParallelJawGripper) -> str:
+    """A warning text when the object's size and the gripper's opening do not fit (likely units)."""
+    ratio = obj.size / gripper.max_width
+    lo, hi = SIZE_RATIO
+    if lo <= ratio <= hi:
+        return ""
+    rel = f"{ratio:.3g}x" if ratio > 1 else f"1/{1 / ratio:.3g}"
+    return (f"the object is {obj.size:.4g} m across, {rel} the gripper's {gripper.max_width:g} m opening: "
+            "is the mesh in metres? (ObjectMesh.load(path, units='mm') for millimetres)")
+
+
+def _reason(stats: dict, found: int, top_k: int, max_samples: int, units: str) -> str:
+    if found >= top_k:
+        return ""
+    # the physical stages; duplicates and the ranking cut say nothing about the object
+    rej = {k: v for k, v in stats["rejected"].items() if v and k in STAGES[:3] + STAGES[4:7]}
+    worst = max(rej, key=rej.get) if rej else None
+    what = {"no_exit": "rays found no opposite surface within 1.5 x the gripper opening (max_width): the "
+                       "object is wider than the gripper there",
+            "width": "pairs do not fit the gripper opening [min_width, max_width]",
+            "antipodal": "pairs fail the antipodal test",
+            "duplicate": "pairs duplicate better ones", "approach": "axes allow no approach inside approach_cone",
+            "support_plane": "candidates reach below the support plane with every allowed approach",
+            "collision": "candidates collide with the object for every allowed approach",
+            "not_checked": "candidates were not checked", "suppressed": "grasps duplicate better ones",
+            "below_top_k": "grasps ranked below top_k"}
+    if stats.get("saturated"):
+        why = f"the last {SATURATION} sampling rounds found no new distinct grasp"
+    elif stats["rounds"] * stats["n_samples"] >= max_samples:
+        why = f"the sample budget max_samples={max_samples} is spent"
+    else:
+        why = "every candidate scored"
+    head = f"found {found} of top_k={top_k} distinct grasps after {stats['samples']} surface samples ({why})"
+    tail = f"; most rejections: {rej[worst]} {what[worst]}" if worst else ""
+    return head + tail + (f"; {units}" if units else "")
+
+
+def _validate(obj: Any, gripper: Any, mu: Any, top_k: Any, n_samples: Any, rays_per_sample: Any,
+              n_approach: Any, max_samples: Any, rank_by: Any) -> tuple[ObjectMesh, ParallelJawGripper]:
+    obj = as_object_mesh(obj)
+    gripper = ParallelJawGripper() if gripper is None else gripper
+    if not isinstance(gripper, ParallelJawGripper):
+        raise GraspInputError(f"gripper: expected a ParallelJawGripper, got {type(gripper).__name__}")
+    if isinstance(mu, bool) or not isinstance(mu, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(mu) and mu > 0):
+        raise GraspInputError(f"mu: must be a positive finite number, got {mu!r}")
+    for name, val, lo in (("top_k", top_k, 1), ("n_samples", n_samples, 1), ("rays_per_sample", rays_per_sample, 1),
+                          ("n_approach", n_approach, 1), ("max_samples", max_samples, 1)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
+            raise GraspInputError(f"{name}: must be an integer >= {lo}, got {val!r}")
+    if rank_by not in RANKINGS:
+        raise GraspInputError(f"rank_by: unknown {rank_by!r}; use one of {RANKINGS}")
+    return obj, gripper
+
+
 @pinned(0)
-def synthesize_antipodal(obj: ObjectMesh, gripper: ParallelJawGripper | None = None, *, mu: float = 0.5,
+def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | None = None, *, mu: float = 0.5,
                          top_k: int = 10, seed: int = 0, n_samples: int = 600, rays_per_sample: int = 3,
                          n_approach: int = 12, n_score: int | None = None, rank_by: str = "margin",
                          nms_distance: float | None = None, nms_angle: float = 0.35,
-                         min_normal_angle: float | None = None, progress: bool = False) -> SynthesisResult:
-    """Find verified antipodal parallel-jaw grasps on ``obj`` (see module docstring).
+                         min_normal_angle: float | None = None, approach_cone: Any = None,
+                         support_plane: Any = None, max_samples: int | None = None,
+                         progress: bool = False) -> SynthesisResult:
+    """Find verified antipodal parallel-jaw grasps on ``obj`` (see the module docstring).
 
     Conventions: outward normals, metres, torques about the object's centre
     of mass (uniform density).  Contacts are soft fingers with torsional
-    length ``gripper.torsion(mu)``.
+    length ``gripper.torsion(mu)``.  Poses map the gripper frame (origin at
+    the grasp centre, ``x`` the closing axis from contact 1 to 2, ``z`` the
+    approach from palm to object) to the object frame.
 
     Parameters
     ----------
-    obj : ObjectMesh
+    obj : ObjectMesh, trimesh.Trimesh or str
+        The object; a trimesh mesh is repaired as :meth:`ObjectMesh.from_trimesh` does,
+        a path is loaded with :meth:`ObjectMesh.load`.
     gripper : ParallelJawGripper, optional
     mu : float
         Friction coefficient between pads and object.
     top_k : int
+        Distinct grasps wanted.
     seed : int
         Same seed, same grasps.
     n_samples, rays_per_sample : int
-        Surface samples and inward rays per sample.
+        Surface samples per round and inward rays per sample.
     n_approach : int
         Approach directions tried about each grasp axis.
     n_score : int, optional
@@ -97,164 +337,110 @@ def synthesize_antipodal(obj: ObjectMesh, gripper: ParallelJawGripper | None = N
         Non-maximum suppression: grasps closer than ``nms_distance`` (default
         10% of the object size) with axes within ``nms_angle`` are duplicates.
     min_normal_angle : float, optional
-        Optional extra filter (seed erratum 3: not implied by anything): the
-        angle between ``n1`` and ``n2`` must be at least this.  Off by default.
+        Extra filter, off by default: the angle between ``n1`` and ``n2``
+        must be at least this (radians).  Nothing in the antipodal condition
+        implies such a bound.
+    approach_cone : (axis, angle) or ApproachCone, optional
+        Allowed approach directions (palm towards object) within ``angle``
+        radians of ``axis``; ``((0, 0, -1), 1.0)`` allows top-down grasps up
+        to 57 degrees off vertical.
+    support_plane : (point, normal), SupportPlane or "below", optional
+        A table the gripper may not reach below (``normal`` points up, away
+        from it); ``"below"`` is a horizontal table touching the object's
+        lowest point.
+    max_samples : int, optional
+        Budget of surface samples over all rounds (default ``8 * n_samples``).
     progress : bool
-        Show a progress bar over the stages.
+        Show a progress bar over the rounds.
 
     Returns
     -------
     SynthesisResult
-        Best first; empty with ``reason`` when nothing is feasible.
+        Best first; ``reason`` says why fewer than ``top_k`` were found, and
+        ``stats["rejected"]`` counts the candidates each stage rejected.
+
+    Raises
+    ------
+    GraspInputError
+        A bad argument (named in the message).
+    MissingDependency
+        python-fcl is not installed (``pip install "graspopt[synthesis]"``).
     """
-    gripper = gripper or ParallelJawGripper()
-    if not isinstance(obj, ObjectMesh):
-        raise GraspInputError(f"obj: expected an ObjectMesh, got {type(obj).__name__}")
-    if not (np.isfinite(mu) and mu > 0):
-        raise GraspInputError(f"mu: must be positive and finite, got {mu}")
-    for name, val, lo in (("top_k", top_k, 1), ("n_samples", n_samples, 1), ("rays_per_sample", rays_per_sample, 1),
-                          ("n_approach", n_approach, 1)):
-        if int(val) != val or val < lo:
-            raise GraspInputError(f"{name}: must be an integer >= {lo}, got {val}")
-    if rank_by not in RANKINGS:
-        raise GraspInputError(f"rank_by: unknown {rank_by!r}; use one of {RANKINGS}")
+    max_samples = 8 * n_samples if max_samples is None else max_samples
+    obj, gripper = _validate(obj, gripper, mu, top_k, n_samples, rays_per_sample, n_approach, max_samples, rank_by)
     n_score = int(n_score or 8 * top_k)
-    nms_distance = 0.1 * obj.size if nms_distance is None else float(nms_distance)
-    phi = float(np.arctan(mu))
-    rng = np.random.default_rng(seed)
-    stats: dict = {}
+    s = _Settings(obj=obj, gripper=gripper, mu=float(mu), n_samples=int(n_samples),
+                  rays_per_sample=int(rays_per_sample), n_approach=int(n_approach), n_score=n_score,
+                  nms_distance=0.1 * obj.size if nms_distance is None else float(nms_distance),
+                  nms_angle=float(nms_angle), min_normal_angle=min_normal_angle,
+                  cone=None if approach_cone is None else ApproachCone.parse(approach_cone),
+                  plane=None if support_plane is None else SupportPlane.parse(support_plane, obj))
+    collider = Collider(obj)          # needs python-fcl: fail before any work
+    units = _units_note(obj, gripper)
+    if units:
+        warnings.warn(units, MeshUnitsWarning, stacklevel=3)
     params = dict(mu=mu, top_k=top_k, seed=seed, n_samples=n_samples, rays_per_sample=rays_per_sample,
-                  n_approach=n_approach, n_score=n_score, rank_by=rank_by, nms_distance=nms_distance,
-                  nms_angle=nms_angle, min_normal_angle=min_normal_angle, gripper=gripper.__dict__.copy())
-
-    def done(grasps, reason=""):
-        return SynthesisResult(tuple(grasps), reason, stats, params, obj.source, obj.sha256, "antipodal",
-                               obj.scale, obj.notes)
-
-    bar = _Stages(progress, total=5)
-    t = time.perf_counter()
-    p1, n1, _ = obj.sample_surface(n_samples, seed=seed)
-    dirs = _cone_directions(n1, 0.9 * phi, rays_per_sample, rng)          # (N, k, 3)
-    origins = np.repeat(p1, rays_per_sample, axis=0)
-    dirs = dirs.reshape(-1, 3)
-    eps = 1e-6 * obj.size
-    hit, p2, _ = obj.first_hits(origins + eps * dirs, dirs, max_distance=gripper.max_width * 1.5)
-    stats["samples"], stats["rays"], stats["ray_hits"] = len(p1), len(dirs), int(hit.sum())
-    stats["time_rays"] = time.perf_counter() - t
-    bar.step("rays")
-    if not hit.any():
-        return done([], "no ray leaves the object within 1.5 x max_width")
-    a, q2 = origins[hit], p2[hit]
-    na = np.repeat(n1, rays_per_sample, axis=0)[hit]
-    q2, nb, _, _ = obj.project(q2)                                      # exact surface points
-    width = np.linalg.norm(q2 - a, axis=1)
-    ok = (width >= max(gripper.min_width, 1e-9 * obj.size)) & (width <= gripper.max_width)
-    stats["width_ok"] = int(ok.sum())
-    if not ok.any():
-        return done([], f"no contact pair fits the gripper opening [{gripper.min_width}, {gripper.max_width}] m")
-    a, q2, na, nb, width = a[ok], q2[ok], na[ok], nb[ok], width[ok]
-    a1, a2 = antipodal_angles(a, na, q2, nb)
-    ok = (a1 <= phi) & (a2 <= phi)
-    if min_normal_angle is not None:
-        ok &= np.arccos(np.clip((na * nb).sum(axis=1), -1, 1)) >= min_normal_angle
-    stats["antipodal"] = int(ok.sum())
-    if not ok.any():
-        return done([], f"no sampled pair within the gripper opening [{gripper.min_width}, {gripper.max_width}] m "
-                        f"is antipodal for mu={mu} ({stats['width_ok']} pairs fit the opening)")
-    a, q2, na, nb, width = a[ok], q2[ok], na[ok], nb[ok], width[ok]
-    geo = np.maximum(a1[ok], a2[ok])
-    axis = _unit(q2 - a)
-    center = 0.5 * (a + q2)
-    # preselect distinct candidates by the geometric score before the collision check
-    order = np.argsort(geo, kind="stable")
-    pre = nms_parallel(center, axis, order, 0.5 * nms_distance, 0.5 * nms_angle, limit=4 * n_score)
-    a, q2, na, nb, width, axis, center, geo = (v[pre] for v in (a, q2, na, nb, width, axis, center, geo))
-    bar.step("antipodal test")
-
-    t = time.perf_counter()
-    appr = approach_directions(axis, n_approach, offset=rng.uniform(0, 2 * np.pi))   # (C, A, 3)
-    C = len(axis)
-    T = poses(np.repeat(center, n_approach, axis=0), np.repeat(axis, n_approach, axis=0),
-              appr.reshape(-1, 3)).reshape(C, n_approach, 4, 4)
-    collider = Collider(obj)
-    order = np.argsort(geo, kind="stable")
-    chosen, chosen_pose, chosen_clear = [], [], []
-    for s0 in range(0, C, max(8, n_score // 4)):  # candidates best-first, in blocks, until n_score are free
-        blk = order[s0:s0 + max(8, n_score // 4)]
-        Tb = T[blk].reshape(-1, 4, 4)
-        wb = np.repeat(width[blk], n_approach)
-        free = ~collider.collides(gripper, Tb, wb)
-        if free.any():
-            clear = np.full(len(Tb), -np.inf)
-            clear[free] = collider.palm_clearance(gripper, Tb[free], wb[free])
-            clear = clear.reshape(len(blk), n_approach)
-            best = clear.argmax(axis=1)
-            for j, c in enumerate(blk):
-                if np.isfinite(clear[j, best[j]]):
-                    chosen.append(c)
-                    chosen_pose.append(T[c, best[j]])
-                    chosen_clear.append(clear[j, best[j]])
-        if len(chosen) >= n_score:
+                  n_approach=n_approach, n_score=n_score, rank_by=rank_by, nms_distance=s.nms_distance,
+                  nms_angle=nms_angle, min_normal_angle=min_normal_angle, max_samples=max_samples,
+                  approach_cone=None if s.cone is None else [list(s.cone.axis), s.cone.angle],
+                  support_plane=None if s.plane is None else [list(s.plane.point), list(s.plane.normal)],
+                  gripper=gripper.__dict__.copy())
+    stats: dict = {"rejected": dict.fromkeys(STAGES, 0), "samples": 0, "rounds": 0, "n_samples": s.n_samples}
+    rng = np.random.default_rng(seed)
+    pool, scores, keep, found = _Pool(), [], [], []
+    t_all = time.perf_counter()
+    bar = _progress(progress, max_samples)
+    while s.n_samples * stats["rounds"] < max_samples:   # the budget counts samples asked for
+        round_seed = seed + 7919 * stats["rounds"]
+        stats["rounds"] += 1
+        t = time.perf_counter()
+        cand = _antipodal_pairs(s, round_seed, rng, stats)
+        stats["time_rays"] = stats.get("time_rays", 0.0) + time.perf_counter() - t
+        if cand is not None:
+            t = time.perf_counter()
+            start = len(pool)
+            _free_poses(s, cand, collider, rng, pool, stats)
+            stats["time_collision"] = stats.get("time_collision", 0.0) + time.perf_counter() - t
+            t = time.perf_counter()
+            _score(s, pool, start, scores)
+            stats["time_scoring"] = stats.get("time_scoring", 0.0) + time.perf_counter() - t
+            keep = _ranked(s, pool, scores, rank_by, top_k) if scores else []
+        if bar is not None:
+            bar.update(s.n_samples)
+        found.append(len(keep))
+        if len(keep) >= top_k or len(pool) >= s.n_score:
             break
-    stats["collision_checked"] = int(min(C, s0 + len(blk))) if C else 0
-    stats["poses_checked"] = stats["collision_checked"] * n_approach
-    stats["collision_free"] = len(chosen)
-    stats["time_collision"] = time.perf_counter() - t
-    bar.step("collision")
-    if not chosen:
-        return done([], "every antipodal candidate collides with the object for all approach directions")
-    idx = np.asarray(chosen[:n_score])
-    T = np.asarray(chosen_pose[:n_score])
-    clear_best = np.asarray(chosen_clear[:n_score])
-
-    t = time.perf_counter()
-    torsion = gripper.torsion(mu)
-    ref = obj.center_mass
-    grasps, margins, mus = [], np.empty(len(idx)), np.empty(len(idx))
-    for j, i in enumerate(idx):  # one exact SOCP pair per candidate (the programs are tiny)
-        g = Grasp.from_arrays(np.stack([a[i], q2[i]]), np.stack([na[i], nb[i]]), mu=mu, model="soft",
-                              torsion=torsion, reference=ref)
-        margins[j] = force_closure(g).margin
-        mus[j] = min_friction(g).mu
-        grasps.append(g)
-    stats["scored"] = len(idx)
-    stats["time_scoring"] = time.perf_counter() - t
-    bar.step("scoring")
-
-    cl = clear_best
-    keys = {"margin": (-cl, mus, -margins), "min_friction": (-cl, -margins, mus),
-            "clearance": (mus, -margins, -cl)}[rank_by]
-    order = np.lexsort(keys)
-    keep = nms_parallel(center[idx], axis[idx], order, nms_distance, nms_angle, limit=top_k)
+        if len(found) > SATURATION and found[-1] == found[-1 - SATURATION]:
+            stats["saturated"] = True     # the object offers no more distinct grasps to this sampler
+            break
+    if bar is not None:
+        bar.close()
+    stats["collision_free"] = len(pool)
+    stats["scored"] = len(scores)
+    distinct = len(_ranked(s, pool, scores, rank_by, len(scores))) if scores else 0
+    stats["rejected"]["suppressed"] = len(scores) - distinct
+    stats["rejected"]["below_top_k"] = distinct - len(keep)
+    stats["returned"] = len(keep)
+    stats["top_k_reached"] = len(keep) >= top_k
+    stats["time_total"] = time.perf_counter() - t_all
     out = []
     for j in keep:
-        i = idx[j]
+        p1, p2, n1, n2, width, axis, center, geo, T, clear = pool.rows[j]
+        g, margin, mu_star = scores[j]
         out.append(SynthesizedGrasp(
-            grasp=grasps[j], points=np.stack([a[i], q2[i]]), normals=np.stack([na[i], nb[i]]),
-            scores={"margin": float(margins[j]), "mu_star": float(mus[j]), "clearance": float(cl[j]),
-                    "antipodal_angle": float(geo[i])},
-            center=center[i].copy(), axis=axis[i].copy(), approach=T[j, :3, 2].copy(), width=float(width[i]),
-            pose=T[j].copy()))
-    bar.step("ranking")
-    bar.close()
-    return done(out)
+            grasp=g, points=np.stack([p1, p2]), normals=np.stack([n1, n2]),
+            scores={"margin": float(margin), "mu_star": float(mu_star), "clearance": float(clear),
+                    "antipodal_angle": float(geo)},
+            center=center.copy(), axis=axis.copy(), approach=T[:3, 2].copy(), width=float(width), pose=T.copy()))
+    reason = _reason(stats, len(out), top_k, max_samples, units)
+    return SynthesisResult(grasps=tuple(out), reason=reason, stats=stats, parameters=params,
+                           mesh_source=obj.source, mesh_sha256=obj.sha256, pipeline="antipodal",
+                           mesh_scale=obj.scale, mesh_notes=obj.notes)
 
 
-class _Stages:
-    """A tqdm bar over pipeline stages (a no-op when disabled)."""
+def _progress(enabled: bool, total: int) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
 
-    def __init__(self, enabled: bool, total: int) -> None:
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=total, desc="antipodal", leave=False)
-
-    def step(self, name: str) -> None:
-        if self.bar is not None:
-            self.bar.set_postfix_str(name)
-            self.bar.update(1)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+    return tqdm(total=total, desc="antipodal (surface samples)", unit="sample", leave=False)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._optional import require
 from ..errors import GraspInputError
 
 
@@ -128,7 +129,7 @@ class Collider:
     """
 
     def __init__(self, obj) -> None:
-        import fcl
+        fcl = require("fcl", "collision checks of the parallel-jaw gripper")
 
         m = obj.mesh
         bvh = fcl.BVHModel()
@@ -139,38 +140,49 @@ class Collider:
         self._obj = fcl.CollisionObject(bvh, fcl.Transform())
         self._mesh = obj
 
-    def _box_objects(self, boxes: NDArray, pose: NDArray):
+    def _centres(self, boxes: NDArray, pose: NDArray) -> NDArray:
+        """Box centres in the object frame, (P, B, 3)."""
+        local = 0.5 * (boxes[:, :, 0] + boxes[:, :, 1])                       # (P, B, 3)
+        return np.einsum("pij,pbj->pbi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
+
+    def _objects(self, boxes: NDArray) -> list:
+        """One fcl box object per box of the first pose (every pose has the same box sizes)."""
         fcl = self._fcl
-        lo, hi = boxes[0], boxes[1]
-        centre_local = 0.5 * (lo + hi)
-        R, t = pose[:3, :3], pose[:3, 3]
-        obj = fcl.CollisionObject(fcl.Box(*(hi - lo)), fcl.Transform(R, R @ centre_local + t))
-        return obj, R @ centre_local + t
+        ext = boxes[0, :, 1] - boxes[0, :, 0]
+        return [fcl.CollisionObject(fcl.Box(*e), fcl.Transform()) for e in ext]
 
     def collides(self, gripper: ParallelJawGripper, pose: NDArray, width: NDArray) -> NDArray[np.bool_]:
         """Whether the jaws or the palm intersect the object, per pose (P,)."""
         fcl = self._fcl
-        boxes = gripper.boxes(width)
         P = len(pose)
-        hit = np.zeros(P, dtype=bool)
-        centres = np.empty((P, 3, 3))
+        if P == 0:
+            return np.zeros(0, dtype=bool)
+        boxes = gripper.boxes(width)
+        centres = self._centres(boxes, pose)
+        # a box wholly inside the object touches no triangle: its centre is inside
+        hit = self._mesh.contains(centres.reshape(-1, 3)).reshape(P, -1).any(axis=1)
+        objs = self._objects(boxes)
         req = fcl.CollisionRequest()
-        for p in range(P):  # one native BVH query per box; the mesh is never looped over
-            for b in range(3):
-                o, centres[p, b] = self._box_objects(boxes[p, b], pose[p])
-                if not hit[p] and fcl.collide(self._obj, o, req, fcl.CollisionResult()):
+        for p in np.flatnonzero(~hit).tolist():  # one native BVH query per box; the mesh is never looped over
+            R = pose[p, :3, :3]
+            for b, o in enumerate(objs):
+                o.setTransform(fcl.Transform(R, centres[p, b]))
+                if fcl.collide(self._obj, o, req, fcl.CollisionResult()):
                     hit[p] = True
-        inside = self._mesh.contains(centres.reshape(-1, 3)).reshape(P, 3).any(axis=1)
-        return hit | inside
+                    break
+        return hit
 
     def palm_clearance(self, gripper: ParallelJawGripper, pose: NDArray, width: NDArray) -> NDArray[np.float64]:
         """Distance (metres) between the palm box and the object, per pose (0 if touching)."""
         fcl = self._fcl
-        boxes = gripper.boxes(width)
         out = np.empty(len(pose))
+        if len(pose) == 0:
+            return out
+        boxes = gripper.boxes(width)
+        centres = self._centres(boxes, pose)
+        palm = self._objects(boxes)[2]
         req = fcl.DistanceRequest()
         for p in range(len(pose)):
-            o, _ = self._box_objects(boxes[p, 2], pose[p])
-            res = fcl.DistanceResult()
-            out[p] = max(0.0, float(fcl.distance(self._obj, o, req, res)))
+            palm.setTransform(fcl.Transform(pose[p, :3, :3], centres[p, 2]))
+            out[p] = max(0.0, float(fcl.distance(self._obj, palm, req, fcl.DistanceResult())))
         return out

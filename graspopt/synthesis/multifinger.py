@@ -23,6 +23,7 @@ sets that are not force closure score their margin, <= 0).
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,7 +34,7 @@ from ..analysis.min_friction import min_friction
 from ..analysis.sensitivity import margin_gradient
 from ..errors import GraspInputError, SolverError
 from ..grasp import Grasp
-from ..mesh import ObjectMesh
+from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
 from .results import SynthesisResult, SynthesizedGrasp, nms_sets
 
@@ -79,7 +80,7 @@ class _Evaluator:
 
 
 @pinned(0)
-def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0.5, model: str = "point",
+def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: float = 0.5, model: str = "point",
                            torsion: float | None = None, objective: str = "margin", top_k: int = 5,
                            n_starts: int = 24, n_iters: int = 25, n_candidates: int | None = None,
                            min_spacing: float | None = None, max_span: float | None = None,
@@ -92,7 +93,9 @@ def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0
 
     Parameters
     ----------
-    obj : ObjectMesh
+    obj : ObjectMesh, trimesh.Trimesh or str
+        The object; a trimesh mesh is repaired as :meth:`ObjectMesh.from_trimesh` does,
+        a path is loaded with :meth:`ObjectMesh.load`.
     n_fingers : int
         3 to 5 (any m >= 2 works).
     mu : float
@@ -119,9 +122,12 @@ def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0
     Returns
     -------
     SynthesisResult
+        Best first; ``stats["rejected"]`` counts fingertip sets dropped by the spacing bounds
+        (``spacing``), sets whose program was unusable (``unusable``), duplicates of better sets
+        (``suppressed``) and distinct sets ranked below ``top_k`` (``below_top_k``); ``reason``
+        says why fewer than ``top_k`` were found.
     """
-    if not isinstance(obj, ObjectMesh):
-        raise GraspInputError(f"obj: expected an ObjectMesh, got {type(obj).__name__}")
+    obj = as_object_mesh(obj)
     if int(n_fingers) != n_fingers or n_fingers < 2 or n_fingers > 12:
         raise GraspInputError(f"n_fingers: must be an integer in [2, 12], got {n_fingers}")
     if not (np.isfinite(mu) and mu >= 0):
@@ -146,12 +152,13 @@ def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0
                   n_starts=n_starts, n_iters=n_iters, n_candidates=n_candidates, min_spacing=min_spacing,
                   max_span=None if not np.isfinite(max_span) else max_span, min_distance=min_distance, seed=seed,
                   local_search=local_search)
-    stats: dict = {}
+    stats: dict = {"rejected": {"spacing": 0, "unusable": 0, "suppressed": 0, "below_top_k": 0}}
     rng = np.random.default_rng(seed)
     ev = _Evaluator(mu, model, torsion, obj.center_mass, objective, torque_scale=0.5 * size)
 
     def done(grasps, reason=""):
         stats["evaluations"] = ev.calls
+        stats["returned"] = len(grasps)
         return SynthesisResult(tuple(grasps), reason, stats, params, obj.source, obj.sha256, "multifinger",
                                obj.scale, obj.notes)
 
@@ -160,8 +167,12 @@ def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0
     pool_p, pool_n, _ = obj.sample_surface(max(400, 40 * m), seed=seed)
     draws = rng.integers(0, len(pool_p), size=(8 * budget, m))
     ok = _pairwise_ok(pool_p[draws], min_spacing, max_span)
-    ok &= np.array([len(set(r)) == m for r in draws]) if m > 1 else ok
-    draws = draws[ok][:budget if not local_search else n_candidates]
+    srt = np.sort(draws, axis=1)
+    ok &= (srt[:, 1:] != srt[:, :-1]).all(axis=1)           # m distinct surface points
+    want = budget if not local_search else n_candidates
+    stats["candidates"] = int(min(len(draws), np.searchsorted(np.cumsum(ok), want) + 1))
+    stats["rejected"]["spacing"] = stats["candidates"] - int(min(ok.sum(), want))
+    draws = draws[ok][:want]
     if len(draws) == 0:
         return done([], "no fingertip set satisfies min_spacing/max_span on this mesh")
     bar = None
@@ -231,11 +242,15 @@ def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0
 
     av = np.asarray(archive_v)
     good = np.flatnonzero(np.isfinite(av))
+    stats["rejected"]["unusable"] = int(len(av) - len(good))
     if len(good) == 0:
         return done([], "no sampled fingertip set gives a usable grasp program")
     order = good[np.argsort(-av[good], kind="stable")]
     P = np.stack(archive_p)
-    keep = nms_sets(P, order, min_distance, limit=top_k)
+    distinct = nms_sets(P, order, min_distance, limit=len(order))
+    keep = distinct[:top_k]
+    stats["rejected"]["suppressed"] = len(good) - len(distinct)
+    stats["rejected"]["below_top_k"] = len(distinct) - len(keep)
     out = []
     for i in keep:
         g = ev.grasp(archive_p[i], archive_n[i])
@@ -247,5 +262,10 @@ def synthesize_multifinger(obj: ObjectMesh, n_fingers: int = 3, *, mu: float = 0
         out.append(SynthesizedGrasp(grasp=g, points=archive_p[i].copy(), normals=archive_n[i].copy(),
                                     scores=scores))
     stats["time_total"] = time.perf_counter() - t0
-    reason = "" if any(o.scores["force_closure"] for o in out) else f"no force-closure grasp found at mu={mu}"
-    return done(out, reason)
+    reasons = []
+    if len(out) < top_k:
+        reasons.append(f"found {len(out)} of top_k={top_k} distinct fingertip sets "
+                       f"({stats['rejected']['suppressed']} duplicates of better ones)")
+    if not any(o.scores["force_closure"] for o in out):
+        reasons.append(f"no force-closure grasp found at mu={mu}")
+    return done(out, "; ".join(reasons))

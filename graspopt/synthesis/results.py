@@ -73,6 +73,33 @@ class SynthesisResult(Sequence):
         return bool(self.grasps)
 
 
+def _greedy(dup_rows, order: NDArray, limit: int) -> list[int]:
+    """Greedy suppression: walk ``order``, keep an item unless a kept one marked it a duplicate.
+
+    ``dup_rows(idx)`` returns the boolean duplicate matrix (len(idx), N) of items ``idx``
+    against all; it is evaluated in chunks so that memory stays bounded.
+    """
+    order = np.asarray(order, dtype=np.int64)
+    n = len(order)
+    if n == 0 or limit <= 0:
+        return []
+    N = int(order.max()) + 1
+    suppressed = np.zeros(N, dtype=bool)
+    keep: list[int] = []
+    chunk = max(1, min(n, 500_000 // max(N, 1)))
+    for s0 in range(0, n, chunk):
+        idx = order[s0:s0 + chunk]
+        dup = dup_rows(idx)
+        for j, i in enumerate(idx.tolist()):   # cheap per item: one boolean OR over N
+            if suppressed[i]:
+                continue
+            keep.append(i)
+            if len(keep) >= limit:
+                return keep
+            suppressed |= dup[j]
+    return keep
+
+
 def nms_parallel(center: NDArray, axis: NDArray, order: NDArray, min_distance: float,
                  min_angle: float, limit: int) -> list[int]:
     """Greedy non-maximum suppression over jaw grasps (best first in ``order``).
@@ -81,18 +108,19 @@ def nms_parallel(center: NDArray, axis: NDArray, order: NDArray, min_distance: f
     ``min_distance`` **and** their closing axes (sign-free) differ by less than
     ``min_angle``.  Returns up to ``limit`` indices.
     """
-    keep: list[int] = []
-    for i in order:  # at most a few hundred candidates; each test is vectorised over the kept set
-        if keep:
-            k = np.asarray(keep)
-            close = np.linalg.norm(center[k] - center[i], axis=1) < min_distance
-            ang = np.arccos(np.clip(np.abs(axis[k] @ axis[i]), 0.0, 1.0)) < min_angle
-            if np.any(close & ang):
-                continue
-        keep.append(int(i))
-        if len(keep) >= limit:
-            break
-    return keep
+    order = np.asarray(order, dtype=np.int64)
+    if len(order) == 0:
+        return []
+    N = int(order.max()) + 1
+    c, a = center[:N], axis[:N]
+    cos_min = np.cos(min_angle)
+
+    cc = np.einsum("ij,ij->i", c, c)
+
+    def dup_rows(idx: NDArray) -> NDArray[np.bool_]:
+        d2 = cc[idx][:, None] + cc[None, :] - 2.0 * (c[idx] @ c.T)   # |c_i - c_j|^2 as two matmuls
+        return (d2 < min_distance ** 2) & (np.abs(a[idx] @ a.T) > cos_min)
+    return _greedy(dup_rows, order, limit)
 
 
 def nms_sets(points: NDArray, order: NDArray, min_distance: float, limit: int) -> list[int]:
