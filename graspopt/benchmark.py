@@ -52,12 +52,14 @@ import platform
 import time
 import warnings
 from dataclasses import dataclass, field, fields, is_dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+
+from ._caches import lru
+from ._optional import available, install_hint
 
 CLASSES = ("force_closure", "min_friction", "force_distribution", "wrench_resistance")
 SETTINGS = ("default", "high", "low")
@@ -290,7 +292,7 @@ def reference_values(grasp, wrench) -> dict:
             **wrench_references(grasp, wrench)}
 
 
-@lru_cache(maxsize=4)
+@lru("benchmark surface samples", 4)
 def _surface_samples(seed: int) -> tuple:
     """(name, points, normals, centre of mass) of ~300 even surface samples per mesh."""
     from .mesh import ObjectMesh
@@ -864,7 +866,9 @@ def _profile_matrix(rows: list, item_keys: tuple, nm: str) -> tuple:
 
 
 def plot_profiles(rows: list, path, *, exact: bool = True) -> Optional[str]:
-    """Performance profiles of the program solves, one panel per setting, into a PNG."""
+    """Performance profiles of the program solves, one panel per setting, into a PNG (None without matplotlib)."""
+    if not available("matplotlib"):
+        return None
     from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
     rows = [r for r in rows if r["setting"] in SETTINGS and r["success"] is not None
@@ -896,6 +900,8 @@ def plot_profiles(rows: list, path, *, exact: bool = True) -> Optional[str]:
 
 def plot_polyhedral(errors: dict, path) -> Optional[str]:
     """Misclassification rate and ``mu*`` relative error against ``k``, inner and outer, into a PNG."""
+    if not available("matplotlib"):
+        return None
     from matplotlib.figure import Figure
     from matplotlib.ticker import ScalarFormatter
 
@@ -1050,6 +1056,8 @@ def write_report(out, *, source: Optional[str] = None, command: Optional[str] = 
             L += _matrix(mf, "cones", "models", lambda g: _e(_med(_col(g, "obj_error"))), models) + [""]
         if plot_polyhedral(errors, out / "polyhedral.png"):
             L += ["![exact against polyhedral](polyhedral.png)", ""]
+    if not available("matplotlib"):
+        L += [f"Pictures are not drawn: they need matplotlib ({install_hint('matplotlib')}).", ""]
     L += ["## Performance profiles", "",
           "Dolan-More: the fraction of problems a backend solves (success as above) within `tau` times the fastest "
           "successful time on that problem; problems nobody solved are left out. A problem is a (grasp, analysis) "

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._optional import require
 from .cones import ConeSpec, build_layout, parse_cones
 from .grasp import Grasp
 from .analysis.validate import wrench_vector
@@ -49,8 +50,9 @@ def to_cvxpy(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSpec =
         prob.solve(solver="CLARABEL")
 
     Conventions as in :mod:`graspopt.grasp` (outward normals, pushing forces, SI).
+    Needs cvxpy (``pip install "graspopt[cvxpy]"``).
     """
-    import cvxpy as cp
+    cp = require("cvxpy", "to_cvxpy")
 
     layout = build_layout(grasp, parse_cones(cones))
     x = cp.Variable(layout.n, name="x")

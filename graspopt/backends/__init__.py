@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import Callable
 
+from .._optional import install_hint
 from ..errors import BackendUnavailable
 from ..program import ConicProgram, ConicSolution
 
@@ -45,7 +46,11 @@ def _load(name: str) -> Callable[..., ConicSolution]:
             raise BackendUnavailable(f"backend: unknown backend {name!r}; available: {available_backends()}")
     except BackendUnavailable:
         raise
-    except Exception as exc:  # ImportError and solver-specific import failures
+    except ImportError as exc:
+        missing = exc.name or str(exc)
+        _FAILED[name] = f"{missing} is not installed: {install_hint(missing)}"
+        raise BackendUnavailable(f"backend: {name!r} is not available ({_FAILED[name]})") from None
+    except Exception as exc:  # solver-specific import failures
         _FAILED[name] = f"{type(exc).__name__}: {exc}"
         raise BackendUnavailable(f"backend: {name!r} is not available ({_FAILED[name]})") from None
     _LOADED[name] = fn
