@@ -1084,7 +1084,7 @@ def add_bench_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``graspopt bench`` to an ``argparse`` subparsers object (handler: :func:`bench`)."""
     p = subparsers.add_parser("bench", help="benchmark every backend on the problem suites (CSV, Markdown, PNG)",
                               description=__doc__.split("\n\n")[0])
-    p.add_argument("--suite", default="sampled", help="'sampled' (problems/sampled, default), a folder with "
+    p.add_argument("--suite", default="sampled", help="'sampled' (problems/sampled of a graspopt checkout), a folder with "
                    "<class>.jsonl files, or 'random' (seeded random grasps on problems/meshes)")
     p.add_argument("--backends", default=None, help="comma list of backends or variants like highs@inner-8 "
                    "(default: every installed backend)")
@@ -1093,13 +1093,14 @@ def add_bench_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--classes", default=",".join(CLASSES), help="comma list of problem classes")
     p.add_argument("--k", default=",".join(map(str, K_VALUES)), help="pyramid edge counts for LP/QP backends")
     p.add_argument("--n", type=int, default=20, help="grasps per suite group (file), each run under every "
-                   "analysis (default 20)")
-    p.add_argument("--groups", default=None, help="comma list of suite groups (file stems; default all)")
-    p.add_argument("--out", default=os.path.join("benchmarks", "report"), help="output folder (default "
-                   "benchmarks/report); an existing results.csv there is resumed")
-    p.add_argument("--time-limit", type=float, default=1.0, help="seconds per program solve (default 1)")
-    p.add_argument("--limit", type=int, default=None, help="stop after this many new rows (resume later)")
-    p.add_argument("--seed", type=int, default=0)
+                   "analysis")
+    p.add_argument("--groups", default=None, help="comma list of suite groups (file stems; default: all)")
+    p.add_argument("--out", default=os.path.join("benchmarks", "report"), help="output folder; an existing "
+                   "results.csv there is resumed")
+    p.add_argument("--time-limit", type=float, default=1.0, help="seconds per program solve")
+    p.add_argument("--limit", type=int, default=None, help="stop after this many new rows (resume later; "
+                   "default: no limit)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the 'random' suite")
     p.add_argument("--report-only", action="store_true", help="only rewrite report.md and PNGs from results.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=bench)

@@ -1,22 +1,57 @@
-"""The ``graspopt`` command."""
+"""The ``graspopt`` command.
+
+Exit codes: 0 success; 1 an analysis failed or a problem file's expectation was not met; 2 a user error
+(bad option, missing or unreadable file, bad output path, missing optional package), reported in one
+line on stderr; 130 interrupted (Ctrl-C), with no partial output file left behind.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
-from typing import Sequence
+import warnings
+from typing import Any, NoReturn, Sequence
 
 import numpy as np
 
+from ._files import atomic_write, check_output_file, check_output_folder
+from .errors import GraspInputError, MissingDependency, SolverError
 
-def _fmt(v: float) -> str:
+PARALLEL_OBJECTIVES = ("margin", "min_friction", "clearance")
+FINGER_OBJECTIVES = ("margin", "min_friction", "epsilon")
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows ``(default: X)`` for every option with a value default; help texts of options without one
+    say what happens instead."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        if d is None or d is False or d is argparse.SUPPRESS or "(default" in text or not action.option_strings:
+            return text
+        return text + " (default: %(default)s)"
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument errors in one line (no usage dump), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _fmt(v: Any) -> str:
     if v is None or (isinstance(v, float) and np.isnan(v)):
         return "-"
     if np.isinf(v):
         return "inf" if v > 0 else "-inf"
     return f"{v:.4g}"
 
+
+# ---------------------------------------------------------------------------------------------- demo
 
 def demo(args: argparse.Namespace) -> int:
     """Analyse the built-in example grasps and print a table (optionally JSON)."""
@@ -50,8 +85,7 @@ def demo(args: argparse.Namespace) -> int:
     print("\nexact second-order friction cones, Clarabel; every verdict checked in numpy "
           "(witness forces or a separating wrench).")
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2, default=float)
+        atomic_write(args.json, lambda fh: json.dump(rows, fh, indent=2, default=float))
         print(f"wrote {args.json}")
     return 0
 
@@ -62,9 +96,42 @@ def _builtin_mesh() -> str:
     return str(resources.files("graspopt") / "data" / "meshes" / "tm_fuze.obj")
 
 
-def _print_synthesis(result, pipeline: str) -> None:
+def demo_all(args: argparse.Namespace) -> int:
+    """The default job: the analysis table, then both synthesis pipelines on the built-in mesh."""
+    from ._optional import available, install_hint
+
+    check_output_folder(args.out_dir, "--out-dir")
+    if args.json:
+        check_output_file(args.json, "--json")
+    demo(args)
+    os.makedirs(args.out_dir, exist_ok=True)
+    mesh = _builtin_mesh()
+    plots = available("matplotlib")
+    if not plots:
+        print(f"\n(pictures skipped: they need matplotlib: {install_hint('matplotlib')})")
+    out = lambda name: os.path.join(args.out_dir, name)  # noqa: E731
+    print(f"\nantipodal parallel-jaw grasps on the built-in mesh ({os.path.basename(mesh)}, a 21 cm bottle "
+          "standing on a table):")
+    if available("fcl"):
+        _run_synthesis(mesh, fingers=None, gripper_kw={}, mu=0.5, top_k=10, seed=0, units=None, model="point",
+                       objective="margin", support_plane="below", approach_cone=None, n_samples=600,
+                       max_samples=None, out=out("grasps.json"), plot=out("grasps.png") if plots else None,
+                       progress=False)
+    else:
+        print(f"skipped: collision-checked parallel-jaw synthesis needs python-fcl: {install_hint('fcl')}")
+    print("\n3-finger grasps (point contacts, mu = 0.5):")
+    _run_synthesis(mesh, fingers=3, gripper_kw={}, mu=0.5, top_k=5, seed=0, units=None, model="point",
+                   objective="margin", support_plane=None, approach_cone=None, n_samples=600, max_samples=None,
+                   out=out("hands.json"), plot=out("hands.png") if plots else None, progress=False)
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------- synthesize
+
+def _print_synthesis(result: Any, pipeline: str) -> None:
+    if result.reason:
+        print(("no grasp found: " if not result else "note: ") + result.reason)
     if not result:
-        print(f"no grasp found: {result.reason}")
         return
     if pipeline == "antipodal":
         print(f"{'rank':>4} {'width [mm]':>10} {'margin':>8} {'mu*':>8} {'clearance [mm]':>14}  centre [mm]")
@@ -79,19 +146,26 @@ def _print_synthesis(result, pipeline: str) -> None:
             print(f"{k:>4} {str(g.scores['force_closure']):>5} {g.scores['margin']:>8.4f} "
                   f"{_fmt(g.scores['mu_star']):>8}  {pts}")
     st = result.stats
+    rej = {k: v for k, v in st.get("rejected", {}).items() if v}
+    if rej:
+        print("rejected: " + ", ".join(f"{k} {v}" for k, v in rej.items()))
     keys = [k for k in st if k.startswith("time_")]
     print("timing: " + ", ".join(f"{k[5:]} {st[k]:.3f} s" for k in keys))
 
 
-def _run_synthesis(mesh_path, *, fingers, max_width, min_width, mu, top_k, seed, units, model, objective,
-                   out, plot, progress):
-    from . import ParallelJawGripper, ObjectMesh, save_grasps, synthesize_antipodal, synthesize_multifinger
+def _run_synthesis(mesh_path: str, *, fingers: int | None, gripper_kw: dict, mu: float, top_k: int, seed: int,
+                   units: str | None, model: str, objective: str, support_plane: Any, approach_cone: Any,
+                   n_samples: int, max_samples: int | None, out: str | None, plot: str | None,
+                   progress: bool) -> Any:
+    from . import ObjectMesh, ParallelJawGripper, save_grasps, synthesize_antipodal, synthesize_multifinger
 
     obj = ObjectMesh.load(mesh_path, units=units)
     gripper = None
     if fingers is None:
-        gripper = ParallelJawGripper(max_width=max_width, min_width=min_width)
-        result = synthesize_antipodal(obj, gripper, mu=mu, top_k=top_k, seed=seed, progress=progress)
+        gripper = ParallelJawGripper(**gripper_kw)
+        result = synthesize_antipodal(obj, gripper, mu=mu, top_k=top_k, seed=seed, rank_by=objective,
+                                      support_plane=support_plane, approach_cone=approach_cone,
+                                      n_samples=n_samples, max_samples=max_samples, progress=progress)
         pipeline = "antipodal"
     else:
         result = synthesize_multifinger(obj, fingers, mu=mu, model=model, objective=objective, top_k=top_k,
@@ -109,74 +183,166 @@ def _run_synthesis(mesh_path, *, fingers, max_width, min_width, mu, top_k, seed,
     return result
 
 
+def _numbers(text: str, count: int, option: str) -> list[float]:
+    try:
+        vals = [float(x) for x in text.replace(" ", "").split(",") if x]
+    except ValueError:
+        vals = []
+    if len(vals) != count or not all(math.isfinite(v) for v in vals):
+        raise GraspInputError(f"{option}: expected {count} comma-separated numbers, got {text!r}")
+    return vals
+
+
 def synthesize(args: argparse.Namespace) -> int:
     """``graspopt synthesize MESH ...``: grasps on a mesh, table + JSON + PNG."""
-    fingers = None if args.fingers is None else int(args.fingers)
+    fingers = args.fingers
     if args.gripper == "parallel" and fingers is not None:
-        raise SystemExit("graspopt synthesize: give --gripper parallel or --fingers N, not both")
-    _run_synthesis(args.mesh, fingers=fingers, max_width=args.max_width, min_width=args.min_width, mu=args.mu,
-                   top_k=args.top_k, seed=args.seed, units=args.units, model=args.model, objective=args.objective,
-                   out=args.out, plot=args.plot, progress=not args.quiet)
+        raise GraspInputError("--fingers: give --gripper parallel or --fingers N, not both")
+    if fingers is not None and fingers < 2:
+        raise GraspInputError(f"--fingers: must be at least 2, got {fingers}")
+    objective = args.objective
+    allowed = PARALLEL_OBJECTIVES if fingers is None else FINGER_OBJECTIVES
+    if objective not in allowed:
+        kind = "parallel-jaw grasps" if fingers is None else "multi-finger grasps"
+        raise GraspInputError(f"--objective: {objective!r} is not available for {kind}; use one of {allowed}")
+    if not os.path.isfile(args.mesh):
+        raise GraspInputError(f"mesh: no such file: {args.mesh!r}")
+    for value, option in ((args.out, "--out"), (args.plot, "--plot")):
+        if value:
+            check_output_file(value, option)
+    plane: Any = None
+    if args.support_plane:
+        plane = "below" if args.support_plane == "below" else None
+        if plane is None:
+            v = _numbers(args.support_plane, 6, "--support-plane")
+            plane = (v[:3], v[3:])
+    cone = None
+    if args.approach_cone:
+        v = _numbers(args.approach_cone, 4, "--approach-cone")
+        cone = (v[:3], math.radians(v[3]))
+    if fingers is not None and (plane is not None or cone is not None):
+        raise GraspInputError("--support-plane: and --approach-cone apply to parallel-jaw grasps only")
+    _run_synthesis(args.mesh, fingers=fingers, gripper_kw={"max_width": args.max_width, "min_width": args.min_width},
+                   mu=args.mu, top_k=args.top_k, seed=args.seed, units=args.units, model=args.model,
+                   objective=objective, support_plane=plane, approach_cone=cone, n_samples=args.n_samples,
+                   max_samples=args.max_samples, out=args.out, plot=args.plot, progress=not args.quiet)
     return 0
 
 
-def demo_all(args: argparse.Namespace) -> int:
-    """The default job: the analysis table, then both synthesis pipelines on the built-in mesh."""
-    import os
+# ---------------------------------------------------------------------------------------------- parser
 
-    demo(args)
-    os.makedirs(args.out_dir, exist_ok=True)
-    mesh = _builtin_mesh()
-    print(f"\nantipodal parallel-jaw grasps on the built-in mesh ({os.path.basename(mesh)}, a 21 cm bottle):")
-    _run_synthesis(mesh, fingers=None, max_width=0.085, min_width=0.0, mu=0.5, top_k=10, seed=0, units=None,
-                   model="point", objective="margin", out=os.path.join(args.out_dir, "grasps.json"),
-                   plot=os.path.join(args.out_dir, "grasps.png"), progress=False)
-    print("\n3-finger grasps (point contacts, mu = 0.5):")
-    _run_synthesis(mesh, fingers=3, max_width=0.085, min_width=0.0, mu=0.5, top_k=5, seed=0, units=None,
-                   model="point", objective="margin", out=os.path.join(args.out_dir, "hands.json"),
-                   plot=os.path.join(args.out_dir, "hands.png"), progress=False)
-    return 0
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``graspopt`` command (every option shows its default)."""
+    from . import __version__
+    from .benchmark import add_bench_parser
+    from .problemfile import add_solve_parser
+
+    fmt = _Formatter
+    parser = _Parser(prog="graspopt", formatter_class=fmt,
+                     description="Grasp analysis and synthesis with exact friction cones. Run 'graspopt demo' "
+                                 "for a tour on built-in examples.",
+                     epilog="Exit codes: 0 ok, 1 an analysis failed or an expectation was not met, 2 user error, "
+                            "130 interrupted.")
+    parser.add_argument("--version", action="version", version=f"graspopt {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    p = sub.add_parser("demo", formatter_class=fmt,
+                       help="analyse built-in example grasps and synthesise grasps on a built-in mesh",
+                       description="Analyse the built-in example grasps (verdicts, minimum friction, forces that "
+                                   "hold 200 g), then find parallel-jaw and 3-finger grasps on a built-in bottle "
+                                   "mesh and write them as JSON and PNG.")
+    p.add_argument("--backend", default="clarabel", help="solver backend")
+    p.add_argument("--json", default=None, help="also write the analysis table to this JSON file (default: no file)")
+    p.add_argument("--out-dir", default="graspopt_demo", help="folder for the demo's JSON and PNG files")
+    p.set_defaults(func=demo_all)
+    p = sub.add_parser("synthesize", formatter_class=fmt, help="find grasps on a mesh file",
+                       description="Find verified grasps on a mesh: antipodal parallel-jaw grasps (default) or "
+                                   "multi-finger grasps (--fingers N). Lengths in metres.")
+    p.add_argument("mesh", help="mesh file (any format trimesh reads)")
+    p.add_argument("--gripper", choices=["parallel"], default=None,
+                   help="parallel-jaw gripper (the default unless --fingers is given)")
+    p.add_argument("--fingers", type=int, default=None, help="number of fingertips: multi-finger synthesis instead of parallel-jaw (default: parallel-jaw)")
+    p.add_argument("--max-width", type=_finite, default=0.085, help="gripper opening, metres")
+    p.add_argument("--min-width", type=_finite, default=0.0, help="smallest jaw opening at the contacts, metres")
+    p.add_argument("--mu", type=_finite, default=0.5, help="friction coefficient")
+    p.add_argument("--top-k", type=_positive_int, default=10, help="distinct grasps wanted")
+    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same grasps)")
+    p.add_argument("--units", default=None, choices=["m", "cm", "mm", "in", "ft"],
+                   help="units of the mesh file (default: metres)")
+    p.add_argument("--model", default="point", choices=["point", "soft"], help="fingertip model (multi-finger)")
+    p.add_argument("--objective", default="margin", choices=sorted(set(PARALLEL_OBJECTIVES + FINGER_OBJECTIVES)),
+                   help="ranking: margin, min_friction or clearance (parallel-jaw); margin, min_friction or "
+                        "epsilon (multi-finger)")
+    p.add_argument("--support-plane", default=None, metavar="below|PX,PY,PZ,NX,NY,NZ",
+                   help="a table the gripper may not reach below: 'below' (horizontal, under the object) or a "
+                        "point and an upward normal (default: no table)")
+    p.add_argument("--approach-cone", default=None, metavar="AX,AY,AZ,DEG",
+                   help="allowed approach directions (palm to object) within DEG degrees of the axis, e.g. "
+                        "0,0,-1,60 for top-down grasps (default: any direction)")
+    p.add_argument("--n-samples", type=_positive_int, default=600, help="surface samples per round (parallel-jaw)")
+    p.add_argument("--max-samples", type=_positive_int, default=None,
+                   help="budget of surface samples over all rounds (parallel-jaw; default 8 x --n-samples)")
+    p.add_argument("--out", default=None, help="JSON file for the grasps (default: no file)")
+    p.add_argument("--plot", default=None, help="PNG file for a picture of the top grasps (default: no picture)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=synthesize)
+    add_solve_parser(sub)
+    add_bench_parser(sub)
+    for action in sub.choices.values():
+        action.formatter_class = fmt
+    return parser
+
+
+def _one_line_warnings(message: Any, category: type, filename: str, lineno: int, file: Any = None,
+                       line: Any = None) -> None:
+    print(f"graspopt: warning: {message}", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="graspopt", description="Grasp analysis and synthesis with exact "
-                                     "friction cones")
-    sub = parser.add_subparsers(dest="command")
-    p = sub.add_parser("demo", help="analyse built-in example grasps and synthesise grasps on a built-in mesh")
-    p.add_argument("--backend", default=None, help="solver backend (default clarabel)")
-    p.add_argument("--json", default=None, help="also write the analysis table to this JSON file")
-    p.add_argument("--out-dir", default="graspopt_demo", help="folder for the demo's JSON and PNG files")
-    p.set_defaults(func=demo_all)
-    p = sub.add_parser("synthesize", help="find grasps on a mesh file")
-    p.add_argument("mesh", help="mesh file (any format trimesh reads)")
-    p.add_argument("--gripper", choices=["parallel"], default=None, help="parallel-jaw gripper (default)")
-    p.add_argument("--fingers", type=int, default=None, help="number of fingertips for multi-finger synthesis")
-    p.add_argument("--max-width", type=float, default=0.085, help="gripper opening, metres")
-    p.add_argument("--min-width", type=float, default=0.0)
-    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient")
-    p.add_argument("--top-k", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--units", default=None, help="units of the mesh file: m, cm, mm, in")
-    p.add_argument("--model", default="point", choices=["point", "soft"], help="fingertip model (multi-finger)")
-    p.add_argument("--objective", default="margin", choices=["margin", "min_friction"])
-    p.add_argument("--out", default=None, help="JSON file for the grasps")
-    p.add_argument("--plot", default=None, help="PNG file for a picture of the top grasps")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=synthesize)
-    from .problemfile import add_solve_parser
-    from .benchmark import add_bench_parser
-
-    add_solve_parser(sub)
-    add_bench_parser(sub)
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv:
-        argv = ["demo"]
-    args = parser.parse_args(argv)
+    """Run the ``graspopt`` command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 0
+    old = warnings.showwarning
+    warnings.showwarning = _one_line_warnings
     try:
         return int(args.func(args))
-    except ValueError as exc:  # GraspInputError and friends: a clear message, no traceback
+    except KeyboardInterrupt:
+        print("graspopt: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, MissingDependency) as exc:   # GraspInputError and friends: one line, no traceback
         print(f"graspopt: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"graspopt: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except SolverError as exc:
+        print(f"graspopt: solver error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        warnings.showwarning = old
 
 
 if __name__ == "__main__":  # pragma: no cover

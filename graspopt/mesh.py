@@ -108,9 +108,12 @@ class ObjectMesh:
             loaded = trimesh.load(path, force="mesh", skip_materials=True)
         except Exception as exc:  # trimesh raises many types for bad files
             raise MeshError(f"path: cannot read {path!r} as a mesh ({type(exc).__name__}: {exc})") from None
-        if not isinstance(loaded, trimesh.Trimesh):
+        if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
             raise MeshError(f"path: {path!r} holds no triangle mesh")
-        return cls.from_trimesh(loaded, scale=factor, source=path, sha256=digest)
+        try:
+            return cls.from_trimesh(loaded, scale=factor, source=path, sha256=digest)
+        except MeshError as exc:
+            raise MeshError(f"{exc} (file {path!r})") from None
 
     @classmethod
     def from_trimesh(cls, mesh: Any, *, scale: float = 1.0, source: str | None = None,

@@ -1136,8 +1136,8 @@ def add_solve_parser(subparsers):
                     "pass) and exit 1 when any expected result is not met or an analysis fails (2 for a "
                     "malformed file).")
     p.add_argument("files", nargs="+", metavar="FILE", help="problem files, or directories of *.toml files")
-    p.add_argument("--backend", default=None, help="solver backend (default clarabel)")
-    p.add_argument("--out", default=None, help="also write the results to this JSON file")
+    p.add_argument("--backend", default=None, help="solver backend (default: clarabel)")
+    p.add_argument("--out", default=None, help="also write the results to this JSON file (default: no file)")
     p.set_defaults(func=solve_command)
     return p
 

@@ -390,31 +390,33 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
     pool, scores, keep, found = _Pool(), [], [], []
     t_all = time.perf_counter()
     bar = _progress(progress, max_samples)
-    while s.n_samples * stats["rounds"] < max_samples:   # the budget counts samples asked for
-        round_seed = seed + 7919 * stats["rounds"]
-        stats["rounds"] += 1
-        t = time.perf_counter()
-        cand = _antipodal_pairs(s, round_seed, rng, stats)
-        stats["time_rays"] = stats.get("time_rays", 0.0) + time.perf_counter() - t
-        if cand is not None:
+    try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included
+        while s.n_samples * stats["rounds"] < max_samples:   # the budget counts samples asked for
+            round_seed = seed + 7919 * stats["rounds"]
+            stats["rounds"] += 1
             t = time.perf_counter()
-            start = len(pool)
-            _free_poses(s, cand, collider, rng, pool, stats)
-            stats["time_collision"] = stats.get("time_collision", 0.0) + time.perf_counter() - t
-            t = time.perf_counter()
-            _score(s, pool, start, scores)
-            stats["time_scoring"] = stats.get("time_scoring", 0.0) + time.perf_counter() - t
-            keep = _ranked(s, pool, scores, rank_by, top_k) if scores else []
+            cand = _antipodal_pairs(s, round_seed, rng, stats)
+            stats["time_rays"] = stats.get("time_rays", 0.0) + time.perf_counter() - t
+            if cand is not None:
+                t = time.perf_counter()
+                start = len(pool)
+                _free_poses(s, cand, collider, rng, pool, stats)
+                stats["time_collision"] = stats.get("time_collision", 0.0) + time.perf_counter() - t
+                t = time.perf_counter()
+                _score(s, pool, start, scores)
+                stats["time_scoring"] = stats.get("time_scoring", 0.0) + time.perf_counter() - t
+                keep = _ranked(s, pool, scores, rank_by, top_k) if scores else []
+            if bar is not None:
+                bar.update(s.n_samples)
+            found.append(len(keep))
+            if len(keep) >= top_k or len(pool) >= s.n_score:
+                break
+            if len(found) > SATURATION and found[-1] == found[-1 - SATURATION]:
+                stats["saturated"] = True     # the object offers no more distinct grasps to this sampler
+                break
+    finally:
         if bar is not None:
-            bar.update(s.n_samples)
-        found.append(len(keep))
-        if len(keep) >= top_k or len(pool) >= s.n_score:
-            break
-        if len(found) > SATURATION and found[-1] == found[-1 - SATURATION]:
-            stats["saturated"] = True     # the object offers no more distinct grasps to this sampler
-            break
-    if bar is not None:
-        bar.close()
+            bar.close()
     stats["collision_free"] = len(pool)
     stats["scored"] = len(scores)
     distinct = len(_ranked(s, pool, scores, rank_by, len(scores))) if scores else 0

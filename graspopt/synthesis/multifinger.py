@@ -180,65 +180,67 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         from tqdm import tqdm
 
         bar = tqdm(total=len(draws) + (n_iters if local_search else 0), desc="multi-finger", leave=False)
-    vals = np.empty(len(draws))
-    grads = [None] * len(draws)
-    for k, d in enumerate(draws):  # one exact SOCP per candidate set
-        vals[k], grads[k] = ev(pool_p[d], pool_n[d])
-        if bar is not None:
-            bar.update(1)
-    stats["sampled"] = len(draws)
-    stats["time_sampling"] = time.perf_counter() - t0
-    archive_p = [pool_p[d] for d in draws]
-    archive_n = [pool_n[d] for d in draws]
-    archive_v = list(vals)
-
-    if local_search:
-        t1 = time.perf_counter()
-        start = np.argsort(-vals, kind="stable")[:n_starts]
-        cur_p = pool_p[draws[start]].copy()
-        cur_n = pool_n[draws[start]].copy()
-        cur_v = vals[start].copy()
-        cur_g = [grads[i] for i in start]
-        step = np.full(len(start), 0.05 * size)
-        temp0 = 0.05 * max(1e-3, float(np.nanstd(vals[np.isfinite(vals)])) if np.isfinite(vals).any() else 1.0)
-        accepted = 0
-        for it in range(n_iters):
-            temp = temp0 * (1.0 - it / max(1, n_iters))
-            move = np.empty_like(cur_p)
-            for s in range(len(start)):  # per start: one gradient (already computed) -> one move
-                g = cur_g[s]
-                if g is None or not np.all(np.isfinite(g)):
-                    g = rng.normal(size=cur_p[s].shape)
-                gt = g - (g * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
-                scale = np.linalg.norm(gt, axis=1).max()
-                jitter = 0.3 * rng.normal(size=gt.shape) * (scale if scale > 0 else 1.0)
-                gt = gt + jitter - (jitter * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
-                move[s] = step[s] * gt / max(np.linalg.norm(gt, axis=1).max(), 1e-300)
-            new_p, new_n, _, _ = obj.project((cur_p + move).reshape(-1, 3))   # one vectorised projection
-            new_p = new_p.reshape(cur_p.shape)
-            new_n = new_n.reshape(cur_n.shape)
-            feasible = _pairwise_ok(new_p, min_spacing, max_span)
-            for s in range(len(start)):
-                if not feasible[s]:
-                    step[s] *= 0.5
-                    continue
-                v, g = ev(new_p[s], new_n[s])
-                delta = v - cur_v[s]
-                if delta > 0 or (np.isfinite(delta) and temp > 0 and rng.uniform() < np.exp(delta / temp)):
-                    cur_p[s], cur_n[s], cur_v[s], cur_g[s] = new_p[s], new_n[s], v, g
-                    step[s] = min(step[s] * 1.3, 0.2 * size)
-                    accepted += 1
-                    archive_p.append(new_p[s].copy())
-                    archive_n.append(new_n[s].copy())
-                    archive_v.append(v)
-                else:
-                    step[s] *= 0.5
+    try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included
+        vals = np.empty(len(draws))
+        grads = [None] * len(draws)
+        for k, d in enumerate(draws):  # one exact SOCP per candidate set
+            vals[k], grads[k] = ev(pool_p[d], pool_n[d])
             if bar is not None:
                 bar.update(1)
-        stats["accepted_moves"] = accepted
-        stats["time_local_search"] = time.perf_counter() - t1
-    if bar is not None:
-        bar.close()
+        stats["sampled"] = len(draws)
+        stats["time_sampling"] = time.perf_counter() - t0
+        archive_p = [pool_p[d] for d in draws]
+        archive_n = [pool_n[d] for d in draws]
+        archive_v = list(vals)
+
+        if local_search:
+            t1 = time.perf_counter()
+            start = np.argsort(-vals, kind="stable")[:n_starts]
+            cur_p = pool_p[draws[start]].copy()
+            cur_n = pool_n[draws[start]].copy()
+            cur_v = vals[start].copy()
+            cur_g = [grads[i] for i in start]
+            step = np.full(len(start), 0.05 * size)
+            temp0 = 0.05 * max(1e-3, float(np.nanstd(vals[np.isfinite(vals)])) if np.isfinite(vals).any() else 1.0)
+            accepted = 0
+            for it in range(n_iters):
+                temp = temp0 * (1.0 - it / max(1, n_iters))
+                move = np.empty_like(cur_p)
+                for s in range(len(start)):  # per start: one gradient (already computed) -> one move
+                    g = cur_g[s]
+                    if g is None or not np.all(np.isfinite(g)):
+                        g = rng.normal(size=cur_p[s].shape)
+                    gt = g - (g * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
+                    scale = np.linalg.norm(gt, axis=1).max()
+                    jitter = 0.3 * rng.normal(size=gt.shape) * (scale if scale > 0 else 1.0)
+                    gt = gt + jitter - (jitter * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
+                    move[s] = step[s] * gt / max(np.linalg.norm(gt, axis=1).max(), 1e-300)
+                new_p, new_n, _, _ = obj.project((cur_p + move).reshape(-1, 3))   # one vectorised projection
+                new_p = new_p.reshape(cur_p.shape)
+                new_n = new_n.reshape(cur_n.shape)
+                feasible = _pairwise_ok(new_p, min_spacing, max_span)
+                for s in range(len(start)):
+                    if not feasible[s]:
+                        step[s] *= 0.5
+                        continue
+                    v, g = ev(new_p[s], new_n[s])
+                    delta = v - cur_v[s]
+                    if delta > 0 or (np.isfinite(delta) and temp > 0 and rng.uniform() < np.exp(delta / temp)):
+                        cur_p[s], cur_n[s], cur_v[s], cur_g[s] = new_p[s], new_n[s], v, g
+                        step[s] = min(step[s] * 1.3, 0.2 * size)
+                        accepted += 1
+                        archive_p.append(new_p[s].copy())
+                        archive_n.append(new_n[s].copy())
+                        archive_v.append(v)
+                    else:
+                        step[s] *= 0.5
+                if bar is not None:
+                    bar.update(1)
+            stats["accepted_moves"] = accepted
+            stats["time_local_search"] = time.perf_counter() - t1
+    finally:
+        if bar is not None:
+            bar.close()
 
     av = np.asarray(archive_v)
     good = np.flatnonzero(np.isfinite(av))

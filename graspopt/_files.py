@@ -1,0 +1,74 @@
+"""Output files: checked before any work starts, written atomically.
+
+A result file is either complete or absent: it is written to a temporary file in the same folder and
+moved into place with ``os.replace``; the temporary file is removed on any error, Ctrl-C included.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from typing import IO, Any, Callable
+
+from .errors import GraspInputError
+
+
+def check_output_file(path: Any, field: str = "path") -> str:
+    """``path`` as a string after checking that a file can be written there (nothing is created).
+
+    Raises
+    ------
+    GraspInputError
+        Not a path, names an existing folder, or its folder is missing or not writable.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise GraspInputError(f"{field}: expected a file name, got {type(path).__name__}")
+    path = os.fspath(path)
+    if not path or path.endswith(("/", os.sep)) or os.path.isdir(path):
+        raise GraspInputError(f"{field}: {path!r} is a folder; give a file name")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise GraspInputError(f"{field}: folder {folder!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise GraspInputError(f"{field}: folder {folder!r} is not writable")
+    if os.path.exists(path) and not os.access(path, os.W_OK):
+        raise GraspInputError(f"{field}: {path!r} is not writable")
+    return path
+
+
+def check_output_folder(path: Any, field: str = "out") -> str:
+    """``path`` as a string after checking that it is, or can become, a writable folder."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise GraspInputError(f"{field}: expected a folder name, got {type(path).__name__}")
+    path = os.fspath(path)
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise GraspInputError(f"{field}: {path!r} exists and is not a folder")
+    probe = path
+    while not os.path.isdir(probe):           # the nearest existing ancestor must be writable
+        parent = os.path.dirname(os.path.abspath(probe))
+        if parent == os.path.abspath(probe):
+            break
+        probe = parent
+    if not os.access(probe, os.W_OK):
+        raise GraspInputError(f"{field}: cannot create or write to {path!r}")
+    return path
+
+
+def atomic_write(path: str, write: Callable[[IO[Any]], None], *, binary: bool = False) -> str:
+    """Call ``write(file)`` on a temporary file beside ``path``, then move it to ``path``."""
+    path = check_output_file(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".part", dir=folder)
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as fh:
+            write(fh)
+        # mkstemp makes the file private (0600); give it the mode of the file it replaces, or 0644
+        os.chmod(tmp, os.stat(path).st_mode & 0o777 if os.path.exists(path) else 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
