@@ -39,7 +39,7 @@ def install_hint(module: str) -> str:
     return f'pip install "graspopt[{extra}]"'
 
 
-def require(module: str, feature: str) -> ModuleType:
+def require(module: str, feature: str, *, verb: str = "needs") -> ModuleType:
     """Import ``module`` or raise :class:`~graspopt.errors.MissingDependency` naming the extra.
 
     Parameters
@@ -48,13 +48,17 @@ def require(module: str, feature: str) -> ModuleType:
         Import name, e.g. ``"fcl"`` or ``"matplotlib.figure"``.
     feature : str
         What needs it, for the message (e.g. ``"collision checks of the gripper"``).
+    verb : str
+        The verb between ``feature`` and the package name: ``"need"`` for a
+        plural feature (``require("matplotlib", "pictures", verb="need")``
+        gives ``pictures need matplotlib, which is not installed: ...``).
     """
     try:
         return importlib.import_module(module)
     except ImportError:
         top = module.split(".")[0]
         dist = EXTRAS.get(top, (top, "all"))[0]
-        raise MissingDependency(f"{feature} needs {dist}, which is not installed: {install_hint(top)}",
+        raise MissingDependency(f"{feature} {verb} {dist}, which is not installed: {install_hint(top)}",
                                 module=top) from None
 
 
