@@ -1,13 +1,15 @@
 """Pictures: :func:`graspopt.viz.plot_grasps` and :func:`graspopt.viz.plot_grasp_analysis`.
 
 Each drawing goes to ``tmp_path`` at a low resolution (fast); the file must
-be a real PNG of non-trivial size.  Bad arguments must raise
-:class:`graspopt.GraspInputError` naming the argument.  What the pictures
-look like is checked by eye, not here.
+be a real PNG of non-trivial size whose pixel size is the returned figure's.
+Bad arguments must raise :class:`graspopt.GraspInputError` naming the
+argument, before anything is written.  The view directions and the outline
+are checked numerically; the overall look is checked by eye.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -17,7 +19,10 @@ import pytest
 
 import graspopt as go
 from graspopt import viz
+from graspopt.errors import MissingDependency
 from graspopt.mesh import primitive
+from graspopt.viz import _mesh
+from matplotlib.figure import Figure
 from graspopt.synthesis import (ParallelJawGripper, SynthesisResult, SynthesizedGrasp, synthesize_antipodal,
                                 synthesize_multifinger)
 
@@ -26,12 +31,14 @@ MIN_BYTES = 5_000   # an empty white canvas at dpi 60 is ~1 kB
 DPI = 60
 
 
-def assert_png(path) -> None:
-    """The file exists, starts with the PNG signature and holds a real picture.
+def assert_png(path, fig=None, dpi=DPI) -> None:
+    """The file exists, starts with the PNG signature and holds a real picture (of ``fig``'s size).
 
     Parameters
     ----------
     path : str or Path
+    fig : matplotlib Figure, optional
+        The returned figure: the file must have its pixel size at ``dpi``.
     """
     with open(path, "rb") as fh:
         data = fh.read()
@@ -40,6 +47,17 @@ def assert_png(path) -> None:
     # IHDR: width and height follow the signature, the chunk length and the chunk type
     width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
     assert width > 100 and height > 100
+    if fig is not None:
+        w, h = fig.get_size_inches() * dpi
+        assert abs(width - w) <= 1 and abs(height - h) <= 1
+    assert not [f for f in os.listdir(os.path.dirname(os.path.abspath(path))) if f.endswith(".tmp")]
+
+
+def figure_text(fig) -> str:
+    """All texts of a figure (figure texts and axes titles), one per line."""
+    texts = [t.get_text() for t in fig.texts] + [ax.get_title() for ax in fig.axes]
+    texts += [t.get_text() for ax in fig.axes for t in ax.texts]
+    return "\n".join(texts)
 
 
 # =========================================================================== fixtures
@@ -83,37 +101,123 @@ def spatial_grasp() -> go.Grasp:
 # =========================================================================== plot_grasps
 def test_plot_grasps_parallel_jaw(tmp_path, box, jaw_result):
     out = tmp_path / "jaw.png"
-    ret = viz.plot_grasps(box, jaw_result, out, top=2, dpi=DPI, title="box")
-    assert ret == str(out)
-    assert_png(out)
+    fig = viz.plot_grasps(box, jaw_result, out, top=2, dpi=DPI, title="box")
+    assert isinstance(fig, Figure)
+    assert_png(out, fig)
+    assert len(fig.axes) == 3                                  # an overview and one panel per grasp
+    text = figure_text(fig)
+    assert "box" in text and "overview" in text
+    assert f"best 2 of {len(jaw_result)} grasps" in text
+    assert "#1" in text and "#2" in text and "#3" not in text
+    assert "width" in text and "margin" in text
+
+
+def test_plot_grasps_without_path_writes_nothing(tmp_path, box, jaw_result, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    fig = viz.plot_grasps(box, jaw_result, top=1)
+    assert isinstance(fig, Figure) and len(fig.axes) == 1     # a lone grasp needs no overview
+    assert os.listdir(tmp_path) == []
+    assert f"best 1 of {len(jaw_result)} grasps" in figure_text(fig)
+    fig.savefig(tmp_path / "later.png", dpi=DPI)               # the returned figure can still be written
+    assert_png(tmp_path / "later.png", fig)
+
+
+def test_all_grasps_drawn_says_so(box, jaw_result):
+    fig = viz.plot_grasps(box, jaw_result, top=len(jaw_result) + 5)
+    text = figure_text(fig)
+    assert f"all {len(jaw_result)} grasps" in text and "best" not in text
+    assert len(fig.axes) == len(jaw_result) + 1
 
 
 def test_plot_grasps_multifinger_one_view_and_mu_override(tmp_path, finger_result):
     sphere, res = finger_result
     out = tmp_path / "fingers.png"
-    viz.plot_grasps(sphere, res, str(out), views=[(30, 45)], mu=0.8, dpi=DPI)
-    assert_png(out)
+    fig = viz.plot_grasps(sphere, res, str(out), view=(30, 45), mu=0.8, dpi=DPI)
+    assert_png(out, fig)
+    assert "$\\mu$ = 0.8" in figure_text(fig)
+    assert "3 contacts" in figure_text(fig)
 
 
 def test_plot_grasps_single_grasp_and_plain_grasp(tmp_path, box, jaw_result):
     """A lone SynthesizedGrasp, and a list holding a plain 3-D Grasp."""
-    viz.plot_grasps(box, jaw_result[0], tmp_path / "one.png", gripper=ParallelJawGripper(max_width=0.085), dpi=DPI)
-    assert_png(tmp_path / "one.png")
+    fig = viz.plot_grasps(box, jaw_result[0], tmp_path / "one.png", gripper=ParallelJawGripper(max_width=0.085),
+                          dpi=DPI)
+    assert_png(tmp_path / "one.png", fig)
     g = go.Grasp.from_arrays([[0.03, 0.0, 0.0], [-0.03, 0.0, 0.0]], [[1.0, 0, 0], [-1.0, 0, 0]], mu=0.4)
-    viz.plot_grasps(box, [g], tmp_path / "plain.png", dpi=DPI)
-    assert_png(tmp_path / "plain.png")
+    fig = viz.plot_grasps(box, [g], tmp_path / "plain.png", dpi=DPI)
+    assert_png(tmp_path / "plain.png", fig)
 
 
 def test_plot_grasps_empty_result_draws_the_mesh(tmp_path, box):
     empty = SynthesisResult((), reason="nothing fits the gripper")
-    viz.plot_grasps(box, empty, tmp_path / "empty.png", dpi=DPI)
-    assert_png(tmp_path / "empty.png")
+    fig = viz.plot_grasps(box, empty, tmp_path / "empty.png", dpi=DPI)
+    assert_png(tmp_path / "empty.png", fig)
+    assert "no grasps: nothing fits the gripper" in figure_text(fig)
+
+
+# =========================================================================== views and geometry
+def test_jaw_view_is_across_the_jaws(jaw_result):
+    """Perpendicular to the approach up to 25 deg, 20-45 deg off the jaws' plane: the jaws show apart."""
+    for g in jaw_result:
+        d = _mesh.jaw_view(g.pose)
+        x, y, z = g.pose[:3, 0], g.pose[:3, 1], g.pose[:3, 2]
+        assert abs(np.linalg.norm(d) - 1) < 1e-12
+        assert abs(d @ z) <= np.sin(np.radians(25)) + 1e-12
+        inplane = d - (d @ z) * z
+        off = np.degrees(np.arctan2(abs(inplane @ x), abs(inplane @ y)))
+        assert 20 - 1e-9 <= off <= 45 + 1e-9
+        frame = _mesh.camera_frame(d)
+        gap = (g.points[1] - g.points[0]) @ frame[:2].T          # the contacts, in the image
+        assert np.linalg.norm(gap) >= 0.6 * g.width
+
+
+def test_jaw_view_of_a_grasp_from_below_looks_slightly_down():
+    """Approach straight up, closing along x: the view is horizontal-ish and looks down, not up."""
+    pose = np.eye(4)
+    d = _mesh.jaw_view(pose)
+    assert d[2] > 0.2 and abs(d @ pose[:3, 2]) <= np.sin(np.radians(25)) + 1e-12
+
+
+def test_contacts_view_sees_the_contact_plane():
+    """Three contacts on a horizontal circle: the view is within 40 deg of vertical, and looks down."""
+    ang = np.radians([0.0, 120.0, 240.0])
+    p = np.stack([np.cos(ang), np.sin(ang), np.zeros(3)], axis=1) * 0.03
+    d = _mesh.contacts_view(p, p / 0.03)
+    assert d[2] >= np.cos(np.radians(40)) - 1e-12
+    assert d[2] < 0.99                                            # tilted: the cones show in profile
+
+
+def test_camera_frame_is_right_handed_with_z_up():
+    for d in ([1.0, 0.0, 0.0], [0.3, -0.5, 0.4], [0.0, 0.0, 1.0]):
+        R = _mesh.camera_frame(np.array(d))
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+        assert np.linalg.det(R) > 0
+        np.testing.assert_allclose(R[2], np.array(d) / np.linalg.norm(d))
+    assert _mesh.camera_frame(np.array([1.0, 0.0, 0.0]))[1] @ [0, 0, 1] == pytest.approx(1.0)
+
+
+def test_outline_of_a_sphere_is_its_rim():
+    """The outer outline of a sphere seen from any side lies on the projected circle of radius r."""
+    v, f = _mesh.display_mesh(primitive("sphere", subdivisions=3).mesh)
+    for d in ([1.0, 0.0, 0.0], [0.2, 0.5, 0.8]):
+        R = _mesh.camera_frame(np.array(d))
+        seg = _mesh.outline_edges(v, f, R, eps=0.002)
+        assert len(seg) >= 20
+        r2 = np.linalg.norm(seg.reshape(-1, 3) @ R[:2].T, axis=1)
+        assert np.all(r2 > 0.9 * 0.04) and np.all(r2 <= 0.04 + 1e-9)
+
+
+def test_points_in_triangles():
+    tri = np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], [[2.0, 2.0], [2.0, 3.0], [3.0, 2.0]]])
+    p = np.array([[0.2, 0.2], [0.9, 0.9], [2.2, 2.2], [-0.1, 0.5], [2.6, 2.6]])
+    np.testing.assert_array_equal(_mesh.points_in_triangles(p, tri, chunk_elements=2),
+                                  [True, False, True, False, False])
 
 
 def test_decimation_keeps_at_most_max_faces():
     dense = primitive("sphere", subdivisions=5)            # 20480 faces
-    tri = viz._display_triangles(dense.mesh)
-    assert 0.5 * viz.MAX_FACES < len(tri) <= viz.MAX_FACES
+    tri = _mesh.display_triangles(dense.mesh)
+    assert 0.5 * _mesh.MAX_FACES < len(tri) <= _mesh.MAX_FACES
     # the decimated surface stays on the sphere (vertex clusters average nearby points)
     r = np.linalg.norm(tri.reshape(-1, 3), axis=1)
     assert np.all(np.abs(r - 0.04) < 0.004)
@@ -124,7 +228,7 @@ def test_cones_open_into_the_object():
     p = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])
     n = np.array([[0.0, 0.0, 1.0], [1.0, 1.0, 0.0]]) / np.array([[1.0], [np.sqrt(2)]])
     mu = np.array([0.5, 2.0])
-    tris, rim, base = viz._cone_geometry(p, n, mu, 0.1)
+    tris, rim, base = _mesh.cone_geometry(p, n, mu, 0.1)
     d = rim - p[:, None, :]
     depth = -(d * n[:, None, :]).sum(axis=2)                 # along -normal
     assert np.all(depth > 0)
@@ -138,34 +242,102 @@ def test_analysis_planar_with_result(tmp_path):
     g = planar_grasp()
     res = go.force_closure(g)
     assert res.is_force_closure
-    viz.plot_grasp_analysis(g, tmp_path / "planar.png", result=res, title="planar", dpi=DPI)
-    assert_png(tmp_path / "planar.png")
+    fig = viz.plot_grasp_analysis(g, tmp_path / "planar.png", result=res, title="planar", dpi=DPI)
+    assert isinstance(fig, Figure)
+    assert_png(tmp_path / "planar.png", fig)
 
 
 def test_analysis_planar_certificate(tmp_path):
     g = go.Grasp.from_arrays([[0.0, 0.0], [0.05, 0.02]], [[-1.0, 0.0], [1.0, 0.0]], mu=0.1)
-    viz.plot_grasp_analysis(g, tmp_path / "cert.png", certificate=[0.3, -0.2, 0.9], dpi=DPI)
-    assert_png(tmp_path / "cert.png")
+    fig = viz.plot_grasp_analysis(g, tmp_path / "cert.png", certificate=[0.3, -0.2, 0.9], dpi=DPI)
+    assert_png(tmp_path / "cert.png", fig)
 
 
 def test_analysis_spatial_forces_and_certificate(tmp_path):
     g = spatial_grasp()
     forces = -g.normals / 3.0
-    out = viz.plot_grasp_analysis(g, tmp_path / "spatial.png", forces=forces,
+    fig = viz.plot_grasp_analysis(g, tmp_path / "spatial.png", forces=forces,
                                   certificate=[0.0, 0.1, 0.0, 0.0, 0.0, 1.0], view=(40, 10), dpi=DPI)
-    assert out == str(tmp_path / "spatial.png")
-    assert_png(out)
+    assert_png(tmp_path / "spatial.png", fig)
+
+
+def test_analysis_without_path_returns_the_figure(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    fig = viz.plot_grasp_analysis(spatial_grasp())
+    assert isinstance(fig, Figure) and os.listdir(tmp_path) == []
+    assert len(fig.legends) == 1
 
 
 def test_analysis_accepts_synthesized_grasp(tmp_path, jaw_result):
-    viz.plot_grasp_analysis(jaw_result[0], tmp_path / "synth.png", dpi=DPI)
-    assert_png(tmp_path / "synth.png")
+    fig = viz.plot_grasp_analysis(jaw_result[0], tmp_path / "synth.png", dpi=DPI)
+    assert_png(tmp_path / "synth.png", fig)
 
 
 def test_importing_graspopt_does_not_import_matplotlib():
     code = "import sys, graspopt, graspopt.viz; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# =========================================================================== without matplotlib
+MISSING = 'pictures need matplotlib, which is not installed: pip install "graspopt[viz]"'
+
+
+def test_missing_matplotlib_gives_one_line(monkeypatch, box, jaw_result):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)          # "import matplotlib" now fails
+    with pytest.raises(MissingDependency) as info:
+        viz.plot_grasps(box, jaw_result)
+    assert str(info.value) == MISSING
+    assert isinstance(info.value, ImportError) and info.value.module == "matplotlib"
+    with pytest.raises(MissingDependency, match=re.escape(MISSING)):
+        viz.plot_grasp_analysis(spatial_grasp())
+
+
+def test_graspopt_and_viz_import_without_matplotlib():
+    """In a fresh interpreter where matplotlib cannot be imported: the import works, a plot says why not."""
+    code = ("import sys; sys.modules['matplotlib'] = None\n"
+            "import graspopt, graspopt.viz, numpy as np\n"
+            "g = graspopt.Grasp.from_arrays(np.eye(3), np.eye(3))\n"
+            "try:\n    graspopt.viz.plot_grasp_analysis(g)\n"
+            "except ImportError as e:\n    print(e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert out.stdout.strip() == MISSING
+
+
+# =========================================================================== writing files
+def test_write_is_atomic_on_keyboard_interrupt(tmp_path, box, jaw_result, monkeypatch):
+    """A save killed half-way leaves neither a partial picture nor a temporary file; an old picture stays."""
+    def killed_savefig(self, fh, **kwargs):
+        fh.write(b"\x89PNG partial")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", killed_savefig)
+    out = tmp_path / "grasps.png"
+    with pytest.raises(KeyboardInterrupt):
+        viz.plot_grasps(box, jaw_result, out, top=1, dpi=DPI)
+    assert os.listdir(tmp_path) == []
+    out.write_bytes(b"old picture")
+    with pytest.raises(KeyboardInterrupt):
+        viz.plot_grasp_analysis(spatial_grasp(), out, dpi=DPI)
+    assert os.listdir(tmp_path) == ["grasps.png"] and out.read_bytes() == b"old picture"
+
+
+def test_write_replaces_an_existing_picture(tmp_path, box, jaw_result):
+    out = tmp_path / "grasps.png"
+    out.write_bytes(b"old picture")
+    fig = viz.plot_grasps(box, jaw_result, out, top=1, dpi=DPI)
+    assert_png(out, fig)
+    assert os.listdir(tmp_path) == ["grasps.png"]
+
+
+def test_path_is_a_directory(tmp_path, box, jaw_result):
+    with raises("path") as info:
+        viz.plot_grasps(box, jaw_result, tmp_path)
+    assert "is a directory" in str(info.value)
+    with raises("path"):
+        viz.plot_grasp_analysis(spatial_grasp(), tmp_path)
+    assert os.listdir(tmp_path) == []
 
 
 # =========================================================================== bad arguments
@@ -197,10 +369,10 @@ def test_bad_file_names(tmp_path, box, jaw_result, name):
 
 
 @pytest.mark.parametrize("kwargs, field", [
-    (dict(views=[]), "views"),
-    (dict(views=[(1, 2, 3)]), "views[0]"),
-    (dict(views=[(20, 30), (20, float("nan"))]), "views[1]"),
-    (dict(views="top"), "views"),
+    (dict(view=[]), "view"),
+    (dict(view=(1, 2, 3)), "view"),
+    (dict(view=(20, float("nan"))), "view"),
+    (dict(view="top"), "view"),
     (dict(dpi=0), "dpi"),
     (dict(dpi=float("inf")), "dpi"),
     (dict(mu=-0.1), "mu"),
