@@ -19,6 +19,8 @@ from .synthesis import (ParallelJawGripper, SynthesisResult, SynthesizedGrasp, s
 from .io import load_grasps, save_grasps
 from . import planar
 from . import quality
+from . import scene
+from . import viz
 
 __version__ = "0.1.0"
 __all__ = ["Contact", "Grasp", "GraspInputError", "SolverError", "available_backends", "force_closure",

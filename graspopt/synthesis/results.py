@@ -45,10 +45,34 @@ class SynthesizedGrasp:
     width: Optional[float] = None
     pose: Optional[NDArray[np.float64]] = None
 
+    def scene(self, obj=None, *, gripper=None, mu: Optional[float] = None):
+        """A 3-D :class:`trimesh.Scene` of this grasp; see :func:`graspopt.scene.synthesized_grasp_scene`.
+
+        Parameters
+        ----------
+        obj : ObjectMesh, optional
+            The object, drawn semi-transparent (omitted if not given).
+        gripper : ParallelJawGripper, optional
+            For a parallel-jaw grasp, the gripper whose jaw and palm boxes
+            are drawn at ``pose`` (default ``ParallelJawGripper()``; a
+            :meth:`SynthesisResult.scene` uses the run's own gripper).
+        mu : float, optional
+            Friction of the drawn cones; default each contact's.
+        """
+        from ..scene import synthesized_grasp_scene
+
+        return synthesized_grasp_scene(self, obj=obj, gripper=gripper, mu=mu)
+
 
 @dataclass(frozen=True, eq=False)
 class SynthesisResult(Sequence):
-    """The grasps found (best first), why the list may be empty, and per-stage statistics."""
+    """The grasps found (best first), why the list may be empty, and per-stage statistics.
+
+    ``object_mesh`` is the :class:`~graspopt.ObjectMesh` the grasps were
+    computed on, when known (it is not written by
+    :func:`~graspopt.save_grasps`; a loaded result has ``None`` and knows
+    the mesh file by ``mesh_source``).
+    """
 
     grasps: tuple
     reason: str = ""
@@ -59,6 +83,7 @@ class SynthesisResult(Sequence):
     pipeline: str = ""
     mesh_scale: float = 1.0
     mesh_notes: tuple = ()
+    object_mesh: Optional[object] = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(self.grasps)
@@ -71,6 +96,19 @@ class SynthesisResult(Sequence):
 
     def __bool__(self) -> bool:
         return bool(self.grasps)
+
+    def scene(self, obj=None, top: Optional[int] = None):
+        """A 3-D :class:`trimesh.Scene` of the best ``top`` grasps (all by default) on the object.
+
+        The mesh is ``obj`` if given, else ``object_mesh``, else the file
+        ``mesh_source`` loaded again.  Show it in a notebook with
+        ``result.scene().show()`` or write it with
+        ``result.scene().export("grasps.glb")``; see
+        :func:`graspopt.scene.result_scene`.
+        """
+        from ..scene import result_scene
+
+        return result_scene(self, obj=obj, top=top)
 
 
 def nms_parallel(center: NDArray, axis: NDArray, order: NDArray, min_distance: float,
