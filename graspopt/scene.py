@@ -20,8 +20,9 @@ fingers push, metres):
     The friction cone of contact ``i``: an open cone (no base) with its apex
     at the contact, its axis along ``-normal`` (into the object, the
     direction the finger pushes) and half-angle ``atan(mu)``; its height is
-    ~8 % of the object size (``/ mu`` when ``mu > 1``, so that wide cones
-    keep a bounded radius).  Frictionless contacts (``mu = 0``) get none.
+    8 % of the object size, or of four times the grasps' spread when that is
+    smaller (``/ mu`` when ``mu > 1``, so that wide cones keep a bounded
+    radius).  Frictionless contacts (``mu = 0``) get none.
 ``<prefix>normals``
     The outward normals as line segments from the contacts (a
     :class:`trimesh.path.Path3D`), 60 % of the cone height long.
@@ -54,14 +55,14 @@ from .grasp import Grasp, tangent_basis
 if TYPE_CHECKING:
     import trimesh
 
-__all__ = ["grasp_scene", "synthesized_grasp_scene", "result_scene", "cone_mesh"]
+__all__ = ["grasp_scene", "synthesized_grasp_scene", "result_scene", "cone_mesh", "symbol_size"]
 
-#: Colour-blind-safe grasp colours (Okabe & Ito), in rank order (as in :mod:`graspopt.viz`).
+#: Colour-blind-safe grasp colours (Okabe & Ito), in rank order (:mod:`graspopt.viz` uses them too).
 GRASP_COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442")
 OBJECT_RGBA = (190, 190, 190, 90)
-CONE_FRACTION = 0.08      # cone height as a fraction of the object size
+CONE_FRACTION = 0.08      # cone height as a fraction of the symbol size (see symbol_size)
 NORMAL_FRACTION = 0.6     # normal segments as a fraction of the cone height
-TIP_FRACTION = 0.022      # fingertip radius as a fraction of the object size
+TIP_FRACTION = 0.022      # fingertip radius as a fraction of the symbol size
 CONE_SEGMENTS = 32
 
 
@@ -118,12 +119,19 @@ def _color(k: int) -> str:
     return GRASP_COLORS[k % len(GRASP_COLORS)]
 
 
-def _size(obj, points: NDArray) -> float:
-    """Length scale of the drawing: the object's size, else the contacts' spread."""
-    if obj is not None:
-        return float(obj.size)
-    spread = float(np.linalg.norm(np.ptp(points, axis=0))) if len(points) > 1 else 0.0
-    return spread if spread > 0 else 0.05
+def symbol_size(object_size: Optional[float], point_sets) -> float:
+    """Length (metres) that sets the size of cones, normals and fingertips.
+
+    The object's size (bounding-box diagonal), but at most four times the
+    largest spread (bounding-box diagonal) of the drawn grasps' contacts, so
+    that small grasps on a large object keep small symbols; without an
+    object, that spread (0.05 m for lone contacts).
+    """
+    spread = max((float(np.linalg.norm(np.ptp(np.asarray(p, dtype=float), axis=0))) for p in point_sets
+                  if len(p) > 1), default=0.0)
+    if object_size is None:
+        return spread if spread > 0 else 0.05
+    return min(float(object_size), 4.0 * spread) if spread > 0 else float(object_size)
 
 
 # =========================================================================== checks
@@ -254,7 +262,7 @@ def grasp_scene(grasp: Grasp, mu: Optional[float] = None, obj=None) -> "trimesh.
     p, n = _spatial(grasp)
     cmu = np.full(len(p), mu) if mu is not None else np.asarray(grasp.mu, dtype=float)
     scene = _new_scene(obj)
-    _add_contacts(scene, "", p, n, cmu, _size(obj, p), _color(0))
+    _add_contacts(scene, "", p, n, cmu, symbol_size(obj.size if obj is not None else None, [p]), _color(0))
     return scene
 
 
@@ -289,7 +297,8 @@ def synthesized_grasp_scene(grasp, obj=None, *, gripper=None, mu: Optional[float
     mu = _check_mu(mu)
     obj = _check_obj(obj)
     scene = _new_scene(obj)
-    _add_synthesized(scene, "", grasp, gripper, mu, _size(obj, _spatial(grasp.grasp)[0]), _color(0))
+    size = symbol_size(obj.size if obj is not None else None, [_spatial(grasp.grasp)[0]])
+    _add_synthesized(scene, "", grasp, gripper, mu, size, _color(0))
     return scene
 
 
@@ -363,7 +372,7 @@ def result_scene(result, obj=None, top: Optional[int] = None) -> "trimesh.Scene"
     grasps = result.grasps if top is None else result.grasps[:int(top)]
     gripper = _result_gripper(result) if any(g.pose is not None for g in grasps) else None
     scene = _new_scene(obj)
-    size = float(obj.size)
+    size = symbol_size(obj.size, [_spatial(g.grasp)[0] for g in grasps])
     for k, g in enumerate(grasps):
         _add_synthesized(scene, f"grasp{k}/", g, gripper, None, size, _color(k))
     return scene

@@ -17,8 +17,7 @@ import graspopt as go
 from graspopt import scene as gs
 from graspopt.io import grasps_to_dict
 from graspopt.mesh import primitive
-from graspopt.synthesis import (ParallelJawGripper, SynthesisResult, SynthesizedGrasp, synthesize_antipodal,
-                                synthesize_multifinger)
+from graspopt.synthesis import ParallelJawGripper, SynthesisResult, synthesize_antipodal, synthesize_multifinger
 
 GRIPPER = ParallelJawGripper(max_width=0.085, jaw_depth=0.05, finger_thickness=0.01)
 

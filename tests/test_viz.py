@@ -155,6 +155,21 @@ def test_plot_grasps_empty_result_draws_the_mesh(tmp_path, box):
     assert "no grasps: nothing fits the gripper" in figure_text(fig)
 
 
+def test_grasp_panels_zoom_in_on_a_large_object(tmp_path):
+    """On a 1 m box, panels of two small grasps show their grasp, not the whole box; the overview shows it all."""
+    big = primitive("box", extents=(1.0, 1.0, 1.0))
+    p = np.array([[0.5, 0.0, 0.0], [0.5, 0.02, 0.03], [0.5, -0.02, 0.03]])
+    g1 = go.Grasp.from_arrays(p, [[1.0, 0, 0]] * 3, mu=0.5)
+    g2 = go.Grasp.from_arrays(p[:, [1, 0, 2]], [[0, 1.0, 0]] * 3, mu=0.5)
+    fig = viz.plot_grasps(big, [g1, g2])
+    overview, first, second = fig.axes
+    span = lambda ax: max(np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()))   # noqa: E731  (millimetres)
+    assert span(overview) >= 1000.0
+    assert span(first) < 300.0 and span(first) == pytest.approx(span(second))
+    one = viz.plot_grasps(big, g1)                                     # no overview: the whole object
+    assert span(one.axes[0]) >= 1000.0
+
+
 # =========================================================================== views and geometry
 def test_jaw_view_is_across_the_jaws(jaw_result):
     """Perpendicular to the approach up to 25 deg, 20-45 deg off the jaws' plane: the jaws show apart."""

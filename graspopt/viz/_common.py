@@ -6,15 +6,14 @@ import os
 import secrets
 from contextlib import contextmanager
 from numbers import Integral, Real
-from typing import Any, Optional, Sequence
+from typing import Any, Optional
 
 import numpy as np
 
 from .._optional import require
 from ..errors import GraspInputError
+from ..scene import GRASP_COLORS
 
-#: Colour-blind-safe grasp colours (Okabe & Ito), in rank order.
-GRASP_COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442")
 _MM = 1000.0              # metres -> millimetres
 
 
@@ -234,8 +233,3 @@ def write_figure(fig, path: str, dpi: float) -> None:
             pass
         raise
 
-
-def checked_sequence(value: Any, name: str) -> Sequence:
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        raise GraspInputError(f"{name}: expected a sequence, got {type(value).__name__}")
-    return value

@@ -16,7 +16,6 @@ from ..grasp import tangent_basis
 MESH_COLOR = (0.72, 0.72, 0.72)
 MAX_FACES = 4000          # the mesh is decimated to at most this many faces
 MIN_FACES = 800           # coarse meshes (primitive boxes) are subdivided for shading and depth sorting
-CONE_FRACTION = 0.08      # friction-cone height as a fraction of the object size
 CONE_SEGMENTS = 28        # triangles per drawn cone
 
 
