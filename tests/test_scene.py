@@ -273,3 +273,15 @@ def test_scene_needs_no_matplotlib(box):
     assert out.stdout.strip() == "['cone0', 'cone1', 'cone2', 'normals', 'object'] True"
     with open(gs.__file__) as fh:
         assert "import matplotlib" not in fh.read()
+
+
+def test_symbol_size_follows_small_grasps_on_large_objects():
+    p = np.array([[0.5, 0.0, 0.0], [0.5, 0.03, 0.04]])                  # spread 0.05 m
+    assert gs.symbol_size(1.0, [p]) == pytest.approx(0.2)
+    assert gs.symbol_size(0.1, [p]) == pytest.approx(0.1)
+    assert gs.symbol_size(0.3, [p[:1]]) == pytest.approx(0.3)            # a lone contact: the object's size
+    assert gs.symbol_size(None, [p]) == pytest.approx(0.05)
+    big = primitive("box", extents=(1.0, 1.0, 1.0))
+    g = go.Grasp.from_arrays(p, [[1.0, 0.0, 0.0]] * 2, mu=0.5)
+    v = world_vertices(gs.grasp_scene(g, obj=big), "cone0")
+    np.testing.assert_allclose(-(v[1:] - p[0]) @ [1.0, 0.0, 0.0], gs.CONE_FRACTION * 0.2, rtol=1e-12)
