@@ -7,7 +7,7 @@ moved into place with ``os.replace``; the temporary file is removed on any error
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from typing import IO, Any, Callable
 
 from .errors import GraspInputError
@@ -57,13 +57,12 @@ def check_output_folder(path: Any, field: str = "out") -> str:
 def atomic_write(path: str, write: Callable[[IO[Any]], None], *, binary: bool = False) -> str:
     """Call ``write(file)`` on a temporary file beside ``path``, then move it to ``path``."""
     path = check_output_file(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".part", dir=folder)
+    folder, base = os.path.split(os.path.abspath(path))
+    tmp = os.path.join(folder, f".{base}.{secrets.token_hex(4)}.part")
     try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)     # permissions as the umask allows
         with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as fh:
             write(fh)
-        # mkstemp makes the file private (0600); give it the mode of the file it replaces, or 0644
-        os.chmod(tmp, os.stat(path).st_mode & 0o777 if os.path.exists(path) else 0o644)
         os.replace(tmp, path)
     except BaseException:
         try:

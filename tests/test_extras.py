@@ -50,8 +50,19 @@ def test_backend_without_its_package(monkeypatch, name, module, extra):
 
 
 def test_the_core_imports_no_optional_package():
-    code = ("import sys, graspopt, graspopt.viz, graspopt.benchmark, graspopt.problemfile; "
+    code = ("import sys, graspopt, graspopt.viz, graspopt.scene, graspopt.benchmark, graspopt.problemfile; "
             "heavy = ['matplotlib', 'cvxpy', 'fcl', 'scs', 'qoco', 'ecos', 'highspy', 'qpsolvers', 'osqp']; "
             "print([m for m in heavy if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_pictures_without_matplotlib(monkeypatch):
+    for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    from graspopt import viz
+
+    with pytest.raises(go.MissingDependency, match=r'^pictures need matplotlib.*pip install "graspopt\[viz\]"$'):
+        viz.plot_grasp_analysis(_grasp())
+    assert len(go.scene.grasp_scene(_grasp()).geometry) > 0       # scenes need trimesh only

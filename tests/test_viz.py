@@ -17,8 +17,10 @@ import sys
 import numpy as np
 import pytest
 
-import graspopt as go
-from graspopt import viz
+pytest.importorskip("matplotlib", reason='pictures need matplotlib: pip install "graspopt[viz]"')
+
+import graspopt as go  # noqa: E402
+from graspopt import viz  # noqa: E402
 from graspopt.errors import MissingDependency
 from graspopt.mesh import primitive
 from graspopt.viz import _mesh

@@ -437,7 +437,7 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
     reason = _reason(stats, len(out), top_k, max_samples, units)
     return SynthesisResult(grasps=tuple(out), reason=reason, stats=stats, parameters=params,
                            mesh_source=obj.source, mesh_sha256=obj.sha256, pipeline="antipodal",
-                           mesh_scale=obj.scale, mesh_notes=obj.notes)
+                           mesh_scale=obj.scale, mesh_notes=obj.notes, object_mesh=obj)
 
 
 def _progress(enabled: bool, total: int) -> Any:

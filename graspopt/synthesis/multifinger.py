@@ -159,8 +159,9 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
     def done(grasps, reason=""):
         stats["evaluations"] = ev.calls
         stats["returned"] = len(grasps)
-        return SynthesisResult(tuple(grasps), reason, stats, params, obj.source, obj.sha256, "multifinger",
-                               obj.scale, obj.notes)
+        return SynthesisResult(grasps=tuple(grasps), reason=reason, stats=stats, parameters=params,
+                               mesh_source=obj.source, mesh_sha256=obj.sha256, pipeline="multifinger",
+                               mesh_scale=obj.scale, mesh_notes=obj.notes, object_mesh=obj)
 
     t0 = time.perf_counter()
     budget = n_candidates + n_starts * n_iters  # same evaluation budget with or without local search

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import os
-import secrets
 from contextlib import contextmanager
 from numbers import Integral, Real
 from typing import Any, Optional
 
 import numpy as np
 
+from .._files import atomic_write
 from .._optional import require
 from ..errors import GraspInputError
 from ..scene import GRASP_COLORS
@@ -210,26 +210,9 @@ def fit_to_content(fig, *, title: str | None = None, title_size: float = 11,
 
 
 def write_figure(fig, path: str, dpi: float) -> None:
-    """Write ``fig`` to ``path`` atomically.
-
-    The picture is rendered into a hidden temporary file in the same folder
-    and moved over ``path`` with :func:`os.replace`; on any exception,
-    KeyboardInterrupt included, the temporary file is removed.  A killed or
-    failed run therefore never leaves an empty or truncated image, and an
-    earlier picture at ``path`` stays intact until the new one is complete.
-    """
-    folder, base = os.path.split(os.path.abspath(path))
-    ext = os.path.splitext(base)[1].lower().lstrip(".")
-    tmp = os.path.join(folder, f".{base}.{secrets.token_hex(4)}.tmp")
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)     # permissions as umask allows
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=ext, dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """Write ``fig`` to ``path`` atomically (:func:`graspopt._files.atomic_write`): a killed or failed
+    run never leaves an empty or truncated image, and an earlier picture stays until the new one is
+    complete."""
+    ext = os.path.splitext(path)[1].lower().lstrip(".")
+    atomic_write(path, lambda fh: fig.savefig(fh, format=ext, dpi=dpi), binary=True)
 
