@@ -173,8 +173,10 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
 
     The grasp is force closure iff ``s* > 0`` and ``rank W = D`` (``D = 6``
     spatial, 3 planar): then an internal force strictly inside every cone
-    exists and, with full rank, any wrench is resisted.  Seed erratum 5:
-    ``0 in conv`` with ``lambda >= 0`` is *not* the test; the interior is.
+    exists and, with full rank, any wrench is resisted.  The origin merely
+    lying in the convex hull of the primitive contact wrenches is *not*
+    enough: it must lie in the *interior*; grasps with the origin on the
+    boundary of the hull are not force closure (``on_boundary``).
 
     Conventions: outward normals, pushing forces, SI units; the verdict and
     ``margin`` do not depend on the torque reference point or on the scale

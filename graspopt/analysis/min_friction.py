@@ -129,9 +129,12 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     (``G f = -w``, forces in their cones, checked in numpy) and Farkas
     certificates, to the same relative width.
 
-    Seed erratum 8: for two contacts ``max(tan theta1, tan theta2)`` is only
-    the antipodal value; force closure needs more than that for hard
-    fingers (never happens in 3-D) and, for skew soft pairs, less.
+    For two contacts, ``max(tan theta1, tan theta2)`` (``theta_i`` the angle
+    between the inward normal at contact ``i`` and the line to the other
+    contact) is the friction that makes the pair antipodal; it is not
+    ``mu*`` in general: two hard fingers in 3-D are never force closure
+    (``mu* = inf``), and a skew pair of soft fingers can need less, since
+    the torsional moments help.
 
     Parameters
     ----------

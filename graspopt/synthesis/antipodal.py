@@ -8,7 +8,9 @@ Pipeline (each stage vectorised over all candidates):
    object (then projected exactly onto the surface);
 3. keep pairs whose width fits the gripper and that pass the exact
    antipodal test: with ``d = (p2 - p1)/|p2 - p1|``, ``angle(-n1, d) <= atan mu``
-   and ``angle(-n2, -d) <= atan mu`` (seed erratum 2: the seed tests ``angle(n2, -d)``);
+   and ``angle(-n2, -d) <= atan mu`` (both normals outward: the second finger
+   pushes along ``-n2``, towards contact 1; a test of ``angle(n2, -d)`` would
+   reject every genuine antipodal pair);
 4. try ``n_approach`` approach directions about each axis; the jaw and palm
    boxes are tested against the mesh exactly (python-fcl); among the
    collision-free approaches keep the one with the most room between palm
@@ -95,8 +97,9 @@ def synthesize_antipodal(obj: ObjectMesh, gripper: ParallelJawGripper | None = N
         Non-maximum suppression: grasps closer than ``nms_distance`` (default
         10% of the object size) with axes within ``nms_angle`` are duplicates.
     min_normal_angle : float, optional
-        Optional extra filter (seed erratum 3: not implied by anything): the
-        angle between ``n1`` and ``n2`` must be at least this.  Off by default.
+        Optional extra filter: the angle between ``n1`` and ``n2`` must be at
+        least this.  Neither the antipodal test nor force closure implies such
+        a bound, so it is off by default.
     progress : bool
         Show a progress bar over the stages.
 
