@@ -4,7 +4,9 @@ A problem file holds one grasp (contacts, torque reference point), an
 optional external wrench and force or joint limits, the analyses to run and,
 optionally, the results they must reproduce, each with a tolerance and its
 source (a closed form with its derivation, a cited paper, or a reference
-solve).  The format is specified in ``problems/FORMAT.md``; a minimal file::
+solve).  The format is specified in ``graspopt/data/problem_format.md``
+(installed with the package; the "Problem files" page of the
+documentation); a minimal file::
 
     format = "graspopt.problem/1"
     name = "three fingers on a sphere"
@@ -543,7 +545,7 @@ def load_problem(path: str | os.PathLike) -> Problem:
     Parameters
     ----------
     path : str or PathLike
-        A ``graspopt.problem/1`` TOML file (see ``problems/FORMAT.md``).
+        A ``graspopt.problem/1`` TOML file (see ``graspopt/data/problem_format.md``).
 
     Returns
     -------

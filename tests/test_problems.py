@@ -123,7 +123,7 @@ def test_problems_differ_when_a_field_differs():
 
 
 def test_format_md_example_loads_and_passes():
-    text = (ROOT / "problems" / "FORMAT.md").read_text()
+    text = (ROOT / "graspopt" / "data" / "problem_format.md").read_text()
     example = re.search(r"```toml\n(.*?)```", text, re.S).group(1)
     prob = pf.loads_problem(example, "FORMAT.md")
     assert len(prob.grasp.points) == 3 and prob.max_normal_force == 20.0
