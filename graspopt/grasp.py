@@ -135,6 +135,10 @@ def tangent_basis(normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], ND
 class Grasp:
     """A set of contacts on one rigid object.
 
+    Use :meth:`from_arrays` or ``Grasp(contacts, reference=...)``; both
+    validate once and raise :class:`~graspopt.GraspInputError` naming the
+    field and contact index.
+
     Attributes
     ----------
     points : ndarray, shape (m, d)
@@ -149,10 +153,6 @@ class Grasp:
         Soft-finger torsional lengths (metres); 0 for other models.
     reference : ndarray, shape (d,)
         Torque reference point (default: centroid of the contacts).
-
-    Use :meth:`from_arrays` or ``Grasp(contacts, reference=...)``; both
-    validate once and raise :class:`~graspopt.GraspInputError` naming the
-    field and contact index.
     """
 
     points: NDArray[np.float64]
@@ -304,7 +304,7 @@ class Grasp:
 
     @property
     def wrench_dim(self) -> int:
-        """Dimension of the wrench space: 6 spatial, 3 planar."""
+        """Dimension of the wrench space (6 spatial, 3 planar)."""
         return 6 if self.dim == 3 else 3
 
     @property

@@ -19,7 +19,8 @@ class CvxpyModel:
     Attributes
     ----------
     x : cvxpy.Variable (n,)
-        Local contact force coordinates (``f_n``, ``f_t1``, ``f_t2``[, ``tau_n``] per contact).
+        Local contact force coordinates, contact by contact: ``f_n``, then
+        ``f_t1, f_t2`` for frictional and ``tau_n`` for soft contacts.
     forces : cvxpy.Expression (m, d)
         World-frame contact forces on the object (N).
     normal_forces : cvxpy.Expression (m,)

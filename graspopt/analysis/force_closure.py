@@ -186,9 +186,9 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     Parameters
     ----------
     grasp : Grasp
-    cones : "exact" (default), ("inner", k) or ("outer", k)
-        Exact Coulomb / soft-finger cones, or k-edge pyramids inscribed in
-        (inner) or circumscribing (outer) them.
+    cones : str or tuple, default "exact"
+        ``"exact"``: exact Coulomb / soft-finger cones; ``("inner", k)`` or
+        ``("outer", k)``: k-edge pyramids inscribed in or circumscribing them.
     backend : str, optional
         See :func:`graspopt.available_backends`; default Clarabel.
     tol : float, optional

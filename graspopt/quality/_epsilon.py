@@ -183,8 +183,8 @@ def epsilon(grasp: Grasp, *, norm: str = "L1", cones="exact", torque_scale: floa
         ``"L1"``: GWS = ``conv(union of the contact wrench sets)``, total
         normal force at most 1.  ``"Linf"``: their Minkowski sum, every
         normal force at most 1.
-    cones : "exact", ("inner", k) or ("outer", k)
-        Exact cones (certified bounds by the expanding-polytope method, see
+    cones : str or tuple, default "exact"
+        ``"exact"``, ``("inner", k)`` or ``("outer", k)``.  Exact cones (certified bounds by the expanding-polytope method, see
         the module docstring), or the k-edge pyramids of
         :func:`graspopt.force_closure` (primitive wrenches: the pyramid edges
         with unit normal force; outer edges are ``1/cos(pi/k)`` longer).  For

@@ -237,7 +237,9 @@ def task_resistance(grasp: Grasp, task, *, cones="exact", backend: str | None = 
     task : array_like (p, D) or TaskEllipsoid
         Vertices of a polytope of external task wrenches (force, torque
         about ``grasp.reference``, SI; ``D = 6``, planar 3), or an ellipsoid.
-    cones : "exact", ("inner", k) or ("outer", k)
+    cones : str or tuple, default "exact"
+        ``"exact"``, ``("inner", k)`` or ``("outer", k)``, as in
+        :func:`graspopt.force_closure`.
     backend : str, optional
 
     Returns

@@ -98,8 +98,9 @@ def synthesize_antipodal(obj: ObjectMesh, gripper: ParallelJawGripper | None = N
         10% of the object size) with axes within ``nms_angle`` are duplicates.
     min_normal_angle : float, optional
         Optional extra filter: the angle between ``n1`` and ``n2`` must be at
-        least this.  Neither the antipodal test nor force closure implies such
-        a bound, so it is off by default.
+        least this.  The antipodal test already implies an angle of at least
+        ``pi - 2 atan mu``; neither it nor force closure requires more, so the
+        filter is off by default.
     progress : bool
         Show a progress bar over the stages.
 
