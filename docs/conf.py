@@ -52,6 +52,7 @@ nb_execution_timeout = 300         # seconds per cell
 nb_execution_raise_on_error = True  # a failing cell fails the build
 nb_execution_show_tb = True
 nb_merge_streams = True
+nb_render_markdown_format = "gfm"  # Markdown outputs (the benchmark report) with tables
 
 # ---------------------------------------------------------------- autodoc / napoleon
 autodoc_default_options = {"members": True, "show-inheritance": True}
