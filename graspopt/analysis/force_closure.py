@@ -175,8 +175,10 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
 
     The grasp is force closure iff ``s* > 0`` and ``rank W = D`` (``D = 6``
     spatial, 3 planar): then an internal force strictly inside every cone
-    exists and, with full rank, any wrench is resisted.  Seed erratum 5:
-    ``0 in conv`` with ``lambda >= 0`` is *not* the test; the interior is.
+    exists and, with full rank, any wrench is resisted.  The origin merely
+    lying in the convex hull of the primitive contact wrenches is *not*
+    enough: it must lie in the *interior*; grasps with the origin on the
+    boundary of the hull are not force closure (``on_boundary``).
 
     Conventions: outward normals, pushing forces, SI units; the verdict and
     ``margin`` do not depend on the torque reference point or on the scale
@@ -186,9 +188,9 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     Parameters
     ----------
     grasp : Grasp
-    cones : "exact" (default), ("inner", k) or ("outer", k)
-        Exact Coulomb / soft-finger cones, or k-edge pyramids inscribed in
-        (inner) or circumscribing (outer) them.
+    cones : str or tuple, default "exact"
+        ``"exact"``: exact Coulomb / soft-finger cones; ``("inner", k)`` or
+        ``("outer", k)``: k-edge pyramids inscribed in or circumscribing them.
     backend : str, optional
         See :func:`graspopt.available_backends`; default Clarabel.
     tol : float, optional

@@ -338,8 +338,9 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
         10% of the object size) with axes within ``nms_angle`` are duplicates.
     min_normal_angle : float, optional
         Extra filter, off by default: the angle between ``n1`` and ``n2``
-        must be at least this (radians).  Nothing in the antipodal condition
-        implies such a bound.
+        must be at least this (radians).  The antipodal test already implies
+        an angle of at least ``pi - 2 atan mu``; neither it nor force closure
+        requires more.
     approach_cone : (axis, angle) or ApproachCone, optional
         Allowed approach directions (palm towards object) within ``angle``
         radians of ``axis``; ``((0, 0, -1), 1.0)`` allows top-down grasps up
