@@ -15,9 +15,10 @@ from .analysis.distribution import (DistributionResult, ResistanceResult, distri
                                     wrench_resistance)
 from .modeling import to_cvxpy
 from .mesh import MeshError, ObjectMesh
-from .synthesis import (ParallelJawGripper, SynthesisResult, SynthesizedGrasp, synthesize_antipodal,
-                        synthesize_multifinger)
+from .synthesis import (ApproachCone, ParallelJawGripper, SupportPlane, SynthesisResult, SynthesizedGrasp,
+                        synthesize_antipodal, synthesize_multifinger)
 from .io import load_grasps, save_grasps
+from . import examples
 from . import planar
 from . import quality
 from . import scene
@@ -28,5 +29,5 @@ __all__ = ["Contact", "Grasp", "GraspInputError", "SolverError", "available_back
            "ForceClosureResult", "min_friction", "MinFrictionResult", "distribute_forces",
            "DistributionResult", "wrench_resistance", "ResistanceResult", "to_cvxpy", "planar", "ObjectMesh",
            "MeshError", "ParallelJawGripper", "synthesize_antipodal", "synthesize_multifinger", "SynthesisResult",
-           "SynthesizedGrasp", "save_grasps", "load_grasps", "clear_caches", "cache_info", "MissingDependency",
+           "SynthesizedGrasp", "SupportPlane", "ApproachCone", "examples", "save_grasps", "load_grasps", "clear_caches", "cache_info", "MissingDependency",
            "__version__"]

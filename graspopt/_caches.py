@@ -91,7 +91,7 @@ class BoundedCache(Generic[V]):
                 d.popitem(last=False)
             return value
         with self._lock:
-            old = self._data.get(key, _MISSING)
+            old: V = self._data.get(key, _MISSING)
             if old is not _MISSING:
                 self._data.move_to_end(key)
                 return old
@@ -102,7 +102,7 @@ class BoundedCache(Generic[V]):
 
     def get_or_build(self, key: Hashable, build: Callable[[], V]) -> V:
         """``get(key)``, or ``put(key, build())`` when absent (``build`` runs outside the lock)."""
-        v = self.get(key, _MISSING)
+        v: V = self.get(key, _MISSING)
         if v is _MISSING:
             v = self.put(key, build())
         return v

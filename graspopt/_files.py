@@ -23,35 +23,35 @@ def check_output_file(path: Any, field: str = "path") -> str:
     """
     if not isinstance(path, (str, os.PathLike)):
         raise GraspInputError(f"{field}: expected a file name, got {type(path).__name__}")
-    path = os.fspath(path)
-    if not path or path.endswith(("/", os.sep)) or os.path.isdir(path):
-        raise GraspInputError(f"{field}: {path!r} is a folder; give a file name")
-    folder = os.path.dirname(os.path.abspath(path))
+    p: str = os.fsdecode(os.fspath(path))
+    if not p or p.endswith(("/", os.sep)) or os.path.isdir(p):
+        raise GraspInputError(f"{field}: {p!r} is a folder; give a file name")
+    folder = os.path.dirname(os.path.abspath(p))
     if not os.path.isdir(folder):
         raise GraspInputError(f"{field}: folder {folder!r} does not exist")
     if not os.access(folder, os.W_OK):
         raise GraspInputError(f"{field}: folder {folder!r} is not writable")
-    if os.path.exists(path) and not os.access(path, os.W_OK):
-        raise GraspInputError(f"{field}: {path!r} is not writable")
-    return path
+    if os.path.exists(p) and not os.access(p, os.W_OK):
+        raise GraspInputError(f"{field}: {p!r} is not writable")
+    return p
 
 
 def check_output_folder(path: Any, field: str = "out") -> str:
     """``path`` as a string after checking that it is, or can become, a writable folder."""
     if not isinstance(path, (str, os.PathLike)):
         raise GraspInputError(f"{field}: expected a folder name, got {type(path).__name__}")
-    path = os.fspath(path)
-    if os.path.exists(path) and not os.path.isdir(path):
-        raise GraspInputError(f"{field}: {path!r} exists and is not a folder")
-    probe = path
+    p: str = os.fsdecode(os.fspath(path))
+    if os.path.exists(p) and not os.path.isdir(p):
+        raise GraspInputError(f"{field}: {p!r} exists and is not a folder")
+    probe = p
     while not os.path.isdir(probe):           # the nearest existing ancestor must be writable
         parent = os.path.dirname(os.path.abspath(probe))
         if parent == os.path.abspath(probe):
             break
         probe = parent
     if not os.access(probe, os.W_OK):
-        raise GraspInputError(f"{field}: cannot create or write to {path!r}")
-    return path
+        raise GraspInputError(f"{field}: cannot create or write to {p!r}")
+    return p
 
 
 def atomic_write(path: str, write: Callable[[IO[Any]], None], *, binary: bool = False) -> str:
@@ -61,7 +61,8 @@ def atomic_write(path: str, write: Callable[[IO[Any]], None], *, binary: bool = 
     tmp = os.path.join(folder, f".{base}.{secrets.token_hex(4)}.part")
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)     # permissions as the umask allows
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as fh:
+        fh: IO[Any]
+        with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8")) as fh:
             write(fh)
         os.replace(tmp, path)
     except BaseException:

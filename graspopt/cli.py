@@ -71,8 +71,8 @@ def demo(args: argparse.Namespace) -> int:
             "name": ex.name, "m": g.m, "models": sorted(set(g.models)), "force_closure": fc.is_force_closure,
             "margin": fc.margin, "mu_star": mf.mu, "mu_lower": mf.lower, "expected": ex.expected,
             "holds_200g": dist.feasible,
-            "max_normal_force_N": float(dist.normal_forces.max()) if dist.feasible else None,
-            "forces_N": dist.forces.tolist() if dist.feasible else None,
+            "max_normal_force_N": float(dist.normal_forces.max()) if dist.normal_forces is not None else None,
+            "forces_N": dist.forces.tolist() if dist.forces is not None else None,
             "certificate": None if fc.certificate is None else fc.certificate.tolist(),
         })
     head = f"{'grasp':<52} {'FC':>5} {'margin':>8} {'mu*':>8} {'200 g: max f_n [N]':>19}"
@@ -90,12 +90,6 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _builtin_mesh() -> str:
-    from importlib import resources
-
-    return str(resources.files("graspopt") / "data" / "meshes" / "tm_fuze.obj")
-
-
 def demo_all(args: argparse.Namespace) -> int:
     """The default job: the analysis table, then both synthesis pipelines on the built-in mesh."""
     from ._optional import available, install_hint
@@ -105,11 +99,15 @@ def demo_all(args: argparse.Namespace) -> int:
         check_output_file(args.json, "--json")
     demo(args)
     os.makedirs(args.out_dir, exist_ok=True)
-    mesh = _builtin_mesh()
+    from .examples import bottle_mesh
+
+    mesh = bottle_mesh()
     plots = available("matplotlib")
     if not plots:
         print(f"\n(pictures skipped: they need matplotlib: {install_hint('matplotlib')})")
-    out = lambda name: os.path.join(args.out_dir, name)  # noqa: E731
+
+    def out(name: str) -> str:
+        return os.path.join(args.out_dir, name)
     print(f"\nantipodal parallel-jaw grasps on the built-in mesh ({os.path.basename(mesh)}, a 21 cm bottle "
           "standing on a table):")
     if available("fcl"):
@@ -153,7 +151,7 @@ def _print_synthesis(result: Any, pipeline: str) -> None:
     print("timing: " + ", ".join(f"{k[5:]} {st[k]:.3f} s" for k in keys))
 
 
-def _run_synthesis(mesh_path: str, *, fingers: int | None, gripper_kw: dict, mu: float, top_k: int, seed: int,
+def _run_synthesis(mesh_path: str, *, fingers: int | None, gripper_kw: dict[str, float], mu: float, top_k: int, seed: int,
                    units: str | None, model: str, objective: str, support_plane: Any, approach_cone: Any,
                    n_samples: int, max_samples: int | None, out: str | None, plot: str | None,
                    progress: bool) -> Any:

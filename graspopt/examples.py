@@ -61,3 +61,11 @@ def examples() -> list[Example]:
                        Grasp.from_arrays(pts, nrm, mu=0.0, model="frictionless"),
                        "force closure with no friction (x pair turns +, y pair turns -); mu* = 0"))
     return out
+
+
+def bottle_mesh() -> str:
+    """Path of the built-in mesh: a 21 cm plastic bottle scan (metres, 1000 faces; trimesh's
+    ``fuze.obj``, MIT licence), the object of ``graspopt demo``."""
+    from importlib import resources
+
+    return str(resources.files("graspopt") / "data" / "meshes" / "tm_fuze.obj")

@@ -52,11 +52,11 @@ class ObjectMesh:
         What loading changed (merged UV seams, dropped components, flipped faces).
     """
 
-    mesh: object
+    mesh: Any
     source: Optional[str] = None
     sha256: Optional[str] = None
     scale: float = 1.0
-    notes: tuple = field(default_factory=tuple)
+    notes: tuple[str, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
         import trimesh
@@ -70,7 +70,7 @@ class ObjectMesh:
 
     # ------------------------------------------------------------ construction
     @classmethod
-    def load(cls, path: str | os.PathLike, *, units: str | None = None, scale: float | None = None) -> "ObjectMesh":
+    def load(cls, path: str | os.PathLike[str], *, units: str | None = None, scale: float | None = None) -> "ObjectMesh":
         """Load any format trimesh reads, repair it and orient it outward.
 
         The repair is that of :meth:`from_trimesh`: open scans are closed, flipped faces turned,
@@ -170,7 +170,8 @@ class ObjectMesh:
         return np.asarray(self.mesh.center_mass, dtype=float)
 
     # ------------------------------------------------------------ queries
-    def sample_surface(self, count: int, seed: int | None = 0) -> tuple[NDArray, NDArray, NDArray]:
+    def sample_surface(self, count: int, seed: int | None = 0
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
         """About ``count`` points spread evenly by area: ``(points, outward normals, face ids)``."""
         import trimesh
 
@@ -190,7 +191,8 @@ class ObjectMesh:
         return np.asarray(pts), self.face_normals[fid], fid
 
     def first_hits(self, origins: ArrayLike, directions: ArrayLike,
-                   max_distance: float = np.inf) -> tuple[NDArray, NDArray, NDArray]:
+                   max_distance: float = np.inf
+                   ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.int64]]:
         """First intersection of each ray with the surface.
 
         Returns ``(hit (n,), points (n, 3), face ids (n,))``; rows without a
@@ -215,7 +217,8 @@ class ObjectMesh:
             out_f[ray_idx[first]] = tri_idx[first]
         return out_f >= 0, out_p, out_f
 
-    def project(self, points: ArrayLike) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    def project(self, points: ArrayLike
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
         """Closest surface points: ``(points, outward normals, distances, face ids)``."""
         import trimesh
 
@@ -235,11 +238,9 @@ def as_object_mesh(obj: Any, field: str = "obj") -> "ObjectMesh":
         return obj
     if isinstance(obj, (str, os.PathLike)):
         return ObjectMesh.load(obj)
-    try:
-        import trimesh
-    except ImportError:  # pragma: no cover - a core dependency
-        trimesh = None
-    if trimesh is not None and isinstance(obj, trimesh.Trimesh):
+    import trimesh
+
+    if isinstance(obj, trimesh.Trimesh):
         return ObjectMesh.from_trimesh(obj)
     raise GraspInputError(f"{field}: expected an ObjectMesh, a trimesh.Trimesh or a mesh file path, "
                           f"got {type(obj).__name__}")
@@ -267,7 +268,7 @@ def _scale_factor(units: str | None, scale: float | None) -> float:
     return factor
 
 
-def primitive(kind: str, **kwargs) -> ObjectMesh:
+def primitive(kind: str, **kwargs: Any) -> ObjectMesh:
     """Generated test shapes (metres): ``box`` (extents), ``cylinder`` (radius, height),
     ``sphere`` (radius), ``torus`` (major_radius, minor_radius)."""
     import trimesh

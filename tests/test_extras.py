@@ -41,8 +41,9 @@ def test_backend_without_its_package(monkeypatch, name, module, extra):
     monkeypatch.delitem(sys.modules, f"graspopt.backends.{name}_", raising=False)
     monkeypatch.setattr(backends, "_LOADED", {})
     monkeypatch.setattr(backends, "_FAILED", {})
+    cones = ("inner", 8) if name == "highs" else "exact"       # HiGHS takes only the pyramids
     with pytest.raises(go.GraspInputError) as err:
-        go.force_closure(_grasp(), backend=name)
+        go.force_closure(_grasp(), backend=name, cones=cones)
     assert str(err.value) == (f"backend: {name!r} is not available ({module} is not installed: "
                               f'pip install "graspopt[{extra}]")')
     assert name not in go.available_backends()

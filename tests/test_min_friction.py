@@ -208,3 +208,21 @@ def test_force_closure_for_every_positive_mu(index, upper):
     assert r.mu >= p.reference_values["mu_star"]
     assert r.certificate is not None   # not force closure at mu = 0 (five frictionless contacts)
     assert not go.force_closure(g.with_mu(0.0)).is_force_closure
+
+
+@pytest.mark.parametrize("tilt, mu_star", [(0.0, 0.0), (-0.3, 0.0)])
+def test_wrench_search_settles_zero_friction_with_clarabel_alone(monkeypatch, tilt, mu_star):
+    """Holding a weight with a ring on (or below) the equator needs no friction (mu* = 0; on the
+    equator only in the limit of infinite squeeze).  Without another backend to fall back on, the
+    search used to stall at mu ~ 1e-5 and raise SolverError."""
+    import graspopt.analysis.common as common
+
+    monkeypatch.setattr(common, "_fallback", lambda name, exact: None)
+    ang = 2 * np.pi * np.arange(3) / 3
+    n = np.stack([np.cos(ang) * np.cos(tilt), np.sin(ang) * np.cos(tilt), np.full(3, np.sin(tilt))], axis=1)
+    g = go.Grasp.from_arrays(0.05 * n, n, mu=0.5, reference=[0, 0, 0])
+    w = np.array([0, 0, -1.962, 0, 0, 0])
+    r = go.min_friction(g, wrench=w)
+    assert r.mu == mu_star and r.lower == 0.0
+    if r.forces is not None:   # the witness balances the weight (SI forces at the contacts)
+        assert np.allclose(r.forces.sum(axis=0), -w[:3], atol=1e-6)

@@ -30,6 +30,7 @@ def box():
 
 @pytest.fixture(scope="module")
 def jaw_result(box):
+    pytest.importorskip("fcl", reason='parallel-jaw synthesis needs pip install "graspopt[synthesis]"')
     res = synthesize_antipodal(box, GRIPPER, mu=0.5, n_samples=60, top_k=3, seed=0)
     assert len(res) >= 2
     return res

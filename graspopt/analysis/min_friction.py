@@ -27,6 +27,7 @@ FINAL_STEP = 1e-3    # a Newton step shorter than this (relative) starts the fin
 STALL_GAP = 1e-4     # accepted width when the solvers stop narrowing it (reported in .gap)
 MAX_STEPS = 80
 NU_CAP = 1e6         # mu below 1e-6 is settled by a solve at mu = 0
+STALL_NU = 1e3       # a wrench search stalled beyond this nu (mu < 1e-3) settles mu = 0 directly
 RESOLUTION = 1.0 / NU_CAP   # upper ends below this are reported as exactly 0 (rounding, not friction)
 
 
@@ -426,6 +427,51 @@ def _frictionless_end(grasp, layout, x, root, backend, tol, stats, t0, spec) -> 
     return _result(layout, grasp, upper, 0.0, x, cert, stats, t0, spec)
 
 
+def _resist_probe(layout: Layout, w_s: NDArray[np.float64], nu: float | None, backend: str,
+                  stats: Attempts) -> tuple | None:
+    """Whether ``layout`` resists the scaled wrench ``w_s`` at ``nu = 1/mu`` (``None``: the layout's own
+    friction): ``("x", forces, root)``, ``("c", certificate, root)``, or ``None`` when no solver decides.
+
+    Both answers are checked in numpy: the forces balance the wrench and lie in the cones; the Farkas
+    certificate checks.  ``root`` is the ``nu`` up to which the forces stay admissible, or from which
+    the certificate holds.
+    """
+    ri = rank_info(layout)
+    d = layout.basis.shape[0]
+    size = max(1.0, float(np.linalg.norm(w_s)))
+    nuv = None if nu is None else _nu_vector(layout, nu)
+    # Resisting w is invariant to scaling w (no force limits here), and the forces needed grow
+    # like |w| nu: solve for w / k, k = max(1, nu), so that they stay of the order of |w|, and
+    # scale the witness back.  Unscaled, friction below ~1e-4 needs forces the solvers cannot
+    # resolve.
+    k = 1.0 if nu is None else max(1.0, nu)
+    w_k = w_s / k
+    prog = distribution_program(layout, w_k, "min_total_normal", nu=nuv)
+
+    def check(sol):
+        if sol.status in ("solved", "almost_solved"):
+            x = project_kernel(ri, layout, sol.x[:layout.n], -w_k)
+            scale = max(size / k, float(np.abs(x).max()))
+            if np.linalg.norm(layout.basis @ x + w_k) > 1e-9 * scale:
+                raise CheckFailed("wrench not in the span of the contacts")
+            if cone_margins(layout, x, nuv).min() < -1e-9 * scale:
+                raise CheckFailed("witness outside the cones")
+            return "x", k * x, float(margin_roots(layout, x).min()) if nu is not None else np.inf
+        if sol.status in ("primal_infeasible", "almost_primal_infeasible"):
+            if farkas_violation(prog, sol.z) > 1e-7:
+                raise CheckFailed("Farkas certificate does not check")
+            c = sol.z[:d] / np.linalg.norm(sol.z[:d])
+            if nu is None:
+                return "c", c, 0.0
+            return "c", c, float(dual_roots(layout, c).max()) if c @ w_s > 0 else nu
+        raise CheckFailed("solver did not finish")
+
+    try:
+        return solve_checked(prog, backend, check, stats)
+    except SolverError:
+        return None
+
+
 def _min_friction_wrench(grasp, layout, w, backend, stats, t0, spec) -> MinFrictionResult:
     """Bisection on ``log nu`` for resisting ``w``; both ends tightened by exact roots.
 
@@ -435,42 +481,10 @@ def _min_friction_wrench(grasp, layout, w, backend, stats, t0, spec) -> MinFrict
     ``c . w > 0``), valid from ``dual_roots(c)`` on.  Probes that the solvers
     cannot decide (the feasible set degenerates to a point at ``mu*``) are moved.
     """
-    ri = rank_info(layout)
     w_s = layout.scale_wrench(w)
-    d = layout.basis.shape[0]
-    size = max(1.0, float(np.linalg.norm(w_s)))
 
     def feasible(nu: float):
-        """("x", x, root) or ("c", c, root), or None when no solver decides this nu."""
-        nuv = _nu_vector(layout, nu)
-        # Resisting w is invariant to scaling w (no force limits here), and the forces needed grow
-        # like |w| nu: solve for w / k, k = max(1, nu), so that they stay of the order of |w|, and
-        # scale the witness back.  Unscaled, friction below ~1e-4 needs forces the solvers cannot
-        # resolve.
-        k = max(1.0, nu)
-        w_k = w_s / k
-        prog = distribution_program(layout, w_k, "min_total_normal", nu=nuv)
-
-        def check(sol):
-            if sol.status in ("solved", "almost_solved"):
-                x = project_kernel(ri, layout, sol.x[:layout.n], -w_k)
-                scale = max(size / k, float(np.abs(x).max()))
-                if np.linalg.norm(layout.basis @ x + w_k) > 1e-9 * scale:
-                    raise CheckFailed("wrench not in the span of the contacts")
-                if cone_margins(layout, x, nuv).min() < -1e-9 * scale:
-                    raise CheckFailed("witness outside the cones")
-                return "x", k * x, float(margin_roots(layout, x).min())
-            if sol.status in ("primal_infeasible", "almost_primal_infeasible"):
-                if farkas_violation(prog, sol.z) > 1e-7:
-                    raise CheckFailed("Farkas certificate does not check")
-                c = sol.z[:d] / np.linalg.norm(sol.z[:d])
-                return "c", c, float(dual_roots(layout, c).max()) if c @ w_s > 0 else nu
-            raise CheckFailed("solver did not finish")
-
-        try:
-            return solve_checked(prog, backend, check, stats)
-        except SolverError:
-            return None
+        return _resist_probe(layout, w_s, nu, backend, stats)
 
     first = feasible(0.0)
     if first is None:
@@ -506,6 +520,14 @@ def _min_friction_wrench(grasp, layout, w, backend, stats, t0, spec) -> MinFrict
         elif kind == "c" and root < hi_nu:
             hi_nu, best_cert = max(root, lo_nu), v
     gap = hi_nu / lo_nu - 1 if lo_nu > 0 else np.inf
+    if gap > STALL_GAP and hi_nu == np.inf and lo_nu >= STALL_NU:
+        # the witnesses reach tiny friction and no probe separates: decide mu = 0 itself
+        zero = build_layout(grasp.with_mu(0.0), spec)
+        res = _resist_probe(zero, zero.scale_wrench(w), None, backend, stats)
+        if res is not None and res[0] == "x":
+            return _result(zero, grasp, 0.0, 0.0, res[1], None, stats, t0, spec)
+        if res is not None:      # fails without friction: the certified bracket [0, 1/lo_nu]
+            return _result(layout, grasp, _inv(lo_nu), 0.0, best_x, res[1], stats, t0, spec)
     if gap > STALL_GAP:
         raise SolverError(f"friction search for the wrench stalled with bracket [{_inv(hi_nu)}, {_inv(lo_nu)}]",
                           status=stats.status, backend=stats.backend, problem="min friction (wrench)")

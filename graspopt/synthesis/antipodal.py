@@ -46,6 +46,10 @@ from .constraints import ApproachCone, SupportPlane
 from .gripper import Collider, ParallelJawGripper, approach_directions, poses
 from .results import SynthesisResult, SynthesizedGrasp, nms_parallel
 
+F = NDArray[np.float64]
+Stats = dict[str, Any]
+Candidates = tuple[F, ...]          # (p1, p2, n1, n2, width, axis, centre, antipodal angle), one row each
+
 RANKINGS = ("margin", "min_friction", "clearance")
 #: object size / gripper opening outside this range suggests the mesh is not in metres
 SIZE_RATIO = (0.05, 30.0)
@@ -56,11 +60,12 @@ STAGES = ("no_exit", "width", "antipodal", "duplicate", "approach", "support_pla
           "not_checked", "suppressed", "below_top_k")
 
 
-def _unit(v: NDArray) -> NDArray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+def _unit(v: F) -> F:
+    out: F = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return out
 
 
-def _cone_directions(n: NDArray, half_angle: float, count: int, rng: np.random.Generator) -> NDArray:
+def _cone_directions(n: F, half_angle: float, count: int, rng: np.random.Generator) -> F:
     """(N, count, 3) inward directions: ``-n`` first, the rest uniform in the cone of ``half_angle``."""
     N = len(n)
     helper = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
@@ -70,11 +75,12 @@ def _cone_directions(n: NDArray, half_angle: float, count: int, rng: np.random.G
     cos_t[:, 0] = 1.0
     sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t ** 2))
     phi = rng.uniform(0, 2 * np.pi, size=(N, count))
-    return (-cos_t[..., None] * n[:, None] + sin_t[..., None] * (np.cos(phi)[..., None] * u[:, None]
-                                                                   + np.sin(phi)[..., None] * v[:, None]))
+    out: F = (-cos_t[..., None] * n[:, None] + sin_t[..., None] * (np.cos(phi)[..., None] * u[:, None]
+                                                                     + np.sin(phi)[..., None] * v[:, None]))
+    return out
 
 
-def antipodal_angles(p1: NDArray, n1: NDArray, p2: NDArray, n2: NDArray) -> tuple[NDArray, NDArray]:
+def antipodal_angles(p1: F, n1: F, p2: F, n2: F) -> tuple[F, F]:
     """``(angle(-n1, d), angle(-n2, -d))`` with ``d`` from contact 1 to contact 2 (outward normals)."""
     d = _unit(p2 - p1)
     a1 = np.arccos(np.clip((-n1 * d).sum(axis=1), -1.0, 1.0))
@@ -86,13 +92,13 @@ def antipodal_angles(p1: NDArray, n1: NDArray, p2: NDArray, n2: NDArray) -> tupl
 class _Pool:
     """Collision-free candidates gathered over the sampling rounds (one row each)."""
 
-    rows: list = field(default_factory=list)   # (p1, p2, n1, n2, width, axis, centre, angle, pose, clearance)
+    rows: list[tuple[Any, ...]] = field(default_factory=list)   # (p1, p2, n1, n2, width, axis, centre, angle, pose, clearance)
 
     def __len__(self) -> int:
         return len(self.rows)
 
-    def column(self, k: int) -> NDArray:
-        return np.asarray([r[k] for r in self.rows])
+    def column(self, k: int) -> F:
+        return np.asarray([r[k] for r in self.rows], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -111,15 +117,15 @@ class _Settings:
     plane: SupportPlane | None
 
 
-def _count(stats: dict, key: str, n: int) -> None:
+def _count(stats: Stats, key: str, n: int) -> None:
     stats[key] = stats.get(key, 0) + int(n)
 
 
-def _reject(stats: dict, stage: str, n: int) -> None:
+def _reject(stats: Stats, stage: str, n: int) -> None:
     stats["rejected"][stage] += int(n)
 
 
-def _antipodal_pairs(s: _Settings, seed: int, rng: np.random.Generator, stats: dict) -> tuple | None:
+def _antipodal_pairs(s: _Settings, seed: int, rng: np.random.Generator, stats: Stats) -> Candidates | None:
     """Stages 1-3: candidate contact pairs that fit the opening and pass the antipodal test."""
     obj, gripper, phi = s.obj, s.gripper, float(np.arctan(s.mu))
     p1, n1, _ = obj.sample_surface(s.n_samples, seed=seed)
@@ -162,7 +168,7 @@ def _antipodal_pairs(s: _Settings, seed: int, rng: np.random.Generator, stats: d
     return tuple(v[pre] for v in (a, q2, na, nb, width, axis, center, geo))
 
 
-def _approaches(s: _Settings, axis: NDArray, rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+def _approaches(s: _Settings, axis: F, rng: np.random.Generator) -> tuple[F, NDArray[np.bool_]]:
     """Stage 4a: approach directions (C, A, 3) per closing axis and which are allowed (C, A)."""
     appr = approach_directions(axis, s.n_approach, offset=rng.uniform(0, 2 * np.pi))   # (C, A, 3)
     if s.cone is None:
@@ -174,8 +180,8 @@ def _approaches(s: _Settings, axis: NDArray, rng: np.random.Generator) -> tuple[
     return appr, allowed
 
 
-def _free_poses(s: _Settings, cand: tuple, collider: Collider, rng: np.random.Generator, pool: _Pool,
-                stats: dict) -> None:
+def _free_poses(s: _Settings, cand: Candidates, collider: Collider, rng: np.random.Generator, pool: _Pool,
+                stats: Stats) -> None:
     """Stage 4: best-first, the collision-free pose with the most palm clearance, until ``n_score``."""
     a, q2, na, nb, width, axis, center, geo = cand
     appr, allowed = _approaches(s, axis, rng)
@@ -220,7 +226,7 @@ def _free_poses(s: _Settings, cand: tuple, collider: Collider, rng: np.random.Ge
     _count(stats, "collision_checked", checked)
 
 
-def _score(s: _Settings, pool: _Pool, start: int, scores: list) -> None:
+def _score(s: _Settings, pool: _Pool, start: int, scores: list[tuple[Grasp, float, float]]) -> None:
     """Stage 5: exact soft-finger margin and mu* of pool rows ``start:`` (appended to ``scores``)."""
     torsion = s.gripper.torsion(s.mu)
     ref = s.obj.center_mass
@@ -230,7 +236,8 @@ def _score(s: _Settings, pool: _Pool, start: int, scores: list) -> None:
         scores.append((g, force_closure(g).margin, min_friction(g).mu))
 
 
-def _ranked(s: _Settings, pool: _Pool, scores: list, rank_by: str, top_k: int) -> list[int]:
+def _ranked(s: _Settings, pool: _Pool, scores: list[tuple[Grasp, float, float]], rank_by: str,
+            top_k: int) -> list[int]:
     """Stage 6: pool rows best first after non-maximum suppression."""
     margins = np.array([sc[1] for sc in scores])
     mus = np.array([sc[2] for sc in scores])
@@ -252,12 +259,12 @@ def _units_note(obj: ObjectMesh, gripper: ParallelJawGripper) -> str:
             "is the mesh in metres? (ObjectMesh.load(path, units='mm') for millimetres)")
 
 
-def _reason(stats: dict, found: int, top_k: int, max_samples: int, units: str) -> str:
+def _reason(stats: Stats, found: int, top_k: int, max_samples: int, units: str) -> str:
     if found >= top_k:
         return ""
     # the physical stages; duplicates and the ranking cut say nothing about the object
     rej = {k: v for k, v in stats["rejected"].items() if v and k in STAGES[:3] + STAGES[4:7]}
-    worst = max(rej, key=rej.get) if rej else None
+    worst = max(rej, key=lambda k: rej[k]) if rej else None
     what = {"no_exit": "rays found no opposite surface within 1.5 x the gripper opening (max_width): the "
                        "object is wider than the gripper there",
             "width": "pairs do not fit the gripper opening [min_width, max_width]",
@@ -386,9 +393,10 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
                   approach_cone=None if s.cone is None else [list(s.cone.axis), s.cone.angle],
                   support_plane=None if s.plane is None else [list(s.plane.point), list(s.plane.normal)],
                   gripper=gripper.__dict__.copy())
-    stats: dict = {"rejected": dict.fromkeys(STAGES, 0), "samples": 0, "rounds": 0, "n_samples": s.n_samples}
+    stats: Stats = {"rejected": dict.fromkeys(STAGES, 0), "samples": 0, "rounds": 0, "n_samples": s.n_samples}
     rng = np.random.default_rng(seed)
-    pool, scores, keep, found = _Pool(), [], [], []
+    pool, keep, found = _Pool(), [], []
+    scores: list[tuple[Grasp, float, float]] = []
     t_all = time.perf_counter()
     bar = _progress(progress, max_samples)
     try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included

@@ -53,11 +53,12 @@ class ApproachCone:
         if isinstance(ang, bool) or not isinstance(ang, (int, float, np.integer, np.floating)) \
                 or not (0 < float(ang) <= np.pi):
             raise GraspInputError(f"approach_cone[1]: the angle must be a number in (0, pi] radians, got {ang!r}")
-        return cls(axis=tuple(float(x) for x in axis), angle=float(ang))
+        return cls(axis=(float(axis[0]), float(axis[1]), float(axis[2])), angle=float(ang))
 
     def allows(self, approach: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Whether each unit approach direction (..., 3) lies in the cone."""
-        return approach @ np.asarray(self.axis) >= np.cos(self.angle) - 1e-12
+        out: NDArray[np.bool_] = approach @ np.asarray(self.axis) >= np.cos(self.angle) - 1e-12
+        return out
 
     def nearest(self, axis: NDArray[np.float64]) -> NDArray[np.float64]:
         """Per closing axis (n, 3), the approach perpendicular to it closest to the cone axis (n, 3).
@@ -105,7 +106,7 @@ class SupportPlane:
         if isinstance(p, (str, bytes)) or pt is None or pt.shape != (3,) or not np.isfinite(pt).all():
             raise GraspInputError(f"support_plane[0]: the point must be 3 finite numbers, got {p!r}")
         n = _unit_vector(value[1], "support_plane[1]")
-        return cls(point=tuple(float(x) for x in pt), normal=tuple(float(x) for x in n))
+        return cls(point=(float(pt[0]), float(pt[1]), float(pt[2])), normal=(float(n[0]), float(n[1]), float(n[2])))
 
     def clear(self, boxes: NDArray[np.float64], pose: NDArray[np.float64], margin: float = 0.0
               ) -> NDArray[np.bool_]:
@@ -127,9 +128,11 @@ class SupportPlane:
         half = 0.5 * (boxes[:, :, 1] - boxes[:, :, 0])
         low = (centre * u[:, None]).sum(axis=2) - (half * np.abs(u)[:, None]).sum(axis=2)
         offset = pose[:, :3, 3] @ n - float(np.dot(n, self.point))   # height of the gripper origin
-        return (low + offset[:, None] >= margin).all(axis=1)
+        out: NDArray[np.bool_] = (low + offset[:, None] >= margin).all(axis=1)
+        return out
 
 
 def plane_height(plane: SupportPlane, points: ArrayLike) -> NDArray[np.float64]:
     """Signed heights of points above the plane (metres)."""
-    return (np.asarray(points, dtype=float) - np.asarray(plane.point)) @ np.asarray(plane.normal)
+    out: NDArray[np.float64] = (np.asarray(points, dtype=float) - np.asarray(plane.point)) @ np.asarray(plane.normal)
+    return out
