@@ -1125,19 +1125,37 @@ def solve_files(paths: Sequence[str], backend: str | None = None, out: str | Non
     return 1 if (failed or errors) else 0
 
 
-def solve_command(args) -> int:
-    """Handler of ``graspopt solve FILE... [--backend NAME] [--out results.json]``."""
+def format_text() -> str:
+    """The problem-file format specification (Markdown), as installed with the package."""
+    from importlib import resources
+
+    return (resources.files("graspopt") / "data" / "problem_format.md").read_text(encoding="utf-8")
+
+
+def solve_command(args: Any) -> int:
+    """Handler of ``graspopt solve FILE... [--backend NAME] [--out results.json]`` (and ``--format``)."""
+    if args.format:
+        print(format_text())
+        return 0
+    if not args.files:
+        raise GraspInputError("FILE: give one or more problem files or folders (or --format for the format)")
+    if args.out:
+        from ._files import check_output_file
+
+        check_output_file(args.out, "--out")
     return solve_files(args.files, backend=args.backend, out=args.out)
 
 
-def add_solve_parser(subparsers):
+def add_solve_parser(subparsers: Any) -> Any:
     """Add the ``solve`` sub-command to an ``argparse`` sub-parsers object; returns its parser."""
     p = subparsers.add_parser(
-        "solve", help="run problem files (TOML, see problems/FORMAT.md) and check their expected results",
+        "solve", help="run problem files (TOML; 'graspopt solve --format' prints the format) and check their "
+                      "expected results",
         description="Run the analyses of graspopt problem files, print a table (file, analysis, value, expected, "
                     "pass) and exit 1 when any expected result is not met or an analysis fails (2 for a "
-                    "malformed file).")
-    p.add_argument("files", nargs="+", metavar="FILE", help="problem files, or directories of *.toml files")
+                    "malformed file). 'graspopt solve --format' prints the file format.")
+    p.add_argument("files", nargs="*", metavar="FILE", help="problem files, or directories of *.toml files")
+    p.add_argument("--format", action="store_true", help="print the problem-file format and exit")
     p.add_argument("--backend", default=None, help="solver backend (default: clarabel)")
     p.add_argument("--out", default=None, help="also write the results to this JSON file (default: no file)")
     p.set_defaults(func=solve_command)

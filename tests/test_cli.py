@@ -32,6 +32,12 @@ def test_version(capsys):
     assert e.value.code == 0 and capsys.readouterr().out.strip() == f"graspopt {go.__version__}"
 
 
+def test_solve_prints_the_installed_problem_format(capsys):
+    assert main(["solve", "--format"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# Problem files: `graspopt.problem/1`") and "[[contacts]]" in text
+
+
 def test_bare_command_prints_help_and_writes_nothing(tmp_path):
     r = _run([], tmp_path)
     assert r.returncode == 0 and "usage: graspopt" in r.stdout and "demo" in r.stdout
@@ -70,6 +76,8 @@ def test_every_option_with_a_default_shows_it():
     (["synthesize", str(MESH), "--units", "furlong"], "--units"),
     (["solve", "bad.toml"], "bad.toml:"),
     (["solve", "missing.toml"], "no such problem file"),
+    (["solve"], "FILE: give one or more problem files"),
+    (["solve", "bad.toml", "--out", "nodir/r.json"], "--out: folder"),
     (["demo", "--out-dir", "afile"], "--out-dir"),
     (["demo", "--json", "nodir/t.json"], "--json: folder"),
     (["demo", "--backend", "nosuch"], "backend"),
