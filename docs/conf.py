@@ -83,6 +83,8 @@ REEXPORTS = {
     "ParallelJawGripper": "graspopt.synthesis", "synthesize_antipodal": "graspopt.synthesis",
     "synthesize_multifinger": "graspopt.synthesis", "SynthesisResult": "graspopt.synthesis",
     "SynthesizedGrasp": "graspopt.synthesis", "save_grasps": "graspopt.io", "load_grasps": "graspopt.io",
+    "ApproachCone": "graspopt.synthesis.constraints", "SupportPlane": "graspopt.synthesis.constraints",
+    "MissingDependency": "graspopt.errors",
 }
 
 
@@ -91,10 +93,10 @@ def _resolve_reexport(app, env, node, contnode):
     if node.get("refdomain") != "py" or not target.startswith("graspopt."):
         return None
     name = target[len("graspopt."):]
-    if name not in REEXPORTS:
+    if name.split(".")[0] not in REEXPORTS:      # graspopt.Name or graspopt.Name.method
         return None
     domain = env.get_domain("py")
-    node["reftarget"] = f"{REEXPORTS[name]}.{name}"
+    node["reftarget"] = f"{REEXPORTS[name.split('.')[0]]}.{name}"
     return domain.resolve_xref(env, node["refdoc"], app.builder, node["reftype"], node["reftarget"], node,
                                contnode)
 
