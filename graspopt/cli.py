@@ -219,7 +219,8 @@ def synthesize(args: argparse.Namespace) -> int:
         v = _numbers(args.approach_cone, 4, "--approach-cone")
         cone = (v[:3], math.radians(v[3]))
     if fingers is not None and (plane is not None or cone is not None):
-        raise GraspInputError("--support-plane: and --approach-cone apply to parallel-jaw grasps only")
+        option = "--support-plane" if plane is not None else "--approach-cone"
+        raise GraspInputError(f"{option}: applies to parallel-jaw grasps only, not with --fingers")
     _run_synthesis(args.mesh, fingers=fingers, gripper_kw={"max_width": args.max_width, "min_width": args.min_width},
                    mu=args.mu, top_k=args.top_k, seed=args.seed, units=args.units, model=args.model,
                    objective=objective, support_plane=plane, approach_cone=cone, n_samples=args.n_samples,

@@ -120,11 +120,12 @@ class ObjectMesh:
                      sha256: str | None = None) -> "ObjectMesh":
         """Wrap a repaired copy of a ``trimesh.Trimesh`` (the same repair as :meth:`load`).
 
-        Repairs (each listed in :attr:`notes`; all but merged UV seams also warn with
-        :class:`MeshRepairWarning`): vertices merged regardless of UV seams and normals, degenerate
-        and duplicate faces dropped, only the largest separate part kept (by area), winding made
-        consistent, holes closed (a fan of triangles around each hole's centroid), faces oriented
-        outward.  A size outside 5 mm .. 3 m warns with :class:`MeshUnitsWarning` (pass ``units=``
+        Repairs, each listed in :attr:`notes`: vertices merged regardless of UV seams and normals,
+        degenerate and duplicate faces dropped, only the largest separate part kept (by area),
+        winding made consistent, holes closed (a fan of triangles around each hole's centroid),
+        faces oriented outward.  Those that change the surface (a part dropped, a hole closed, some
+        faces flipped) also warn with :class:`MeshRepairWarning`; merged seams, dropped degenerate
+        faces and a mesh wound inward as a whole are routine and only noted.  A size outside 5 mm .. 3 m warns with :class:`MeshUnitsWarning` (pass ``units=``
         or ``scale=``).
 
         Raises

@@ -78,6 +78,9 @@ def test_constraint_arguments_are_checked(bottle):
         with pytest.raises(go.GraspInputError, match=field):
             go.synthesize_antipodal(bottle, support_plane=bad)
     assert ApproachCone.parse(((0, 0, 2), 0.5)).axis == (0.0, 0.0, 1.0)
+    assert ApproachCone((0, 0, -2), 1.0).axis == (0.0, 0.0, -1.0)          # built directly: normalised too
+    with pytest.raises(go.GraspInputError, match="approach_cone\\[0\\]"):
+        ApproachCone((0, 0, 0), 1.0)
     plane = SupportPlane.parse(((1, 2, 3), (0, 0, 5)))
     assert plane.normal == (0.0, 0.0, 1.0) and plane.point == (1.0, 2.0, 3.0)
 

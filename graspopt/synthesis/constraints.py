@@ -41,6 +41,15 @@ class ApproachCone:
     axis: tuple[float, float, float]
     angle: float
 
+    def __post_init__(self) -> None:
+        a = _unit_vector(self.axis, "approach_cone[0]")   # normalised, whatever the caller gave
+        object.__setattr__(self, "axis", (float(a[0]), float(a[1]), float(a[2])))
+        ang = self.angle
+        if isinstance(ang, bool) or not isinstance(ang, (int, float, np.integer, np.floating)) \
+                or not (0 < float(ang) <= np.pi):
+            raise GraspInputError(f"approach_cone[1]: the angle must be a number in (0, pi] radians, got {ang!r}")
+        object.__setattr__(self, "angle", float(ang))
+
     @classmethod
     def parse(cls, value: Any) -> "ApproachCone":
         """From an ApproachCone or a pair ``(axis, angle)``."""
@@ -48,12 +57,7 @@ class ApproachCone:
             return value
         if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
             raise GraspInputError(f"approach_cone: expected (axis, angle in radians), got {value!r}")
-        axis = _unit_vector(value[0], "approach_cone[0]")
-        ang = value[1]
-        if isinstance(ang, bool) or not isinstance(ang, (int, float, np.integer, np.floating)) \
-                or not (0 < float(ang) <= np.pi):
-            raise GraspInputError(f"approach_cone[1]: the angle must be a number in (0, pi] radians, got {ang!r}")
-        return cls(axis=(float(axis[0]), float(axis[1]), float(axis[2])), angle=float(ang))
+        return cls(axis=value[0], angle=value[1])
 
     def allows(self, approach: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Whether each unit approach direction (..., 3) lies in the cone."""
@@ -83,6 +87,18 @@ class SupportPlane:
     point: tuple[float, float, float]
     normal: tuple[float, float, float]
 
+    def __post_init__(self) -> None:
+        p = self.point
+        try:
+            pt = np.asarray(p, dtype=float)
+        except (TypeError, ValueError):
+            pt = None
+        if isinstance(p, (str, bytes)) or pt is None or pt.shape != (3,) or not np.isfinite(pt).all():
+            raise GraspInputError(f"support_plane[0]: the point must be 3 finite numbers, got {p!r}")
+        n = _unit_vector(self.normal, "support_plane[1]")      # normalised, whatever the caller gave
+        object.__setattr__(self, "point", (float(pt[0]), float(pt[1]), float(pt[2])))
+        object.__setattr__(self, "normal", (float(n[0]), float(n[1]), float(n[2])))
+
     @classmethod
     def parse(cls, value: Any, obj: Any = None) -> "SupportPlane":
         """From a SupportPlane, a pair ``(point, normal)``, or ``"below"``: a horizontal table
@@ -98,15 +114,7 @@ class SupportPlane:
             return cls(point=(0.0, 0.0, float(v[:, 2].min())), normal=(0.0, 0.0, 1.0))
         if isinstance(value, bytes) or not hasattr(value, "__len__") or len(value) != 2:
             raise GraspInputError(f"support_plane: expected (point, normal) or 'below', got {value!r}")
-        p = value[0]
-        try:
-            pt = np.asarray(p, dtype=float)
-        except (TypeError, ValueError):
-            pt = None
-        if isinstance(p, (str, bytes)) or pt is None or pt.shape != (3,) or not np.isfinite(pt).all():
-            raise GraspInputError(f"support_plane[0]: the point must be 3 finite numbers, got {p!r}")
-        n = _unit_vector(value[1], "support_plane[1]")
-        return cls(point=(float(pt[0]), float(pt[1]), float(pt[2])), normal=(float(n[0]), float(n[1]), float(n[2])))
+        return cls(point=value[0], normal=value[1])
 
     def clear(self, boxes: NDArray[np.float64], pose: NDArray[np.float64], margin: float = 0.0
               ) -> NDArray[np.bool_]:

@@ -129,7 +129,7 @@ class Collider:
     """
 
     def __init__(self, obj) -> None:
-        fcl = require("fcl", "collision checks of the parallel-jaw gripper")
+        fcl = require("fcl", "parallel-jaw synthesis (exact gripper collision checks)", verb="needs")
 
         m = obj.mesh
         bvh = fcl.BVHModel()
