@@ -44,7 +44,7 @@ from ..grasp import Grasp
 from ..mesh import MeshUnitsWarning, ObjectMesh, as_object_mesh
 from .constraints import ApproachCone, SupportPlane
 from .gripper import Collider, ParallelJawGripper, approach_directions, poses
-from .results import SynthesisResult, SynthesizedGrasp, nms_parallel
+from .results import SynthesisResult, SynthesizedGrasp, examined, nms_parallel
 
 F = NDArray[np.float64]
 Stats = dict[str, Any]
@@ -236,15 +236,20 @@ def _score(s: _Settings, pool: _Pool, start: int, scores: list[tuple[Grasp, floa
         scores.append((g, force_closure(g).margin, min_friction(g).mu))
 
 
-def _ranked(s: _Settings, pool: _Pool, scores: list[tuple[Grasp, float, float]], rank_by: str,
-            top_k: int) -> list[int]:
-    """Stage 6: pool rows best first after non-maximum suppression."""
+def _ranking(pool: _Pool, scores: list[tuple[Grasp, float, float]], rank_by: str) -> NDArray[np.int64]:
+    """Pool rows best first by ``rank_by`` (ties broken by the other scores)."""
     margins = np.array([sc[1] for sc in scores])
     mus = np.array([sc[2] for sc in scores])
     cl = pool.column(9)
     keys = {"margin": (-cl, mus, -margins), "min_friction": (-cl, -margins, mus),
             "clearance": (mus, -margins, -cl)}[rank_by]
-    order = np.lexsort(keys)
+    return np.lexsort(keys)
+
+
+def _ranked(s: _Settings, pool: _Pool, scores: list[tuple[Grasp, float, float]], rank_by: str,
+            top_k: int) -> list[int]:
+    """Stage 6: pool rows best first after non-maximum suppression."""
+    order = _ranking(pool, scores, rank_by)
     return nms_parallel(pool.column(6), pool.column(5), order, s.nms_distance, s.nms_angle, limit=top_k)
 
 
@@ -428,9 +433,9 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
             bar.close()
     stats["collision_free"] = len(pool)
     stats["scored"] = len(scores)
-    distinct = len(_ranked(s, pool, scores, rank_by, len(scores))) if scores else 0
-    stats["rejected"]["suppressed"] = len(scores) - distinct
-    stats["rejected"]["below_top_k"] = distinct - len(keep)
+    seen = examined(_ranking(pool, scores, rank_by), keep, top_k) if scores else 0
+    stats["rejected"]["suppressed"] = seen - len(keep)          # duplicates of better grasps
+    stats["rejected"]["below_top_k"] = len(scores) - seen       # ranked below the top_k-th distinct grasp
     stats["returned"] = len(keep)
     stats["top_k_reached"] = len(keep) >= top_k
     stats["time_total"] = time.perf_counter() - t_all

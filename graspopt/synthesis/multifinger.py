@@ -36,7 +36,7 @@ from ..errors import GraspInputError, SolverError
 from ..grasp import Grasp
 from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
-from .results import SynthesisResult, SynthesizedGrasp, nms_sets
+from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
 
 OBJECTIVES = ("margin", "min_friction", "epsilon")
 MODELS = ("point", "soft")
@@ -250,10 +250,10 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         return done([], "no sampled fingertip set gives a usable grasp program")
     order = good[np.argsort(-av[good], kind="stable")]
     P = np.stack(archive_p)
-    distinct = nms_sets(P, order, min_distance, limit=len(order))
-    keep = distinct[:top_k]
-    stats["rejected"]["suppressed"] = len(good) - len(distinct)
-    stats["rejected"]["below_top_k"] = len(distinct) - len(keep)
+    keep = nms_sets(P, order, min_distance, limit=top_k)
+    seen = examined(order, keep, top_k)
+    stats["rejected"]["suppressed"] = seen - len(keep)          # duplicates of better sets
+    stats["rejected"]["below_top_k"] = len(order) - seen        # ranked below the top_k-th distinct set
     out = []
     for i in keep:
         g = ev.grasp(archive_p[i], archive_n[i])

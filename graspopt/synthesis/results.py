@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterator, Optional, Sequence
+from typing import Any, Iterator, Optional, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -111,7 +111,7 @@ class SynthesisResult(Sequence):
         return result_scene(self, obj=obj, top=top)
 
 
-def _greedy(dup_rows, order: NDArray, limit: int) -> list[int]:
+def _greedy(dup_rows: Any, order: NDArray[np.int64], limit: int, budget: int = 500_000) -> list[int]:
     """Greedy suppression: walk ``order``, keep an item unless a kept one marked it a duplicate.
 
     ``dup_rows(idx)`` returns the boolean duplicate matrix (len(idx), N) of items ``idx``
@@ -124,7 +124,7 @@ def _greedy(dup_rows, order: NDArray, limit: int) -> list[int]:
     N = int(order.max()) + 1
     suppressed = np.zeros(N, dtype=bool)
     keep: list[int] = []
-    chunk = max(1, min(n, 500_000 // max(N, 1)))
+    chunk = max(1, min(n, budget // max(N, 1)))
     for s0 in range(0, n, chunk):
         idx = order[s0:s0 + chunk]
         dup = dup_rows(idx)
@@ -161,11 +161,13 @@ def nms_parallel(center: NDArray, axis: NDArray, order: NDArray, min_distance: f
     return _greedy(dup_rows, order, limit)
 
 
-def nms_sets(points: NDArray, order: NDArray, min_distance: float, limit: int) -> list[int]:
-    """Greedy suppression of fingertip sets (k, m, 3): duplicates when the best matching of
-    their contacts (order-free, by sorted nearest distances) is closer than ``min_distance``."""
+def nms_sets(points: NDArray[np.float64], order: NDArray[np.int64], min_distance: float,
+             limit: int) -> list[int]:
+    """Greedy suppression of fingertip sets (k, m, 3): duplicates when the Hausdorff distance
+    between their contact sets (order-free) is below ``min_distance``.  Returns up to ``limit``
+    indices, best first as in ``order``."""
     keep: list[int] = []
-    for i in order:
+    for i in order:   # stops at ``limit``: each test is vectorised over the (few) kept sets
         if keep:
             k = points[np.asarray(keep)]                                 # (K, m, 3)
             d = np.linalg.norm(k[:, :, None, :] - points[i][None, None], axis=3)  # (K, m, m)
@@ -176,3 +178,11 @@ def nms_sets(points: NDArray, order: NDArray, min_distance: float, limit: int) -
         if len(keep) >= limit:
             break
     return keep
+
+
+def examined(order: NDArray[np.int64], keep: list[int], limit: int) -> int:
+    """How many items of ``order`` a greedy suppression that returned ``keep`` looked at
+    (all of them unless it stopped at ``limit``)."""
+    if len(keep) < limit or not keep:
+        return len(order)
+    return int(np.flatnonzero(np.asarray(order) == keep[-1])[0]) + 1
