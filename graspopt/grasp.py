@@ -3,13 +3,18 @@
 Conventions (used by every analysis in graspopt)
 ------------------------------------------------
 * ``normal`` is the **outward** unit surface normal of the object at the
-  contact (what trimesh's ``face_normals`` give).  It is normalised on input.
+  contact (what trimesh's ``face_normals`` give).  It is normalised on input
+  (a normal already of unit length within 1e-15 is kept bit for bit, so
+  rebuilding a grasp from its own arrays reproduces it exactly).
 * A finger **pushes**: the normal force acts along ``-normal``.  A contact
   force in world coordinates is ``f = f_n (-n) + f_t1 t1 + f_t2 t2`` with
   ``f_n >= 0``; ``(t1, t2)`` is a tangent basis built from ``n``.
 * ``mu`` below 1e-9 is treated as 0 (frictionless behaviour for that contact).
 * Units are SI: positions in metres, forces in newtons, torques in N m.
   ``torsion`` (soft fingers) is a length in metres.
+* Numbers are real numbers: Python ints and floats, numpy numeric scalars and
+  arrays, or lists of them.  Strings (even ``"0.5"``), booleans and complex
+  values raise :class:`~graspopt.GraspInputError` (see :func:`as_float_array`).
 * Wrenches are ``(force, torque)`` with torques taken about
   ``Grasp.reference`` (default: the centroid of the contact points).
   Force closure and the minimum friction coefficient do not depend on the
@@ -31,7 +36,9 @@ Contact models
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
+from itertools import chain
 from typing import Sequence
 
 import numpy as np
@@ -42,6 +49,7 @@ from .errors import GraspInputError
 MODELS = ("frictionless", "point", "soft")
 MU_ZERO = 1e-9  # friction coefficients below this are treated as exactly zero
 _COINCIDENT_RTOL = 1e-9
+_UNIT_RTOL = 1e-15      # a normal this close to unit length is kept as given (renormalising it changes ulps)
 
 
 @dataclass(frozen=True)
@@ -69,8 +77,8 @@ class Contact:
 
     def __init__(self, position: ArrayLike, normal: ArrayLike, mu: float = 0.5,
                  model: str = "point", torsion: float = 0.0):
-        pos = _float_array(position, "position")
-        nrm = _float_array(normal, "normal")
+        pos = as_float_array(position, "position")
+        nrm = as_float_array(normal, "normal")
         if pos.ndim != 1 or pos.shape[0] not in (2, 3):
             raise GraspInputError(f"position: expected shape (3,) or (2,), got {pos.shape}")
         if nrm.shape != pos.shape:
@@ -85,12 +93,112 @@ class Contact:
         object.__setattr__(self, "torsion", float(g.torsion[0]))
 
 
-def _float_array(value: ArrayLike, field: str) -> NDArray[np.float64]:
+_REAL_KINDS = frozenset("iuf")
+_F64 = np.dtype(np.float64)
+_chain = chain.from_iterable
+_KIND_WORDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes", "M": "datetimes",
+               "m": "timedeltas", "V": "raw records"}
+
+
+def _short(value: object, limit: int = 60) -> str:
+    r = repr(value)
+    return r if len(r) <= limit else r[:limit - 3] + "..."
+
+
+def _holds_bool(seq: list | tuple, ndim: int) -> bool:
+    """Whether a list that numpy read as ``ndim``-D numbers has a boolean anywhere (C-level scan for 1-D/2-D)."""
+    if ndim == 1:
+        types = set(map(type, seq))
+    elif ndim == 2:
+        types = set(map(type, _chain(seq)))
+    else:
+        return _bool_row(seq) >= 0
+    return bool in types or np.bool_ in types
+
+
+def _bool_row(seq: list | tuple) -> int:
+    """Index of the first entry of a (nested) list that is or holds a boolean, else -1."""
+    for i, x in enumerate(seq):
+        t = type(x)
+        if t is float or t is int:
+            continue
+        if (t is bool or t is np.bool_ or ((t is list or t is tuple) and _bool_row(x) >= 0)
+                or (isinstance(x, np.ndarray) and x.dtype.kind == "b")):
+            return i
+    return -1
+
+
+def _not_numbers(value: object, arr: NDArray, field: str) -> GraspInputError:
+    if arr.ndim == 0:
+        return GraspInputError(f"{field}: must be a number, got {_short(value)} ({type(value).__name__})")
+    return GraspInputError(f"{field}: must be numbers, got {_KIND_WORDS.get(arr.dtype.kind, 'non-numbers')} "
+                           f"({_short(value)})")
+
+
+def as_float_array(value: ArrayLike, field: str) -> NDArray[np.float64]:
+    """``value`` as a float64 array, accepting real numbers only (the one rule for numeric input).
+
+    Accepted: Python ints and floats, numpy integer and floating scalars and
+    arrays, and (nested) lists or tuples of them; object arrays whose
+    entries are all real numbers.  Rejected with a
+    :class:`~graspopt.GraspInputError` that starts with ``field``: strings
+    and bytes (``"0.5"`` too), booleans (also one inside a list of numbers),
+    complex numbers, ``None`` and other non-numbers, and ragged lists.
+
+    Shapes and finiteness are left to the caller.  The result is ``value``
+    itself when that is already a float64 array: copy it before freezing or
+    writing into it.
+    """
+    t = type(value)
+    if t is np.ndarray:                               # fast path: numeric numpy input
+        dt = value.dtype
+        if dt is _F64:
+            return value
+        kind = dt.kind
+        if kind in _REAL_KINDS:
+            return value.astype(np.float64)
+        arr = value
+    else:
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise GraspInputError(f"{field}: cannot be read as an array of numbers ({exc})") from None
+        dt = arr.dtype
+        kind = dt.kind
+        if kind in _REAL_KINDS:
+            if (t is list or t is tuple) and _holds_bool(value, arr.ndim):  # numpy reads [0.5, True] as [0.5, 1.0]
+                i = _bool_row(value)
+                x = value[i]
+                what = (f"a number, got {_short(x)} ({type(x).__name__})" if isinstance(x, (bool, np.bool_))
+                        else f"numbers, got {_short(x)}")
+                raise GraspInputError(f"{field}[{i}]: must be {what}")
+            return arr if dt is _F64 else arr.astype(np.float64)
+    if kind == "O":
+        for k, x in enumerate(arr.flat):              # object arrays only: rare, not a hot path
+            if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+                where = field if arr.ndim == 0 else f"{field}[{np.unravel_index(k, arr.shape)[0]}]"
+                raise GraspInputError(f"{where}: must be a number, got {_short(x)} ({type(x).__name__})")
+        try:
+            return arr.astype(np.float64)
+        except (OverflowError, TypeError, ValueError) as exc:
+            raise GraspInputError(f"{field}: cannot be read as numbers ({exc})") from None
+    raise _not_numbers(value, arr, field)
+
+
+def as_float(value: object, field: str) -> float:
+    """One real number (Python int/float, numpy integer/floating scalar or 0-d array); see :func:`as_float_array`."""
+    t = type(value)
+    if t is float:
+        return value  # type: ignore[return-value]
+    if t is not int:
+        arr = as_float_array(value, field)  # type: ignore[arg-type]
+        if arr.ndim != 0:
+            raise GraspInputError(f"{field}: must be a number, got {_short(value)}")
+        return float(arr)
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise GraspInputError(f"{field}: cannot be read as numbers ({exc})") from None
-    return arr
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        raise GraspInputError(f"{field}: {_short(value)} is too large for a float") from None
 
 
 def _first_bad(mask: NDArray[np.bool_]) -> int:
@@ -98,7 +206,7 @@ def _first_bad(mask: NDArray[np.bool_]) -> int:
 
 
 def _per_contact(value: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
-    arr = _float_array(value, field)
+    arr = as_float_array(value, field)
     if arr.ndim == 0:
         arr = np.full(m, float(arr))
     if arr.shape != (m,):
@@ -199,8 +307,10 @@ class Grasp:
         reference : array_like (d,), optional
             Torque reference point; default the centroid of ``points``.
         """
-        pts = _float_array(points, "points")
-        nrm = _float_array(normals, "normals")
+        pts = as_float_array(points, "points")
+        if pts is points or pts.base is not None:
+            pts = pts.copy()  # the grasp freezes its arrays: never the caller's memory
+        nrm = as_float_array(normals, "normals")
         if pts.ndim != 2 or pts.shape[1] not in (2, 3):
             raise GraspInputError(f"points: expected shape (m, 3) or (m, 2), got {pts.shape}")
         m, d = pts.shape
@@ -216,6 +326,7 @@ class Grasp:
         bad = length < 1e-12
         if bad.any():
             raise GraspInputError(f"normals[{_first_bad(bad)}]: zero-length normal")
+        length[np.abs(length - 1.0) <= _UNIT_RTOL] = 1.0   # unit normals stay bit for bit (idempotent)
         nrm = nrm / length[:, None]
 
         if isinstance(model, str):
@@ -252,7 +363,7 @@ class Grasp:
         if reference is None:
             ref = pts.mean(axis=0)
         else:
-            ref = _float_array(reference, "reference")
+            ref = as_float_array(reference, "reference")
             if ref.shape != (d,):
                 raise GraspInputError(f"reference: expected shape ({d},), got {ref.shape}")
             if not np.isfinite(ref).all():

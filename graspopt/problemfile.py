@@ -56,7 +56,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import GraspInputError, SolverError
-from .grasp import MODELS, Grasp
+from .grasp import MODELS, Grasp, as_float, as_float_array
 
 FORMAT = "graspopt.problem/1"
 KINDS = ("force_closure", "min_friction", "distribute_forces", "wrench_resistance")
@@ -1247,17 +1247,25 @@ def load_sampled(path_or_class: str | os.PathLike) -> list[SampledProblem]:
                 if k not in rv:
                     raise ProblemFileError(str(path), lineno, f"reference_values.{k}", "missing field")
             try:
-                ref = {"is_force_closure": bool(rv["is_force_closure"]), "margin": float(rv["margin"]),
-                       "mu_star": float(rv["mu_star"]),
-                       "min_total_normal": None if rv["min_total_normal"] is None else float(rv["min_total_normal"])}
-                arr = lambda v: np.asarray(v, dtype=float)  # noqa: E731
+                num = lambda v, f: float(v) if v in ("inf", "-inf") else as_float(v, f)  # noqa: E731
+                ref = {"is_force_closure": bool(rv["is_force_closure"]),
+                       "margin": num(rv["margin"], "reference_values.margin"),
+                       "mu_star": num(rv["mu_star"], "reference_values.mu_star"),
+                       "min_total_normal": None if rv["min_total_normal"] is None
+                       else num(rv["min_total_normal"], "reference_values.min_total_normal")}
                 out.append(SampledProblem(
-                    id=str(d["id"]), cls=cls, points=arr(d["points"]), normals=arr(d["normals"]),
-                    mu=d["mu"] if isinstance(d["mu"], (int, float)) else arr(d["mu"]),
+                    id=str(d["id"]), cls=cls, points=as_float_array(d["points"], "points"),
+                    normals=as_float_array(d["normals"], "normals"),
+                    mu=d["mu"] if type(d["mu"]) in (int, float) else as_float_array(d["mu"], "mu"),
                     model=d["model"] if isinstance(d["model"], str) else tuple(d["model"]),
-                    torsion=d["torsion"] if isinstance(d["torsion"], (int, float)) else arr(d["torsion"]),
-                    reference=arr(d["reference"]), wrench=None if d["wrench"] is None else arr(d["wrench"]),
+                    torsion=d["torsion"] if type(d["torsion"]) in (int, float) else as_float_array(d["torsion"],
+                                                                                                 "torsion"),
+                    reference=as_float_array(d["reference"], "reference"),
+                    wrench=None if d["wrench"] is None else as_float_array(d["wrench"], "wrench"),
                     reference_values=ref))
+            except GraspInputError as exc:
+                field, _, what = str(exc).partition(": ")
+                raise ProblemFileError(str(path), lineno, field, what) from None
             except (TypeError, ValueError) as exc:
                 raise ProblemFileError(str(path), lineno, "(line)", f"bad value ({exc})") from None
     return out

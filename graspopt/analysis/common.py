@@ -19,7 +19,7 @@ from scipy.linalg.lapack import dgesdd as _dgesdd
 from .. import backends
 from ..cones import Layout, dual_margins, parse_cones
 from ..errors import GraspInputError, SolverError
-from ..grasp import Grasp
+from ..grasp import Grasp, as_float
 from ..program import ConicProgram, ConicSolution
 
 T = TypeVar("T")
@@ -55,8 +55,7 @@ def resolve(grasp: Grasp, backend: str | None, cones, tol: float | None) -> tupl
     if tol is None:
         tol = default_tol(name)
     else:
-        if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)):
-            raise GraspInputError(f"tol: must be a positive finite number, got {tol!r}")
+        tol = as_float(tol, "tol")
         if not (np.isfinite(tol) and tol > 0):
             raise GraspInputError(f"tol: must be a positive finite number, got {tol}")
     return name, spec, float(tol)

@@ -16,7 +16,7 @@ from ..formulations import distribution_program, resistance_program
 from ..formulations.distribution import OBJECTIVES, force_map
 from ..grasp import Grasp
 from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
-from .validate import positive_per_contact, wrench_vector
+from .validate import as_float_array, positive_per_contact, wrench_vector
 
 GAP_TOL = 1e-6
 
@@ -111,7 +111,7 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
     if (hand_jacobian is None) != (joint_torque_limits is None):
         raise GraspInputError("hand_jacobian: give hand_jacobian and joint_torque_limits together")
     if hand_jacobian is not None:
-        J = np.asarray(hand_jacobian, dtype=float)
+        J = as_float_array(hand_jacobian, "hand_jacobian")
         if J.ndim != 2 or J.shape[0] != m * d:
             raise GraspInputError(f"hand_jacobian: expected shape ({m * d}, n_joints), got {J.shape}")
         if not np.isfinite(J).all():

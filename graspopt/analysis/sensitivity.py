@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from ..cones import build_layout
 from ..grasp import Grasp
-from .common import Attempts, default_tol, rank_info
+from .common import Attempts, rank_info, resolve
 from .force_closure import evaluate_margin
 
 
@@ -41,8 +41,7 @@ def margin_gradient(grasp: Grasp, *, backend: str | None = None, tol: float | No
     Conventions as :func:`graspopt.force_closure` (outward normals, SI); the
     margin is scale-free, so the gradient has units 1/m.
     """
-    name = backend or "clarabel"
-    tol = default_tol(name) if tol is None else tol
+    name, _, tol = resolve(grasp, backend or "clarabel", "exact", tol)
     layout = build_layout(grasp)
     ri = rank_info(layout)
     ev = evaluate_margin(layout, ri, None, name, tol, Attempts())

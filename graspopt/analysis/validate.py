@@ -1,21 +1,30 @@
-"""Validation helpers for analysis arguments (raise GraspInputError naming the field)."""
+"""Validation helpers for analysis arguments (raise GraspInputError naming the field).
+
+Every numeric argument goes through :func:`graspopt.grasp.as_float_array`
+(re-exported here with :func:`~graspopt.grasp.as_float`): real numbers only,
+no strings, booleans or complex values.
+"""
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..cones import Layout
 from ..errors import GraspInputError
+from ..grasp import as_float, as_float_array
+
+if TYPE_CHECKING:
+    from ..cones import Layout
+
+__all__ = ["as_float", "as_float_array", "positive_per_contact", "wrench_vector"]
 
 
-def wrench_vector(wrench: ArrayLike, layout: Layout, field: str = "wrench") -> NDArray[np.float64]:
+def wrench_vector(wrench: ArrayLike, layout: "Layout", field: str = "wrench") -> NDArray[np.float64]:
     """A finite wrench of the right dimension (6 spatial, 3 planar)."""
     d = layout.basis.shape[0]
-    try:
-        w = np.asarray(wrench, dtype=float)
-    except (TypeError, ValueError):
-        raise GraspInputError(f"{field}: cannot be read as numbers") from None
+    w = as_float_array(wrench, field)
     if w.shape != (d,):
         raise GraspInputError(f"{field}: expected shape ({d},), got {w.shape}")
     if not np.isfinite(w).all():
@@ -25,10 +34,7 @@ def wrench_vector(wrench: ArrayLike, layout: Layout, field: str = "wrench") -> N
 
 def positive_per_contact(value: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
     """A scalar or (m,) array of positive finite numbers, broadcast to (m,)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise GraspInputError(f"{field}: cannot be read as numbers") from None
+    arr = as_float_array(value, field)
     if arr.ndim == 0:
         arr = np.full(m, float(arr))
     if arr.shape != (m,):

@@ -74,7 +74,7 @@ from ..analysis.force_closure import force_closure
 from ..errors import GraspInputError, SolverError
 from ..formulations.resistance import resistance_program
 from ..formulations.task import linf_radial_program
-from ..grasp import Grasp
+from ..grasp import Grasp, as_float
 from ._hull import hull_facets
 from ._model import WrenchModel, initial_z, parse_norm, parse_torque_scale, spread_z
 
@@ -161,9 +161,7 @@ class EpsilonResult:
 
 
 def _check_positive(value, field: str, upper: float | None = None, integer: bool = False):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise GraspInputError(f"{field}: expected a number, got {value!r}")
-    v = float(value)
+    v = as_float(value, field)
     if not np.isfinite(v) or v <= 0 or (upper is not None and v >= upper) or (integer and v != int(v)):
         rng = f"in (0, {upper})" if upper is not None else "positive"
         raise GraspInputError(f"{field}: must be {'an integer ' if integer else ''}{rng}, got {value!r}")

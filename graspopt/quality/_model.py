@@ -47,7 +47,7 @@ from numpy.typing import NDArray
 
 from ..cones import Layout, _soft_polytope, build_layout
 from ..errors import GraspInputError
-from ..grasp import Grasp
+from ..grasp import Grasp, as_float
 
 NORMS = {"l1": "L1", "linf": "Linf", "l∞": "Linf", "linfinity": "Linf"}
 
@@ -65,9 +65,7 @@ def parse_torque_scale(torque_scale, grasp: Grasp) -> float:
     """A positive finite length in metres; ``None`` gives the default (see :func:`default_torque_scale`)."""
     if torque_scale is None:
         return default_torque_scale(grasp)
-    if isinstance(torque_scale, bool) or not isinstance(torque_scale, (int, float, np.integer, np.floating)):
-        raise GraspInputError(f"torque_scale: expected a positive length in metres, got {torque_scale!r}")
-    L = float(torque_scale)
+    L = as_float(torque_scale, "torque_scale")
     if not (np.isfinite(L) and L > 0):
         raise GraspInputError(f"torque_scale: must be a positive finite length in metres, got {torque_scale}")
     return L

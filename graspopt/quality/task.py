@@ -35,7 +35,7 @@ from ..certificates import duality_gap
 from ..cones import Layout, build_layout, cone_margins
 from ..errors import GraspInputError
 from ..formulations.task import ellipsoid_blocks, task_ellipsoid_program, task_polytope_program
-from ..grasp import Grasp
+from ..grasp import Grasp, as_float_array
 
 GAP_TOL = 1e-6
 FEAS_TOL = 1e-8
@@ -57,11 +57,12 @@ class TaskEllipsoid:
     matrix: NDArray[np.float64]
 
     def __init__(self, center: ArrayLike, matrix: ArrayLike):
-        try:
-            c = np.asarray(center, dtype=float)
-            A = np.asarray(matrix, dtype=float)
-        except (TypeError, ValueError):
-            raise GraspInputError("TaskEllipsoid: center and matrix must be numeric arrays") from None
+        c = as_float_array(center, "TaskEllipsoid.center")
+        A = as_float_array(matrix, "TaskEllipsoid.matrix")
+        if c is center or c.base is not None:
+            c = c.copy()  # frozen below: never the caller's array
+        if A is matrix or A.base is not None:
+            A = A.copy()
         if c.ndim != 1 or c.shape[0] not in (3, 6):
             raise GraspInputError(f"TaskEllipsoid.center: expected shape (6,) or (3,), got {c.shape}")
         if A.ndim != 2 or A.shape[0] != c.shape[0] or A.shape[1] < 1:
@@ -213,10 +214,7 @@ def _solve_ellipsoid(layout: Layout, c_s: NDArray[np.float64], A_s: NDArray[np.f
 
 
 def _task_array(task, D: int) -> NDArray[np.float64]:
-    try:
-        V = np.asarray(task, dtype=float)
-    except (TypeError, ValueError):
-        raise GraspInputError("task: expected an array of task wrenches (p, D) or a TaskEllipsoid") from None
+    V = as_float_array(task, "task")
     if V.ndim != 2 or V.shape[1] != D or V.shape[0] < 1:
         raise GraspInputError(f"task: expected task wrenches of shape (p, {D}) (one per row; "
                               f"force then torque), got shape {V.shape}")

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import GraspInputError
+from ..grasp import as_float
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,9 @@ class ParallelJawGripper:
     pad_compliance: float = 0.002
 
     def __post_init__(self) -> None:
+        for name in ("max_width", "min_width", "pad_radius", "jaw_depth", "finger_thickness", "palm_depth",
+                     "pad_compliance"):
+            object.__setattr__(self, name, as_float(getattr(self, name), name))  # real numbers only
         for name in ("max_width", "pad_radius", "jaw_depth", "finger_thickness", "palm_depth"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
