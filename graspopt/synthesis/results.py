@@ -48,7 +48,34 @@ class SynthesizedGrasp:
 
 @dataclass(frozen=True, eq=False)
 class SynthesisResult(Sequence):
-    """The grasps found (best first), why the list may be empty, and per-stage statistics."""
+    """The grasps found (best first), why the list may be empty, and per-stage statistics.
+
+    Attributes
+    ----------
+    grasps : tuple of SynthesizedGrasp
+    reason : str
+        Why the list is empty, if it is.
+    stats, parameters : dict
+        Counts and timings per stage; every argument of the run.
+    mesh_source : str or None
+        The mesh file of the run.  Fresh from a pipeline: the path as given
+        to :meth:`graspopt.ObjectMesh.load`.  From :func:`graspopt.load_grasps`:
+        the absolute path of the mesh found next to the grasp file (or at its
+        recorded absolute path), ``None`` when it is no longer found.
+    mesh_sha256 : str or None
+        SHA-256 of the mesh file's bytes (see :func:`graspopt.io.resolve_mesh`).
+    pipeline : str
+        ``"antipodal"`` or ``"multifinger"``.
+    mesh_scale : float
+    mesh_notes : tuple of str
+        What loading the mesh repaired.
+    grasp_file : str or None
+        Absolute path of the grasp file this result was loaded from.
+    mesh_path, mesh_absolute_path : str or None
+        The mesh location exactly as that file stores it (``path`` relative to
+        the file's folder, ``absolute_path`` at save time); kept when the mesh
+        is not found so that :func:`graspopt.io.resolve_mesh` can try again.
+    """
 
     grasps: tuple
     reason: str = ""
@@ -59,6 +86,9 @@ class SynthesisResult(Sequence):
     pipeline: str = ""
     mesh_scale: float = 1.0
     mesh_notes: tuple = ()
+    grasp_file: Optional[str] = None
+    mesh_path: Optional[str] = None
+    mesh_absolute_path: Optional[str] = None
 
     def __len__(self) -> int:
         return len(self.grasps)
