@@ -4,7 +4,7 @@ Conventions (used by every analysis in graspopt)
 ------------------------------------------------
 * ``normal`` is the **outward** unit surface normal of the object at the
   contact (what trimesh's ``face_normals`` give).  It is normalised on input
-  (a normal already of unit length within 1e-15 is kept bit for bit, so
+  (normals that all have unit length within 1e-15 are kept bit for bit, so
   rebuilding a grasp from its own arrays reproduces it exactly).
 * A finger **pushes**: the normal force acts along ``-normal``.  A contact
   force in world coordinates is ``f = f_n (-n) + f_t1 t1 + f_t2 t2`` with
@@ -49,7 +49,7 @@ from .errors import GraspInputError
 MODELS = ("frictionless", "point", "soft")
 MU_ZERO = 1e-9  # friction coefficients below this are treated as exactly zero
 _COINCIDENT_RTOL = 1e-9
-_UNIT_RTOL = 1e-15      # a normal this close to unit length is kept as given (renormalising it changes ulps)
+_UNIT_RTOL = 1e-15      # normals all this close to unit length are kept as given (renormalising changes ulps)
 
 
 @dataclass(frozen=True)
@@ -96,6 +96,7 @@ class Contact:
 _REAL_KINDS = frozenset("iuf")
 _F64 = np.dtype(np.float64)
 _chain = chain.from_iterable
+_BOOL_TYPES = frozenset((bool, np.bool_))
 _KIND_WORDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes", "M": "datetimes",
                "m": "timedeltas", "V": "raw records"}
 
@@ -108,12 +109,10 @@ def _short(value: object, limit: int = 60) -> str:
 def _holds_bool(seq: list | tuple, ndim: int) -> bool:
     """Whether a list that numpy read as ``ndim``-D numbers has a boolean anywhere (C-level scan for 1-D/2-D)."""
     if ndim == 1:
-        types = set(map(type, seq))
-    elif ndim == 2:
-        types = set(map(type, _chain(seq)))
-    else:
-        return _bool_row(seq) >= 0
-    return bool in types or np.bool_ in types
+        return not _BOOL_TYPES.isdisjoint(map(type, seq))
+    if ndim == 2:
+        return not _BOOL_TYPES.isdisjoint(map(type, _chain(seq)))
+    return _bool_row(seq) >= 0
 
 
 def _bool_row(seq: list | tuple) -> int:
@@ -322,12 +321,15 @@ class Grasp:
             bad = ~np.isfinite(arr).all(axis=1)
             if bad.any():
                 raise GraspInputError(f"{name}[{_first_bad(bad)}]: contains NaN or inf")
-        length = np.linalg.norm(nrm, axis=1)
+        length = np.sqrt(np.add.reduce(nrm * nrm, axis=1))   # np.linalg.norm(nrm, axis=1), bit for bit
         bad = length < 1e-12
         if bad.any():
             raise GraspInputError(f"normals[{_first_bad(bad)}]: zero-length normal")
-        length[np.abs(length - 1.0) <= _UNIT_RTOL] = 1.0   # unit normals stay bit for bit (idempotent)
-        nrm = nrm / length[:, None]
+        dev = length - 1.0
+        if np.maximum.reduce(np.abs(dev, out=dev)) > _UNIT_RTOL:
+            nrm = nrm / length[:, None]
+        elif nrm is normals or nrm.base is not None:
+            nrm = nrm.copy()    # already unit: kept bit for bit (renormalising moves a third of them by 1 ulp)
 
         if isinstance(model, str):
             models = (model,) * m
