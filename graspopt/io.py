@@ -145,7 +145,9 @@ def _unclean(v: Any) -> Any:
 
 
 def _mesh_record(result: SynthesisResult, folder: str) -> dict:
-    src = result.mesh_source
+    src = None if result.mesh_source is None else os.fspath(result.mesh_source)
+    path: str | None
+    absolute_path: str | None
     if src is not None and os.path.isfile(src):
         absolute = os.path.abspath(src)
         try:
@@ -171,14 +173,14 @@ def grasps_to_dict(result: SynthesisResult, folder: str | os.PathLike | None = N
 
     if not isinstance(result, SynthesisResult):
         raise GraspInputError(f"result: expected a SynthesisResult, got {type(result).__name__}")
-    folder = os.path.abspath(os.fspath(folder) if folder is not None else os.curdir)
-    out = {
+    where = os.path.abspath(os.fspath(folder) if folder is not None else os.curdir)
+    out: dict[str, Any] = {
         "schema": SCHEMA,
         "graspopt_version": __version__,
         "created": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "conventions": CONVENTIONS,
         "pipeline": result.pipeline,
-        "mesh": _mesh_record(result, folder),
+        "mesh": _mesh_record(result, where),
         "parameters": result.parameters,
         "stats": result.stats,
         "reason": result.reason,
@@ -434,7 +436,7 @@ def _parse(data: Any) -> tuple[SynthesisResult, dict]:
             _object(data[key], key)
 
     mesh = data.get("mesh")
-    rec = {"path": None, "absolute_path": None, "sha256": None, "scale": 1.0, "notes": ()}
+    rec: dict[str, Any] = {"path": None, "absolute_path": None, "sha256": None, "scale": 1.0, "notes": ()}
     if mesh is not None:
         _object(mesh, "mesh", "an object or null")
         for key in ("path", "absolute_path"):

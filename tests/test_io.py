@@ -557,6 +557,9 @@ def test_source_that_is_not_a_file(tree):
 
 def test_resolve_fresh_result_and_bad_input(result, tree):
     assert resolve_mesh(result) == str(tree / "meshes" / "box.obj")
+    as_path = make_result(tree / "meshes" / "box.obj")          # a PathLike source is stored as a string
+    mesh = json.loads(open(save_grasps(as_path, tree / "out" / "p.json")).read())["mesh"]
+    assert mesh["path"] == "../meshes/box.obj"
     with pytest.raises(go.GraspInputError, match=r"^mesh\.path: this run records no mesh"):
         resolve_mesh(make_result(None))
     with pytest.raises(go.GraspInputError, match=r"^source: "):
