@@ -253,3 +253,14 @@ def test_unit_normals_are_kept_bit_for_bit():
     assert np.array_equal(g.with_mu(0.3).normals, g.normals)
     h = go.Grasp(g.contacts[:5])
     assert np.array_equal(h.normals, g.normals[:5])
+
+
+@pytest.mark.parametrize("fn", ["synthesize_antipodal", "synthesize_multifinger"])
+@pytest.mark.parametrize("kwargs, field", [({"mu": "high"}, "mu"), ({"mu": 1 + 2j}, "mu"), ({"mu": True}, "mu"),
+                                           ({"top_k": 2.0}, "top_k"), ({"top_k": "3"}, "top_k")])
+def test_synthesis_arguments_are_real_numbers(fn, kwargs, field):
+    """Checked before any work (and before python-fcl is needed)."""
+    from graspopt.mesh import primitive
+
+    with pytest.raises(go.GraspInputError, match=rf"^{field}: "):
+        getattr(go, fn)(primitive("box"), **kwargs)

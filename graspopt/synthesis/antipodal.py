@@ -40,7 +40,7 @@ from .._blas import pinned
 from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..errors import GraspInputError
-from ..grasp import Grasp
+from ..grasp import Grasp, as_float
 from ..mesh import MeshUnitsWarning, ObjectMesh, as_object_mesh
 from .constraints import ApproachCone, SupportPlane
 from .gripper import Collider, ParallelJawGripper, approach_directions, poses
@@ -291,13 +291,13 @@ def _reason(stats: Stats, found: int, top_k: int, max_samples: int, units: str) 
 
 
 def _validate(obj: Any, gripper: Any, mu: Any, top_k: Any, n_samples: Any, rays_per_sample: Any,
-              n_approach: Any, max_samples: Any, rank_by: Any) -> tuple[ObjectMesh, ParallelJawGripper]:
+              n_approach: Any, max_samples: Any, rank_by: Any) -> tuple[ObjectMesh, ParallelJawGripper, float]:
     obj = as_object_mesh(obj)
     gripper = ParallelJawGripper() if gripper is None else gripper
     if not isinstance(gripper, ParallelJawGripper):
         raise GraspInputError(f"gripper: expected a ParallelJawGripper, got {type(gripper).__name__}")
-    if isinstance(mu, bool) or not isinstance(mu, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(mu) and mu > 0):
+    mu = as_float(mu, "mu")
+    if not (np.isfinite(mu) and mu > 0):
         raise GraspInputError(f"mu: must be a positive finite number, got {mu!r}")
     for name, val, lo in (("top_k", top_k, 1), ("n_samples", n_samples, 1), ("rays_per_sample", rays_per_sample, 1),
                           ("n_approach", n_approach, 1), ("max_samples", max_samples, 1)):
@@ -305,7 +305,7 @@ def _validate(obj: Any, gripper: Any, mu: Any, top_k: Any, n_samples: Any, rays_
             raise GraspInputError(f"{name}: must be an integer >= {lo}, got {val!r}")
     if rank_by not in RANKINGS:
         raise GraspInputError(f"rank_by: unknown {rank_by!r}; use one of {RANKINGS}")
-    return obj, gripper
+    return obj, gripper, mu
 
 
 @pinned(0)
@@ -380,12 +380,17 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
         python-fcl is not installed (``pip install "graspopt[synthesis]"``).
     """
     max_samples = 8 * n_samples if max_samples is None else max_samples
-    obj, gripper = _validate(obj, gripper, mu, top_k, n_samples, rays_per_sample, n_approach, max_samples, rank_by)
+    obj, gripper, mu = _validate(obj, gripper, mu, top_k, n_samples, rays_per_sample, n_approach, max_samples,
+                                 rank_by)
+    if n_score is not None and (isinstance(n_score, bool) or not isinstance(n_score, (int, np.integer))
+                                or n_score < 1):
+        raise GraspInputError(f"n_score: must be an integer >= 1, got {n_score!r}")
     n_score = int(n_score or 8 * top_k)
     s = _Settings(obj=obj, gripper=gripper, mu=float(mu), n_samples=int(n_samples),
                   rays_per_sample=int(rays_per_sample), n_approach=int(n_approach), n_score=n_score,
-                  nms_distance=0.1 * obj.size if nms_distance is None else float(nms_distance),
-                  nms_angle=float(nms_angle), min_normal_angle=min_normal_angle,
+                  nms_distance=0.1 * obj.size if nms_distance is None else as_float(nms_distance, "nms_distance"),
+                  nms_angle=as_float(nms_angle, "nms_angle"),
+                  min_normal_angle=None if min_normal_angle is None else as_float(min_normal_angle, "min_normal_angle"),
                   cone=None if approach_cone is None else ApproachCone.parse(approach_cone),
                   plane=None if support_plane is None else SupportPlane.parse(support_plane, obj))
     collider = Collider(obj)          # needs python-fcl: fail before any work

@@ -33,7 +33,7 @@ from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..analysis.sensitivity import margin_gradient
 from ..errors import GraspInputError, SolverError
-from ..grasp import Grasp
+from ..grasp import Grasp, as_float
 from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
@@ -48,6 +48,15 @@ def _pairwise_ok(points: NDArray, min_spacing: float, max_span: float) -> NDArra
     iu = np.triu_indices(points.shape[1], 1)
     pair = d[:, iu[0], iu[1]]
     return (pair.min(axis=1) >= min_spacing) & (pair.max(axis=1) <= max_span)
+
+
+def _integer(value: Any, field: str, lo: int, hi: int | None = None) -> int:
+    """An integer argument in ``[lo, hi]`` (booleans, floats and strings are refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo \
+            or (hi is not None and value > hi):
+        span = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
+        raise GraspInputError(f"{field}: must be an integer {span}, got {value!r}")
+    return int(value)
 
 
 class _Evaluator:
@@ -128,23 +137,27 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         says why fewer than ``top_k`` were found.
     """
     obj = as_object_mesh(obj)
-    if int(n_fingers) != n_fingers or n_fingers < 2 or n_fingers > 12:
-        raise GraspInputError(f"n_fingers: must be an integer in [2, 12], got {n_fingers}")
+    n_fingers = _integer(n_fingers, "n_fingers", 2, 12)
+    mu = as_float(mu, "mu")
     if not (np.isfinite(mu) and mu >= 0):
         raise GraspInputError(f"mu: must be >= 0 and finite, got {mu}")
     if model not in MODELS:
         raise GraspInputError(f"model: use one of {MODELS}, got {model!r}")
     if objective not in OBJECTIVES:
         raise GraspInputError(f"objective: use one of {OBJECTIVES}, got {objective!r}")
-    for name, val in (("top_k", top_k), ("n_starts", n_starts), ("n_iters", n_iters)):
-        if int(val) != val or val < (0 if name == "n_iters" else 1):
-            raise GraspInputError(f"{name}: must be a positive integer, got {val}")
+    top_k, n_starts = _integer(top_k, "top_k", 1), _integer(n_starts, "n_starts", 1)
+    n_iters = _integer(n_iters, "n_iters", 0)
+    n_candidates = None if n_candidates is None else _integer(n_candidates, "n_candidates", 1)
     size = obj.size
-    min_spacing = 0.1 * size if min_spacing is None else float(min_spacing)
-    max_span = np.inf if max_span is None else float(max_span)
+    min_spacing = 0.1 * size if min_spacing is None else as_float(min_spacing, "min_spacing")
+    max_span = np.inf if max_span is None else as_float(max_span, "max_span")
     if min_spacing < 0 or max_span <= min_spacing:
         raise GraspInputError("max_span: must exceed min_spacing")
-    min_distance = 0.05 * size if min_distance is None else float(min_distance)
+    min_distance = 0.05 * size if min_distance is None else as_float(min_distance, "min_distance")
+    if torsion is not None:
+        torsion = as_float(torsion, "torsion")
+        if not (np.isfinite(torsion) and torsion >= 0):
+            raise GraspInputError(f"torsion: must be >= 0 and finite, got {torsion}")
     torsion = 0.01 * size if (torsion is None and model == "soft") else (torsion or 0.0)
     n_candidates = int(n_candidates or 8 * n_starts)
     m = int(n_fingers)
