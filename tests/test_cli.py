@@ -98,8 +98,9 @@ def test_user_errors_exit_2_with_one_line(tmp_path, args, needle):
 
 def test_ctrl_c_exits_130_and_leaves_no_partial_file(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    # exact-epsilon objective: hundreds of evaluations of a few milliseconds each, seconds in all
     p = subprocess.Popen([sys.executable, "-m", "graspopt", "synthesize", str(MESH), "--fingers", "4",
-                          "--top-k", "10", "--out", "hands.json"], cwd=tmp_path,
+                          "--objective", "epsilon", "--top-k", "10", "--out", "hands.json"], cwd=tmp_path,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     os.set_blocking(p.stderr.fileno(), False)
     seen = b""
@@ -108,7 +109,7 @@ def test_ctrl_c_exits_130_and_leaves_no_partial_file(tmp_path):
         time.sleep(0.05)
         seen += p.stderr.read() or b""
     assert b"multi-finger" in seen, "synthesis never started"
-    time.sleep(0.3)
+    time.sleep(0.2)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
