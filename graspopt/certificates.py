@@ -14,15 +14,19 @@ from numpy.typing import NDArray
 
 from .program import ConicProgram
 
+Cones = tuple[tuple[str, int], ...]
+# zero rows, nonneg rows, [(soc dim, row indices (k, dim))]
+_CL = tuple[NDArray[np.intp], NDArray[np.intp], list[tuple[int, NDArray[np.intp]]]]
+_LAYOUTS: dict[Cones, _CL] = {}
 
-_LAYOUTS: dict = {}
 
-
-def _cone_layout(cones: tuple) -> tuple:
+def _cone_layout(cones: Cones) -> _CL:
     """(zero rows, nonneg rows, [(soc dim, row indices (k, dim))]) of a cone tuple (cached)."""
     hit = _LAYOUTS.get(cones)
     if hit is None:
-        zero, nonneg, soc = [], [], {}
+        zero: list[int] = []
+        nonneg: list[int] = []
+        soc: dict[int, list[list[int]]] = {}
         i = 0
         for kind, dim in cones:
             rows = list(range(i, i + dim))
@@ -41,7 +45,7 @@ def _cone_layout(cones: tuple) -> tuple:
     return hit
 
 
-def cone_violation(v: NDArray[np.float64], cones: tuple, *, dual: bool = False) -> float:
+def cone_violation(v: NDArray[np.float64], cones: Cones, *, dual: bool = False) -> float:
     """Largest violation of ``v in K`` (``K*`` with ``dual=True``); 0 when inside.
 
     Zero cones need ``v = 0`` (their dual is free), nonnegative cones
@@ -83,7 +87,7 @@ def farkas_violation(program: ConicProgram, z: NDArray[np.float64], *, scale_fre
     return max(res, cone_violation(zz, program.cones, dual=True))
 
 
-def duality_gap(program: ConicProgram, x: NDArray[np.float64], z: NDArray[np.float64]) -> dict:
+def duality_gap(program: ConicProgram, x: NDArray[np.float64], z: NDArray[np.float64]) -> dict[str, float]:
     """Primal/dual residuals and gap of a candidate optimal pair, in numpy.
 
     ``primal``: cone violation of ``b - A x``; ``dual``: ``||P x + q + A'z||_inf``

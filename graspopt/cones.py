@@ -34,7 +34,7 @@ normals (``k >= 6``), scaled to be inscribed (inner) or circumscribed
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Tuple, Union
+from typing import TYPE_CHECKING, Any, Hashable, Tuple, Union, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,7 +44,13 @@ from ._caches import BoundedCache, lru
 from .errors import GraspInputError
 from .grasp import Grasp
 
+if TYPE_CHECKING:
+    from .analysis.common import RankInfo
+
 ConeSpec = Union[str, Tuple[str, int]]
+# a row block of a layout: (contact kind, contacts, first row, rows per contact, cone kind)
+Block = Tuple[int, NDArray[np.int64], int, int, str]
+_Entry = Tuple[int, int, float, int]   # one template entry: (row, column, coefficient, scale)
 
 # effective contact kinds
 FRICTIONLESS, TORSION_ONLY, PLANAR_POINT, POINT, SOFT = range(5)
@@ -125,7 +131,7 @@ def _template(kind: int, cone: tuple[str, int]) -> tuple[str, int, NDArray[np.in
     return ("nonneg", k, *_arrays(ent))
 
 
-def _arrays(ent):
+def _arrays(ent: list[_Entry]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     r, c, v, s = zip(*ent)
     return (np.array(r), np.array(c), np.array(v, dtype=float), np.array(s))
 
@@ -170,7 +176,7 @@ class Layout:
         The parsed ``cones=`` value.
     """
 
-    key: tuple
+    key: tuple[int, tuple[int, ...], tuple[str, int]]
     m: int
     dim: int
     structure: "_Structure"
@@ -181,29 +187,61 @@ class Layout:
     nu: NDArray[np.float64]
     mu: NDArray[np.float64]
     gamma: NDArray[np.float64]
-    cone_spec: tuple
-    rank_info: object = None   # cache of graspopt.analysis.common.rank_info(self)
-    own_values: object = None  # cache of cone_values() for the grasp's own friction
+    cone_spec: tuple[str, int]
+    rank_info: RankInfo | None = None   # cache of graspopt.analysis.common.rank_info(self)
+    own_values: NDArray[np.float64] | None = None  # cache of cone_values() for the grasp's own friction
 
     # the structural part (shared by every grasp with the same key)
-    kinds = property(lambda self: self.structure.kinds)
-    offset = property(lambda self: self.structure.offset)
-    normal_idx = property(lambda self: self.structure.offset)
-    nvar = property(lambda self: self.structure.nvar)
-    n = property(lambda self: self.structure.n)
-    contact_of = property(lambda self: self.structure.contact_of)
-    role = property(lambda self: self.structure.role)
-    m_rows = property(lambda self: self.structure.m_rows)
-    m_cols = property(lambda self: self.structure.m_cols)
-    m_nu = property(lambda self: self.structure.m_nu)
-    m_nu_contact = property(lambda self: self.structure.m_contact)
-    n_rows = property(lambda self: self.structure.n_rows)
-    row_contact = property(lambda self: self.structure.row_contact)
-    cones = property(lambda self: self.structure.cones)
-    blocks = property(lambda self: self.structure.blocks)
-    h = property(lambda self: self.structure.h)
+    @property
+    def kinds(self) -> NDArray[np.int64]:
+        return self.structure.kinds
+    @property
+    def offset(self) -> NDArray[np.int64]:
+        return self.structure.offset
+    @property
+    def normal_idx(self) -> NDArray[np.int64]:
+        return self.structure.offset
+    @property
+    def nvar(self) -> NDArray[np.int64]:
+        return self.structure.nvar
+    @property
+    def n(self) -> int:
+        return self.structure.n
+    @property
+    def contact_of(self) -> NDArray[np.int64]:
+        return self.structure.contact_of
+    @property
+    def role(self) -> NDArray[np.int64]:
+        return self.structure.role
+    @property
+    def m_rows(self) -> NDArray[np.int64]:
+        return self.structure.m_rows
+    @property
+    def m_cols(self) -> NDArray[np.int64]:
+        return self.structure.m_cols
+    @property
+    def m_nu(self) -> NDArray[np.float64]:
+        return self.structure.m_nu
+    @property
+    def m_nu_contact(self) -> NDArray[np.int64]:
+        return self.structure.m_contact
+    @property
+    def n_rows(self) -> int:
+        return self.structure.n_rows
+    @property
+    def row_contact(self) -> NDArray[np.int64]:
+        return self.structure.row_contact
+    @property
+    def cones(self) -> tuple[tuple[str, int], ...]:
+        return self.structure.cones
+    @property
+    def blocks(self) -> tuple[Block, ...]:
+        return self.structure.blocks
+    @property
+    def h(self) -> NDArray[np.float64]:
+        return self.structure.h
 
-    def cone_values(self, nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    def cone_values(self, nu: NDArray[np.float64] | float | None = None) -> NDArray[np.float64]:
         """COO values of ``M`` for per-contact ``nu`` (default: the grasp's own, computed once; read-only).
 
         A float ``nu`` applies to every frictional contact (frictionless rows have no ``nu`` part).
@@ -218,7 +256,7 @@ class Layout:
             return self.m_const + nu * self.m_nu
         return self.m_const + nu[self.m_nu_contact] * self.m_nu
 
-    def cone_matrix(self, nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    def cone_matrix(self, nu: NDArray[np.float64] | float | None = None) -> NDArray[np.float64]:
         """Dense ``M`` (n_rows, n)."""
         out = np.zeros((self.n_rows, self.n))
         np.add.at(out, (self.m_rows, self.m_cols), self.cone_values(nu))
@@ -228,7 +266,8 @@ class Layout:
         """World-frame contact forces (m, d) from local variables ``x``."""
         if self.structure.plain:
             d = self.dim
-            return (self.directions * x[:, None]).reshape(self.m, d, d).sum(axis=1)
+            forces: NDArray[np.float64] = (self.directions * x[:, None]).reshape(self.m, d, d).sum(axis=1)
+            return forces
         out = np.zeros((self.m, self.dim))
         np.add.at(out, self.contact_of, self.directions * x[:, None])
         return out
@@ -253,7 +292,8 @@ class Layout:
         half = 3 if d == 6 else 2
         out = np.array(c, dtype=float)
         out[half:] /= self.length
-        return out / np.sqrt(out @ out)
+        unit: NDArray[np.float64] = out / np.sqrt(out @ out)
+        return unit
 
 
 @dataclass(frozen=True, eq=False)
@@ -277,8 +317,8 @@ class _Structure:
     n_rows: int
     row_contact: NDArray[np.int64]
     normal_entry: NDArray[np.bool_]
-    cones: tuple
-    blocks: tuple
+    cones: tuple[tuple[str, int], ...]
+    blocks: tuple[Block, ...]
     frictional: NDArray[np.bool_]
     const_base: NDArray[np.float64]
     gamma_coef: NDArray[np.float64]
@@ -290,17 +330,17 @@ class _Structure:
     diagonal: bool               # M(nu) is diagonal (row i = variable i): exact point / soft cones only
     all_frictional: bool
     point_exact: bool            # every contact an exact 3-D point contact (x is (f_n, f_t1, f_t2) per contact)
-    normal_rows: object          # index of the normal-force variables: a slice when evenly spaced
-    cache: dict = field(default_factory=dict)   # per-structure caches of the formulations
+    normal_rows: slice | NDArray[np.int64]   # index of the normal-force variables: a slice when evenly spaced
+    cache: dict[Hashable, Any] = field(default_factory=dict)   # per-structure caches of the formulations
 
 
 _STRUCTURES: BoundedCache["_Structure"] = BoundedCache("layout structures", 1024)
 _ONES: BoundedCache[NDArray[np.float64]] = BoundedCache("unit torsion vectors", 256)
 
 
-def _structure(d: int, kinds_t: tuple, spec: tuple) -> _Structure:
+def _structure(d: int, kinds_t: tuple[int, ...], spec: tuple[str, int]) -> _Structure:
     key = (d, kinds_t, spec)
-    st = _STRUCTURES.get(key)
+    st: _Structure | None = _STRUCTURES.get(key)
     if st is not None:
         return st
     kinds = np.array(kinds_t, dtype=np.int64)
@@ -395,14 +435,14 @@ def build_layout(grasp: Grasp, cones: ConeSpec = "exact", *, common_friction: bo
     return lay
 
 
-def _kinds(grasp: Grasp, common_friction: bool) -> tuple:
+def _kinds(grasp: Grasp, common_friction: bool) -> tuple[int, ...]:
     d, mu = grasp.dim, grasp.mu
     if grasp.uniform_model is not None and (common_friction or np.minimum.reduce(mu) > 0):  # the common case
         model = grasp.uniform_model
         kind = (FRICTIONLESS if model == "frictionless" else PLANAR_POINT if d == 2
                 else SOFT if model == "soft" else POINT)
         return (kind,) * grasp.m
-    kinds = []
+    kinds: list[int] = []
     for model, u in zip(grasp.models, mu):
         fric = model != "frictionless" and (common_friction or u > 0)
         if d == 2:
@@ -414,7 +454,7 @@ def _kinds(grasp: Grasp, common_friction: bool) -> tuple:
     return tuple(kinds)
 
 
-def _build_layout(grasp: Grasp, spec: tuple, common_friction: bool) -> Layout:
+def _build_layout(grasp: Grasp, spec: tuple[str, int], common_friction: bool) -> Layout:
     m, d = grasp.m, grasp.dim
     mu = grasp.mu
     kinds_t = _kinds(grasp, common_friction)
@@ -470,9 +510,9 @@ def _build_layout(grasp: Grasp, spec: tuple, common_friction: bool) -> Layout:
                   directions=directions, m_const=m_const, nu=nu, mu=mu_used, gamma=gamma, cone_spec=spec)
 
 
-def _merge(cone_list: list) -> tuple:
+def _merge(cone_list: list[tuple[str, int]]) -> tuple[tuple[str, int], ...]:
     """Merge consecutive nonneg blocks into one (fewer cone objects for the solvers)."""
-    out: list = []
+    out: list[tuple[str, int]] = []
     for kind, dim in cone_list:
         if kind == "nonneg" and out and out[-1][0] == "nonneg":
             out[-1] = ("nonneg", out[-1][1] + dim)
@@ -481,7 +521,8 @@ def _merge(cone_list: list) -> tuple:
     return tuple(out)
 
 
-def cone_margins(layout: Layout, x: NDArray[np.float64], nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+def cone_margins(layout: Layout, x: NDArray[np.float64],
+                 nu: NDArray[np.float64] | float | None = None) -> NDArray[np.float64]:
     """Per-contact margin of local forces ``x`` inside the cones, shape (m,).
 
     For an exact point contact this is ``f_n - ||f_t|| / mu``; in general the
@@ -492,7 +533,8 @@ def cone_margins(layout: Layout, x: NDArray[np.float64], nu: NDArray[np.float64]
     st = layout.structure
     if st.diagonal and len(st.blocks) == 1:   # one kind of exact point / soft cone: y = M x elementwise
         yb = (mvals * x).reshape(layout.m, -1)
-        return yb[:, 0] - np.sqrt((yb[:, 1:] ** 2).sum(axis=1))
+        margins: NDArray[np.float64] = yb[:, 0] - np.sqrt((yb[:, 1:] ** 2).sum(axis=1))
+        return margins
     y = np.zeros(layout.n_rows)
     np.add.at(y, layout.m_rows, mvals * x[layout.m_cols])
     out = np.empty(layout.m)
@@ -580,7 +622,8 @@ def dual_margins(layout: Layout, c: NDArray[np.float64], nu: NDArray[np.float64]
         mu = np.where(fr, layout.mu, 0.0) if nu is layout.nu else np.where(fr, 1.0 / np.where(fr, nu, 1.0), 0.0)
         ge[:, 1:3] *= mu[:, None]
         ge[:, 3] *= layout.gamma
-        return ge[:, 0] - np.sqrt((ge[:, 1:] ** 2).sum(axis=1))
+        margins: NDArray[np.float64] = ge[:, 0] - np.sqrt((ge[:, 1:] ** 2).sum(axis=1))
+        return margins
     out = np.empty(layout.m)
     with np.errstate(divide="ignore"):
         mu = np.where(nu > 0, 1.0 / np.where(nu > 0, nu, 1.0), np.inf)
@@ -599,8 +642,8 @@ def dual_margins(layout: Layout, c: NDArray[np.float64], nu: NDArray[np.float64]
         if kind == SOFT:
             gtau = g[off + 3] * layout.gamma[idx]
         if name == "exact" or kind == PLANAR_POINT:
-            st = _scaled_tangent(mui, gt)
-            tang = np.linalg.norm(st, axis=1)
+            sgt = _scaled_tangent(mui, gt)
+            tang = np.linalg.norm(sgt, axis=1)
             if kind == SOFT:
                 tang = np.hypot(tang, gtau)
             out[idx] = g0 - tang
@@ -614,8 +657,8 @@ def dual_margins(layout: Layout, c: NDArray[np.float64], nu: NDArray[np.float64]
             else:
                 _, r_in, verts = _soft_polytope(k)
                 v = verts * (r_in if name == "inner" else 1.0)
-                st = _scaled_tangent(mui, gt)
-                val = st @ v[:, :2].T + gtau[:, None] * v[None, :, 2]
+                sgt = _scaled_tangent(mui, gt)
+                val = sgt @ v[:, :2].T + gtau[:, None] * v[None, :, 2]
                 out[idx] = g0 + val.min(axis=1)
     return out
 
@@ -644,7 +687,7 @@ def dual_roots(layout: Layout, c: NDArray[np.float64] | None, g: NDArray[np.floa
     ``clean=False`` when its idle contacts are exactly zero already.
     """
     if g is None:
-        g = c @ layout.basis
+        g = cast("NDArray[np.float64]", c) @ layout.basis
     if clean:
         # a contact the certificate does not involve has g_i = 0; clear solver noise there
         idle = _idle_contacts(layout, g, DUAL_ZERO_RTOL)
@@ -708,7 +751,8 @@ def _contact_abs_max(layout: Layout, g: NDArray[np.float64]) -> NDArray[np.float
     """``max_j |g_j|`` over each contact's variables, shape (m,)."""
     st = layout.structure
     if isinstance(st.normal_rows, slice):   # every contact has the same number of variables
-        return np.maximum.reduce(np.abs(g).reshape(layout.m, -1), axis=1)
+        amax: NDArray[np.float64] = np.maximum.reduce(np.abs(g).reshape(layout.m, -1), axis=1)
+        return amax
     per = np.zeros(layout.m)
     np.maximum.at(per, layout.contact_of, np.abs(g))
     return per

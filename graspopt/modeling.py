@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -32,11 +33,12 @@ class CvxpyModel:
         Friction-cone constraints, plus ``wrench == -w_ext`` when a wrench was given.
     """
 
-    x: object
-    forces: object
-    normal_forces: object
-    wrench: object
-    constraints: list
+    # cvxpy ships no type information: its objects are Any
+    x: Any
+    forces: Any
+    normal_forces: Any
+    wrench: Any
+    constraints: list[Any]
 
 
 def to_cvxpy(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSpec = "exact") -> CvxpyModel:

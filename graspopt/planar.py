@@ -7,6 +7,8 @@ dimension); a planar friction cone is exactly two half-planes, so the
 
 from __future__ import annotations
 
+from typing import Sequence
+
 from numpy.typing import ArrayLike
 
 from .analysis.distribution import distribute_forces, wrench_resistance
@@ -16,7 +18,7 @@ from .errors import GraspInputError
 from .grasp import Grasp
 
 
-def grasp(points: ArrayLike, normals: ArrayLike, *, mu: ArrayLike = 0.5, model="point",
+def grasp(points: ArrayLike, normals: ArrayLike, *, mu: ArrayLike = 0.5, model: str | Sequence[str] = "point",
           reference: ArrayLike | None = None) -> Grasp:
     """A planar :class:`~graspopt.Grasp` (raises unless the arrays are (m, 2))."""
     g = Grasp.from_arrays(points, normals, mu=mu, model=model, reference=reference)

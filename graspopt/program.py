@@ -20,7 +20,7 @@ the only place where cones meet matrices.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Hashable, Optional
+from typing import Any, Hashable, Optional, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -55,7 +55,7 @@ class Pattern:
         return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
 
 
-_PATTERNS: dict = {}
+_PATTERNS: dict[Hashable, Pattern] = {}
 
 
 def pattern(key: Hashable, rows: NDArray[np.int64], cols: NDArray[np.int64], shape: tuple[int, int]) -> Pattern:
@@ -101,7 +101,7 @@ class ConicProgram:
     A_data: NDArray[np.float64]
     b: NDArray[np.float64]
     q: NDArray[np.float64]
-    cones: tuple
+    cones: tuple[tuple[str, int], ...]
     P_diag: Optional[NDArray[np.float64]] = None
     name: str = ""
 
@@ -123,12 +123,15 @@ class ConicProgram:
     def matvec(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """``A @ x`` straight from the CSC arrays (no scipy matrix is built)."""
         cols = self.A_pattern.columns
-        return np.bincount(self.A_pattern.indices, weights=self.A_data * x[cols], minlength=self.n_rows)
+        # with weights, bincount returns float64 (the stubs say intp)
+        return cast("NDArray[np.float64]",
+                    np.bincount(self.A_pattern.indices, weights=self.A_data * x[cols], minlength=self.n_rows))
 
     def rmatvec(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
         """``A' @ z`` straight from the CSC arrays."""
-        return np.bincount(self.A_pattern.columns, weights=self.A_data * z[self.A_pattern.indices],
-                           minlength=self.n)
+        return cast("NDArray[np.float64]", np.bincount(self.A_pattern.columns,
+                                                       weights=self.A_data * z[self.A_pattern.indices],
+                                                       minlength=self.n))
 
     def P(self) -> sp.csc_matrix:
         n = self.n
@@ -137,9 +140,10 @@ class ConicProgram:
         return sp.csc_matrix((self.P_diag, np.arange(n), np.arange(n + 1)), shape=(n, n))
 
     def dense_A(self) -> NDArray[np.float64]:
-        return self.A().toarray()
+        dense: NDArray[np.float64] = self.A().toarray()
+        return dense
 
-    def split(self) -> dict:
+    def split(self) -> dict[str, Any]:
         """Rows by cone kind: slices for the zero, nonneg and soc parts and the soc dims."""
         z = sum(d for k, d in self.cones if k == "zero")
         l = sum(d for k, d in self.cones if k == "nonneg")
@@ -166,11 +170,12 @@ class ConicSolution:
     solve_time: float
     backend: str
     raw_status: str = ""
-    info: dict = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
 
 
 def build_program(key: Hashable, rows: NDArray[np.int64], cols: NDArray[np.int64], vals: NDArray[np.float64],
-                  shape: tuple[int, int], b: NDArray[np.float64], q: NDArray[np.float64], cones: tuple,
+                  shape: tuple[int, int], b: NDArray[np.float64], q: NDArray[np.float64],
+                  cones: tuple[tuple[str, int], ...],
                   P_diag: NDArray[np.float64] | None = None, name: str = "") -> ConicProgram:
     """Assemble a :class:`ConicProgram` from COO entries of ``A``."""
     pat = pattern(key, rows, cols, shape)
