@@ -7,8 +7,11 @@ from numpy.typing import NDArray
 
 from ..cones import Layout
 
+# COO triplet: rows, columns, values
+COO = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]
 
-def equilibrium_rows(layout: Layout, row0: int = 0) -> tuple[NDArray, NDArray, NDArray]:
+
+def equilibrium_rows(layout: Layout, row0: int = 0) -> COO:
     """COO of the wrench basis ``W`` (all entries structural) at rows ``row0..row0+D``."""
     d, n = layout.basis.shape
     rows = np.repeat(np.arange(d), n) + row0
@@ -16,8 +19,8 @@ def equilibrium_rows(layout: Layout, row0: int = 0) -> tuple[NDArray, NDArray, N
     return rows, cols, layout.basis.ravel()
 
 
-def cone_rows(layout: Layout, row0: int, nu: NDArray[np.float64] | None = None,
-              margin_col: int | None = None) -> tuple[NDArray, NDArray, NDArray]:
+def cone_rows(layout: Layout, row0: int, nu: NDArray[np.float64] | float | None = None,
+              margin_col: int | None = None) -> COO:
     """COO of ``-M(nu)`` at rows ``row0..``; with ``margin_col``, ``+h`` in that column.
 
     In the standard form ``A z + s = b`` with ``b = 0`` these rows say
@@ -34,7 +37,7 @@ def cone_rows(layout: Layout, row0: int, nu: NDArray[np.float64] | None = None,
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
 
-def stack(*parts: tuple[NDArray, NDArray, NDArray]) -> tuple[NDArray, NDArray, NDArray]:
+def stack(*parts: COO) -> COO:
     """Concatenate COO triplets."""
     r, c, v = zip(*parts)
     return np.concatenate(r), np.concatenate(c), np.concatenate(v)

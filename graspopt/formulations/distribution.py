@@ -14,14 +14,19 @@ and ``max_margin`` (``max s``, ``M (x - s a) in K``; needs ``f_max``).
 
 from __future__ import annotations
 
+from typing import Hashable
+
 import numpy as np
 from numpy.typing import NDArray
 
 from ..cones import Layout
 from ..program import ConicProgram, build_program
-from ._blocks import cone_rows, equilibrium_rows, stack
+from ._blocks import COO, cone_rows, equilibrium_rows, stack
 
 OBJECTIVES = ("min_total_normal", "min_max_normal", "min_norm", "max_margin")
+
+# (program with the pattern, value template, rhs template, slices of the entries set per call)
+_Structure = tuple[ConicProgram, NDArray[np.float64], NDArray[np.float64], dict[str, slice]]
 
 
 def force_map(layout: Layout) -> NDArray[np.float64]:
@@ -33,8 +38,8 @@ def force_map(layout: Layout) -> NDArray[np.float64]:
     return out
 
 
-def merge_cones(cones: tuple) -> tuple:
-    out: list = []
+def merge_cones(cones: tuple[tuple[str, int], ...]) -> tuple[tuple[str, int], ...]:
+    out: list[tuple[str, int]] = []
     for kind, dim in cones:
         if dim == 0:
             continue
@@ -57,7 +62,7 @@ def distribution_program(layout: Layout, wrench_scaled: NDArray[np.float64], obj
     d, n = layout.basis.shape
     nj = None if joint_map is None else joint_map.shape[0]
     key = ("dist", layout.key, objective, max_normal is not None, nj)
-    st = layout.structure.cache.get(key)
+    st: _Structure | None = layout.structure.cache.get(key)
     if st is None:
         st = layout.structure.cache[key] = _structure(layout, objective, max_normal is not None, nj, key)
     prog0, vals0, b0, sl = st
@@ -84,7 +89,7 @@ def _norm_weights(layout: Layout) -> NDArray[np.float64]:
     return 2.0 * np.where(layout.role == 3, 1.0 / layout.gamma[layout.contact_of] ** 2, 1.0)
 
 
-def _structure(layout: Layout, objective: str, has_fmax: bool, nj: int | None, key) -> tuple:
+def _structure(layout: Layout, objective: str, has_fmax: bool, nj: int | None, key: Hashable) -> _Structure:
     """Pattern, value/rhs templates and the slices filled per call (built once per structure).
 
     Only structural data may be stored here: everything that depends on the
@@ -94,11 +99,11 @@ def _structure(layout: Layout, objective: str, has_fmax: bool, nj: int | None, k
     m = layout.m
     nz = n + 1 if objective in ("min_max_normal", "max_margin") else n
     parts = [equilibrium_rows(layout)]
-    sl: dict = {}
+    sl: dict[str, slice] = {}
     row = d
     count = d * n
 
-    def add(name, part):
+    def add(name: str, part: COO) -> None:
         nonlocal count
         parts.append(part)
         sl[name] = slice(count, count + len(part[0]))

@@ -29,7 +29,7 @@ is infeasible) ``W' c in K*``: the external wrench ``c`` cannot be resisted.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Hashable, Optional, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -102,12 +102,15 @@ class MarginProgram:
         if st.diagonal:
             m1x = st.m_nu * x
         else:
-            m1x = np.bincount(lay.m_rows, weights=lay.m_nu * x[lay.m_cols], minlength=lay.n_rows)
+            # with weights, bincount returns float64 (the stubs say intp)
+            m1x = cast("NDArray[np.float64]",
+                       np.bincount(lay.m_rows, weights=lay.m_nu * x[lay.m_cols], minlength=lay.n_rows))
         return float(self.cone_duals(z_sol) @ m1x)
 
 
 _CACHE: BoundedCache[ConicProgram] = BoundedCache("dense margin programs", 1024)
-_LAST_KERNEL: tuple = (None, None, None, None)   # (kernel, structure template, A0, A1) of the friction search
+# (kernel, structure template, A0, A1) of the friction search: all None, or all arrays
+_LAST_KERNEL: tuple[Any, Any, Any, Any] = (None, None, None, None)
 
 
 def kernel_form_smaller(layout: Layout, k: int) -> bool:
@@ -117,7 +120,7 @@ def kernel_form_smaller(layout: Layout, k: int) -> bool:
     (k = 2) or three point contacts (k = 3) and slower from four point contacts (k = 6) on.
     """
     cache = layout.structure.cache
-    hit = cache.get(("kernel smaller", k))
+    hit: bool | None = cache.get(("kernel smaller", k))
     if hit is None:
         d, n = layout.basis.shape
         dense = (1 + layout.n_rows) * (k + 1)
@@ -126,16 +129,17 @@ def kernel_form_smaller(layout: Layout, k: int) -> bool:
     return hit
 
 
-def dense_cone_matrix(layout: Layout, nu: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+def dense_cone_matrix(layout: Layout, nu: NDArray[np.float64] | float | None = None) -> NDArray[np.float64]:
     """``M(nu)`` as a dense (n_rows, n) array (formulations emit no duplicate entries)."""
     out = np.zeros((layout.n_rows, layout.n))
     out[layout.m_rows, layout.m_cols] = layout.cone_values(nu)
     return out
 
 
-def _dense_structure(key, shape: tuple[int, int], b: NDArray, q: NDArray, cones: tuple, name: str) -> ConicProgram:
+def _dense_structure(key: Hashable, shape: tuple[int, int], b: NDArray[np.float64], q: NDArray[np.float64],
+                     cones: tuple[tuple[str, int], ...], name: str) -> ConicProgram:
     """A program whose ``A`` is stored dense, column-major (cached per key)."""
-    hit = _CACHE.get(key)
+    hit: ConicProgram | None = _CACHE.get(key)
     if hit is None:
         rows, cols = shape
         r = np.tile(np.arange(rows), cols)
@@ -145,7 +149,7 @@ def _dense_structure(key, shape: tuple[int, int], b: NDArray, q: NDArray, cones:
 
 
 def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
-                          nu: NDArray[np.float64] | None = None) -> MarginProgram:
+                          nu: NDArray[np.float64] | float | None = None) -> MarginProgram:
     """The margin program of ``layout`` (see the module docstring).
 
     Parameters
@@ -154,8 +158,9 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
     kernel : ndarray (n, k) or None
         Orthonormal basis of ``ker W`` (from :class:`graspopt.analysis.common.RankInfo`):
         kernel form; ``None``: full form.
-    nu : ndarray (m,), optional
-        Overrides the per-contact ``1/mu`` (the friction search varies it).
+    nu : ndarray (m,) or float, optional
+        Overrides the per-contact ``1/mu`` (the friction search varies it; a float applies to every
+        frictional contact).
     """
     d, n = layout.basis.shape
     m = layout.m
@@ -206,7 +211,7 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
     return MarginProgram(program=prog, kernel=kernel, cone_matrix=M, layout=layout)
 
 
-def _full_program(layout: Layout, nu: NDArray[np.float64] | None) -> MarginProgram:
+def _full_program(layout: Layout, nu: NDArray[np.float64] | float | None) -> MarginProgram:
     d, n = layout.basis.shape
     m = layout.m
     hit = layout.structure.cache.get("fc-full")

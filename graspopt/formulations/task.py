@@ -42,8 +42,10 @@ Radial programs (the boundary of a grasp wrench space along a direction
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..cones import Layout
 from ..program import ConicProgram, build_program
@@ -145,7 +147,10 @@ def ellipsoid_blocks(layout: Layout) -> tuple[NDArray[np.int64], NDArray[np.int6
             sizes.append(np.full(len(idx), nr))
         else:
             nn_rows.append((starts[:, None] + np.arange(nr)[None, :]).ravel())
-    cat = lambda parts: np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
+
+    def cat(parts: list[NDArray[Any]]) -> NDArray[np.int64]:
+        return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
+
     order = np.argsort(cat(heads), kind="stable")
     return np.sort(cat(nn_rows)), cat(heads)[order], cat(sizes)[order]
 
@@ -169,7 +174,7 @@ def task_ellipsoid_program(layout: Layout, center_scaled: NDArray[np.float64],
     mr, mc, mv = layout.m_rows, layout.m_cols, layout.cone_values()
     R, C, Vv = [], [], []
 
-    def put(rr, cc, vv):
+    def put(rr: ArrayLike, cc: ArrayLike, vv: ArrayLike) -> None:
         R.append(np.asarray(rr, dtype=np.int64).ravel())
         C.append(np.asarray(cc, dtype=np.int64).ravel())
         Vv.append(np.asarray(vv, dtype=float).ravel())
