@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from scipy.linalg.lapack import dgesdd as _dgesdd
 
 from .. import backends
-from ..cones import Layout, dual_margins, parse_cones
+from ..cones import ConeSpec, Layout, dual_margins, parse_cones
 from ..errors import GraspInputError, SolverError
 from ..grasp import Grasp, as_float
 from ..program import ConicProgram, ConicSolution
@@ -37,10 +37,11 @@ def default_tol(backend: str) -> float:
     return 1e-4 if backend in LOOSE_BACKENDS else 1e-6
 
 
-_BACKEND_NAMES: dict = {}
+_BACKEND_NAMES: dict[str | None, str] = {}
 
 
-def resolve(grasp: Grasp, backend: str | None, cones, tol: float | None) -> tuple[str, tuple, float]:
+def resolve(grasp: Grasp, backend: str | None, cones: ConeSpec,
+            tol: float | None) -> tuple[str, tuple[str, int], float]:
     """Validate the common keyword arguments once."""
     if not isinstance(grasp, Grasp):
         raise GraspInputError(f"grasp: expected a Grasp, got {type(grasp).__name__}")
@@ -91,13 +92,14 @@ def solve_checked(program: ConicProgram, backend: str, check: Callable[[ConicSol
     ``retry``, when given, builds an equivalent but more robust program (and
     its check) used for the high-accuracy attempts after the first fails.
     """
-    plan = [(backend, "default"), (backend, "high"), (None, "high")]
+    plan = [(backend, "default"), (backend, "high"), (backend, "high")]   # the third: a fallback, below
     reasons = []
     for i, (name, accuracy) in enumerate(plan):
         if i == 2:
-            name = _fallback(backend, exact)
-            if name is None:
+            alt = _fallback(backend, exact)
+            if alt is None:
                 break
+            name = alt
         if i == 1 and retry is not None:
             program, check = retry()
         sol = backends.solve(program, name, accuracy=accuracy, max_iter=max_iter if accuracy == "default"
@@ -132,6 +134,12 @@ class RankInfo:
     """
 
     __slots__ = ("basis", "rank", "S", "U", "Vt", "kernel")
+    basis: NDArray[np.float64]
+    rank: int
+    S: NDArray[np.float64]
+    U: NDArray[np.float64]
+    Vt: NDArray[np.float64]
+    kernel: NDArray[np.float64]
 
     def __init__(self, basis: NDArray[np.float64]) -> None:
         d, n = basis.shape
@@ -186,7 +194,8 @@ def project_kernel(ri: RankInfo, layout: Layout, x: NDArray[np.float64],
     k = ri.rank
     S = ri.S[:k].reshape((k,) + (1,) * (r.ndim - 1))
     coef = (ri.U[:, :k].T @ r) / S
-    return x - ri.Vt[:k].T @ coef
+    out: NDArray[np.float64] = x - ri.Vt[:k].T @ coef
+    return out
 
 
 def dual_certificate(layout: Layout, z_w: NDArray[np.float64], tol: float,

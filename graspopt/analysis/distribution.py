@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,6 +16,7 @@ from ..errors import GraspInputError
 from ..formulations import distribution_program, resistance_program
 from ..formulations.distribution import OBJECTIVES, force_map
 from ..grasp import Grasp
+from ..program import ConicSolution
 from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
 from .validate import as_float_array, positive_per_contact, wrench_vector
 
@@ -62,7 +63,7 @@ class DistributionResult:
     status: str
     backend: str
     solve_time: float
-    cones: tuple
+    cones: tuple[str, int]
 
 
 @pinned()
@@ -118,7 +119,8 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
             raise GraspInputError(f"hand_jacobian: expected shape ({m * d}, n_joints), got {J.shape}")
         if not np.isfinite(J).all():
             raise GraspInputError("hand_jacobian: contains NaN or inf")
-        jlim = positive_per_contact(joint_torque_limits, J.shape[1], "joint_torque_limits")
+        # given together with hand_jacobian (checked above)
+        jlim = positive_per_contact(cast("ArrayLike", joint_torque_limits), J.shape[1], "joint_torque_limits")
         jmap = J.T @ force_map(layout)
     w_s = layout.scale_wrench(w)
     program = distribution_program(layout, w_s, objective, max_normal=fmax, joint_map=jmap,
@@ -127,7 +129,7 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
     stats = Attempts()
     scale = max(float(np.sqrt(w_s @ w_s)), 1e-300)
 
-    def check(sol):
+    def check(sol: ConicSolution) -> tuple[NDArray[np.float64] | None, float, NDArray[np.float64] | None]:
         if sol.status in ("solved", "almost_solved"):
             x = sol.x[:n]
             ri = rank_info(layout)
@@ -143,7 +145,7 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
                 raise CheckFailed("a force leaves its cone")
             if fmax is not None and np.any(fn > fmax * (1 + 1e-8)):
                 raise CheckFailed("normal-force limit exceeded")
-            if jmap is not None and np.any(np.abs(jmap @ x) > jlim * (1 + 1e-8)):
+            if jmap is not None and np.any(np.abs(jmap @ x) > cast("NDArray[np.float64]", jlim) * (1 + 1e-8)):
                 raise CheckFailed("joint-torque limit exceeded")
             gap = duality_gap(program, sol.x, sol.z)
             if gap["gap"] > GAP_TOL or gap["dual"] > GAP_TOL * (1 + abs(gap["objective"])):
@@ -201,7 +203,7 @@ class ResistanceResult:
     status: str
     backend: str
     solve_time: float
-    cones: tuple
+    cones: tuple[str, int]
 
 
 @pinned()
@@ -228,7 +230,7 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
     n = layout.n
     stats = Attempts()
 
-    def check(sol):
+    def check(sol: ConicSolution) -> tuple[float, NDArray[np.float64], float]:
         if sol.status not in ("solved", "almost_solved"):
             raise CheckFailed("solver did not finish")
         alpha = max(float(sol.x[n]), 0.0)

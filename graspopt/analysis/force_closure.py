@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Callable, Optional, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,11 +12,13 @@ from numpy.typing import NDArray
 from .._blas import pinned
 from ..cones import ConeSpec, Layout, build_layout, cone_margins
 from ..formulations import force_closure_program
-from ..formulations.force_closure import kernel_form_smaller
+from ..formulations.force_closure import MarginProgram, kernel_form_smaller
 from ..grasp import Grasp
-from ..program import PRIMAL_INFEASIBLE
+from ..program import PRIMAL_INFEASIBLE, ConicProgram, ConicSolution
 from .common import (LOOSE_BACKENDS, Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info,
                      resolve, solve_checked)
+
+T = TypeVar("T")
 
 _SOLVED = ("solved", "almost_solved")
 _INFEASIBLE = (PRIMAL_INFEASIBLE, "almost_primal_infeasible")
@@ -61,7 +63,7 @@ class ForceClosureResult:
     backend: str
     solve_time: float
     solves: int
-    cones: tuple
+    cones: tuple[str, int]
     tol: float
 
 
@@ -76,19 +78,32 @@ class MarginEval:
     """
 
     __slots__ = ("s", "x", "c", "primal", "_z", "_mp", "_ri", "_dual")
+    s: float
+    x: Optional[NDArray[np.float64]]
+    c: Optional[NDArray[np.float64]]
+    primal: Optional[NDArray[np.float64]]
+    _z: Optional[NDArray[np.float64]]
+    _mp: Optional[MarginProgram]
+    _ri: Optional[RankInfo]
+    _dual: Optional[NDArray[np.float64]]
 
-    def __init__(self, s: float, x=None, c=None, primal=None, z=None, mp=None, ri=None, dual=None) -> None:
+    def __init__(self, s: float, x: NDArray[np.float64] | None = None, c: NDArray[np.float64] | None = None,
+                 primal: NDArray[np.float64] | None = None, z: NDArray[np.float64] | None = None,
+                 mp: MarginProgram | None = None, ri: RankInfo | None = None,
+                 dual: NDArray[np.float64] | None = None) -> None:
         self.s, self.x, self.c, self.primal = s, x, c, primal
         self._z, self._mp, self._ri, self._dual = z, mp, ri, dual
 
     @property
-    def dual(self) -> Optional[NDArray]:
+    def dual(self) -> Optional[NDArray[np.float64]]:
         if self._dual is None and self._z is not None:
-            self._dual = self._ri.transpose_solve(self._mp.wrench_residual(self._z))
+            # z is only stored together with mp and ri
+            ri, mp = cast(RankInfo, self._ri), cast(MarginProgram, self._mp)
+            self._dual = ri.transpose_solve(mp.wrench_residual(self._z))
         return self._dual
 
 
-def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: str, tol: float,
+def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None, backend: str, tol: float,
                     stats: Attempts) -> MarginEval:
     """Solve the margin program at ``nu`` and verify the answer either way.
 
@@ -106,7 +121,7 @@ def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: s
         c = dual_certificate(layout, ri.transpose_solve(g), 10 * tol, nu)
         return MarginEval(-np.inf, None, c)
 
-    def check(sol, mp) -> MarginEval:
+    def check(sol: ConicSolution, mp: MarginProgram) -> MarginEval:
         if sol.status in _SOLVED:
             s = mp.margin(sol.x)
             x_raw = witness_forces(mp, ri, sol)
@@ -127,7 +142,7 @@ def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: s
     return solve_margin(layout, ri, nu, backend, check, stats)
 
 
-def witness_forces(mp, ri: RankInfo, sol) -> NDArray:
+def witness_forces(mp: MarginProgram, ri: RankInfo, sol: ConicSolution) -> NDArray[np.float64]:
     """The solver's local forces, in ``ker W`` to machine precision.
 
     Kernel form: exact by construction; an ``almost_solved`` answer there is
@@ -141,7 +156,8 @@ def witness_forces(mp, ri: RankInfo, sol) -> NDArray:
     return project_kernel(ri, mp.layout, mp.forces(sol.x))
 
 
-def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: str, check, stats: Attempts):
+def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | float | None, backend: str,
+                 check: Callable[[ConicSolution, MarginProgram], T], stats: Attempts) -> T:
     """Solve the margin program until ``check(sol, mp)`` accepts (retries as :func:`solve_checked`).
 
     The kernel form is used where it is the smaller program
@@ -157,7 +173,7 @@ def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray | None, backend: str,
         return solve_checked(full.program, backend, lambda sol: check(sol, full), stats)
     fast = force_closure_program(layout, ri.kernel, nu)
 
-    def retry():
+    def retry() -> tuple[ConicProgram, Callable[[ConicSolution], T]]:
         full = force_closure_program(layout, None, nu)
         return full.program, lambda sol: check(sol, full)
 
@@ -216,10 +232,10 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
         moments = layout.torsion_moments(ev.x) if "soft" in grasp.models else None
     elif ev.x is not None:
         margin = 0.0
-        cert = layout.unscale_wrench(ri.null_vector)
+        cert = layout.unscale_wrench(cast("NDArray[np.float64]", ri.null_vector))   # rank < D: not None
     else:
         margin = min(m * ev.s, 0.0) if not full_rank else m * ev.s
-        cert = layout.unscale_wrench(ev.c)
+        cert = layout.unscale_wrench(cast("NDArray[np.float64]", ev.c))   # no witness: a certificate
     is_fc = bool(margin > tol)
     return ForceClosureResult(
         is_force_closure=is_fc, margin=float(margin), on_boundary=bool(abs(margin) <= tol),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Tuple, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -15,8 +15,10 @@ from ..cones import (ConeSpec, Layout, build_layout, certificate_root, certifica
                      dual_roots, margin_roots)
 from ..errors import SolverError
 from ..formulations import distribution_program
+from ..formulations.force_closure import MarginProgram
 from ..grasp import Grasp
-from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
+from ..program import ConicSolution
+from .common import Attempts, CheckFailed, RankInfo, project_kernel, rank_info, resolve, solve_checked
 from .force_closure import evaluate_margin, solve_margin, witness_forces
 from .validate import wrench_vector
 
@@ -29,6 +31,10 @@ MAX_STEPS = 80
 NU_CAP = 1e6         # mu below 1e-6 is settled by a solve at mu = 0
 STALL_NU = 1e3       # a wrench search stalled beyond this nu (mu < 1e-3) settles mu = 0 directly
 RESOLUTION = 1.0 / NU_CAP   # upper ends below this are reported as exactly 0 (rounding, not friction)
+
+_Bound = Tuple[float, NDArray[np.float64]]   # (root nu, witness forces or certificate)
+_Model = Tuple[float, float, float]          # (nu, s*, d s*/d nu) of a solved trial
+_Probe = Tuple[str, NDArray[np.float64], float]   # ("x" or "c", forces or certificate, root)
 
 
 @dataclass(frozen=True)
@@ -73,7 +79,7 @@ class MinFrictionResult:
     status: str
     backend: str
     solve_time: float
-    cones: tuple
+    cones: tuple[str, int]
     gap: float = 0.0
 
 
@@ -85,7 +91,8 @@ def _inv(nu: float) -> float:
     return np.inf if nu == 0 else (0.0 if nu == np.inf else 1.0 / nu)
 
 
-def _result(layout, grasp, mu, lower, x, cert, stats, t0, spec) -> MinFrictionResult:
+def _result(layout: Layout, grasp: Grasp, mu: float, lower: float, x: NDArray[np.float64] | None,
+            cert: NDArray[np.float64] | None, stats: Attempts, t0: float, spec: tuple[str, int]) -> MinFrictionResult:
     if mu < RESOLUTION:  # e.g. 3e-16 from a pure squeeze whose tangential forces are rounding noise
         mu = lower = 0.0
     forces = layout.world_forces(x) if x is not None else None
@@ -173,7 +180,7 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     newton = None
     stalled = 0
     used_newton, newton_misses = False, 0
-    models: list = []   # (nu, s*, d s*/d nu) of the solved trials
+    models: list[_Model] = []   # (nu, s*, d s*/d nu) of the solved trials
     for _ in range(MAX_STEPS):
         if probe == 0.0:
             # no witness yet and no lower trial in sight: settle infinite friction (nu = 0) first
@@ -225,7 +232,7 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
                       status=stats.status, backend=stats.backend, problem="min friction")
 
 
-def _progress(before: tuple, after: tuple) -> bool:
+def _progress(before: tuple[float, float], after: tuple[float, float]) -> bool:
     """Whether a solve narrowed the bracket ``(lo, hi)`` usefully.
 
     Yes when the gap ``hi/lo - 1`` at least halved or one end moved by 5% of the
@@ -246,7 +253,7 @@ def _first_probe(grasp: Grasp, layout: Layout) -> float:
     return min(max(1.0 / mean, 1e-2), 1e2) if mean > 0 else 2.0
 
 
-def _root_estimate(models: list) -> float:
+def _root_estimate(models: list[_Model]) -> float:
     """Next estimate of the root of ``s*(nu)`` from the solved trials ``(nu, s, slope)``.
 
     Newton's step from the last trial, refined by the quadratic that also
@@ -291,7 +298,7 @@ def _next_probe(lo: float, hi: float, newton: float | None, stalled: int, last: 
         # gives both, closing the bracket in one solve)
         return float(min(max(newton * (1.0 - FINAL_BIAS), lo * (1.0 + 1e-12)), hi))
     if hi == np.inf:
-        return newton
+        return cast(float, newton)   # not None: the first test returned otherwise
     wide = hi > 4.0 * lo   # move through wide brackets in log scale
     if stalled or newton is None:
         frac = (0.5, 0.25, 0.75, 0.1, 0.9, 0.02, 0.98)[stalled % 7]
@@ -324,8 +331,8 @@ def _witness_root(layout: Layout, x: NDArray[np.float64], fn: NDArray[np.float64
 SLACK_MARGIN = 1e-6   # a contact this far (unit total normal force) above the least margin is slack
 
 
-def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, hi: float = np.inf,
-                  slack: bool = False):
+def _bracket_step(layout: Layout, ri: RankInfo, nu: float, backend: str, stats: Attempts, hi: float = np.inf,
+                  slack: bool = False) -> tuple[_Bound | None, _Bound | None, _Model | None]:
     """One solve of the margin program at ``nu``; both sides give exact bounds.
 
     Whatever the sign of the optimal margin, the primal ``x`` (in ``ker W``)
@@ -349,8 +356,10 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
     nuv = float(nu)   # one common nu: cone_values takes it as a scalar (no per-contact vector needed)
     st = layout.structure
 
-    def check(sol, mp):
-        wx = x = None
+    def check(sol: ConicSolution, mp: MarginProgram) -> tuple[_Bound | None, _Bound | None, _Model | None]:
+        wx: _Bound | None = None
+        x: NDArray[np.float64] | None = None
+        root: float | None   # a root nu (None: the certificate needs purifying first)
         total = 0.0
         solved = sol.status in ("solved", "almost_solved")
         if solved:
@@ -394,7 +403,7 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
             wc = (root, c) if np.isfinite(root) else None
         return wx, wc, _newton(sol, mp, x)
 
-    def _newton(sol, mp, x):
+    def _newton(sol: ConicSolution, mp: MarginProgram, x: NDArray[np.float64] | None) -> _Model | None:
         if sol.status not in ("solved", "almost_solved"):
             return None
         slope = mp.nu_slope(sol.x, sol.z, x)   # common nu on every frictional contact
@@ -404,7 +413,8 @@ def _bracket_step(layout: Layout, ri, nu: float, backend: str, stats: Attempts, 
     return solve_margin(layout, ri, nuv, backend, check, stats)
 
 
-def _frictionless_end(grasp, layout, x, root, backend, tol, stats, t0, spec) -> MinFrictionResult:
+def _frictionless_end(grasp: Grasp, layout: Layout, x: NDArray[np.float64] | None, root: float, backend: str,
+                      tol: float, stats: Attempts, t0: float, spec: tuple[str, int]) -> MinFrictionResult:
     """``mu*`` at or below the solvers' resolution: decide ``mu = 0`` exactly with the frictionless program.
 
     Reached when the witnesses show force closure down to ``mu < 1e-6``, or when
@@ -428,7 +438,7 @@ def _frictionless_end(grasp, layout, x, root, backend, tol, stats, t0, spec) -> 
 
 
 def _resist_probe(layout: Layout, w_s: NDArray[np.float64], nu: float | None, backend: str,
-                  stats: Attempts) -> tuple | None:
+                  stats: Attempts) -> _Probe | None:
     """Whether ``layout`` resists the scaled wrench ``w_s`` at ``nu = 1/mu`` (``None``: the layout's own
     friction): ``("x", forces, root)``, ``("c", certificate, root)``, or ``None`` when no solver decides.
 
@@ -448,7 +458,7 @@ def _resist_probe(layout: Layout, w_s: NDArray[np.float64], nu: float | None, ba
     w_k = w_s / k
     prog = distribution_program(layout, w_k, "min_total_normal", nu=nuv)
 
-    def check(sol):
+    def check(sol: ConicSolution) -> _Probe:
         if sol.status in ("solved", "almost_solved"):
             x = project_kernel(ri, layout, sol.x[:layout.n], -w_k)
             scale = max(size / k, float(np.abs(x).max()))
@@ -472,7 +482,8 @@ def _resist_probe(layout: Layout, w_s: NDArray[np.float64], nu: float | None, ba
         return None
 
 
-def _min_friction_wrench(grasp, layout, w, backend, stats, t0, spec) -> MinFrictionResult:
+def _min_friction_wrench(grasp: Grasp, layout: Layout, w: NDArray[np.float64], backend: str, stats: Attempts,
+                         t0: float, spec: tuple[str, int]) -> MinFrictionResult:
     """Bisection on ``log nu`` for resisting ``w``; both ends tightened by exact roots.
 
     A feasible solve gives forces ``x`` with ``G f = -w`` (projected exactly)
@@ -483,7 +494,7 @@ def _min_friction_wrench(grasp, layout, w, backend, stats, t0, spec) -> MinFrict
     """
     w_s = layout.scale_wrench(w)
 
-    def feasible(nu: float):
+    def feasible(nu: float) -> _Probe | None:
         return _resist_probe(layout, w_s, nu, backend, stats)
 
     first = feasible(0.0)
