@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Literal, Optional, cast, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,6 +72,7 @@ from .._blas import pinned
 from .. import backends
 from ..analysis.common import resolve
 from ..analysis.force_closure import force_closure
+from ..cones import ConeSpec
 from ..errors import GraspInputError, SolverError
 from ..formulations.resistance import resistance_program
 from ..formulations.task import linf_radial_program
@@ -150,7 +151,7 @@ class EpsilonResult:
     direction: Optional[NDArray[np.float64]]
     is_force_closure: bool
     norm: str
-    cones: tuple
+    cones: tuple[str, int]
     torque_scale: float
     method: str
     rtol: float
@@ -161,7 +162,12 @@ class EpsilonResult:
     solve_time: float
 
 
-def _check_positive(value, field: str, upper: float | None = None, integer: bool = False):
+@overload
+def _check_positive(value: object, field: str, upper: float | None = None,
+                    integer: Literal[False] = False) -> float: ...
+@overload
+def _check_positive(value: object, field: str, upper: float | None = None, *, integer: Literal[True]) -> int: ...
+def _check_positive(value: object, field: str, upper: float | None = None, integer: bool = False) -> float:
     v = as_float(value, field)
     if not np.isfinite(v) or v <= 0 or (upper is not None and v >= upper) or (integer and v != int(v)):
         rng = f"in (0, {upper})" if upper is not None else "positive"
@@ -170,7 +176,7 @@ def _check_positive(value, field: str, upper: float | None = None, integer: bool
 
 
 @pinned(0)
-def epsilon(grasp: Grasp, *, norm: str = "L1", cones="exact", torque_scale: float | None = None,
+def epsilon(grasp: Grasp, *, norm: str = "L1", cones: ConeSpec = "exact", torque_scale: float | None = None,
             rtol: float = 1e-3, method: str = "auto", max_iter: int = 60, backend: str | None = None,
             tol: float | None = None) -> EpsilonResult:
     """Ferrari--Canny epsilon: the largest ball about the origin in the grasp wrench space.
@@ -236,9 +242,11 @@ def epsilon(grasp: Grasp, *, norm: str = "L1", cones="exact", torque_scale: floa
         raise GraspInputError("method: 'hull' needs polyhedral cones, e.g. cones=('inner', 8); "
                               "exact cones use 'epa'")
     fc = force_closure(grasp, cones=spec, backend=name, tol=tol)
-    common = dict(norm=nrm, cones=spec, torque_scale=L)
+    common: dict[str, Any] = dict(norm=nrm, cones=spec, torque_scale=L)
     if not fc.is_force_closure:
-        return EpsilonResult(value=0.0, lower=0.0, upper=0.0, worst_wrench=fc.certificate, direction=None,
+        # not force closure: force_closure's certificate is set
+        return EpsilonResult(value=0.0, lower=0.0, upper=0.0, worst_wrench=cast("NDArray[np.float64]", fc.certificate),
+                             direction=None,
                              is_force_closure=False, method="none", rtol=rtol, converged=True, iterations=0,
                              points=0, socp_solves=0, solve_time=time.perf_counter() - t0, **common)
     model = WrenchModel.build(grasp, spec, L)
@@ -262,12 +270,13 @@ def _si_wrench(w_scaled: NDArray[np.float64], L: float) -> NDArray[np.float64]:
     out = np.array(w_scaled, dtype=float)
     half = 3 if len(out) == 6 else 2
     out[half:] *= L
-    return out / np.linalg.norm(out)
+    unit: NDArray[np.float64] = out / np.linalg.norm(out)
+    return unit
 
 
 # ============================================================================ full hull (polyhedral)
 def _hull_size(model: WrenchModel, norm: str) -> int:
-    per = model.Vmask.sum(axis=1)
+    per = cast("NDArray[np.bool_]", model.Vmask).sum(axis=1)   # polyhedral cones: Vmask is set
     if norm == "L1":
         return int(per.sum())
     return int(np.prod(per + 1.0))
@@ -304,13 +313,13 @@ class _Points:
     dropped when within the tolerance times their size of an existing point.
     """
 
-    def __init__(self, model: WrenchModel, norm: str):
+    def __init__(self, model: WrenchModel, norm: str) -> None:
         self.model, self.norm = model, norm
         self.c = np.zeros(0, dtype=np.int64)
         self.Z = np.zeros((0, 3))
         self.P = np.zeros((0, model.D))
 
-    def add_z(self, c: NDArray[np.int64], Z: NDArray[np.float64], tol) -> int:
+    def add_z(self, c: NDArray[np.int64], Z: NDArray[np.float64], tol: float | NDArray[np.float64]) -> int:
         if len(c) == 0:
             return 0
         model = self.model
@@ -319,13 +328,14 @@ class _Points:
             tol = np.full(len(c), 1e-9)  # distinct vertices are never merged (finite sets)
             Vc = model.V[c]
             vals = np.einsum("pj,pvj->pv", Z, Vc) / np.maximum(np.linalg.norm(Vc, axis=2), 1e-300)
-            vals = np.where(model.Vmask[c], vals, -np.inf)
+            vals = np.where(cast("NDArray[np.bool_]", model.Vmask)[c], vals, -np.inf)   # set with V
             Z = model.V[c, vals.argmax(axis=1)]
         ct = np.cos(tol)
         nz = np.linalg.norm(Z, axis=1)
         un = Z / np.maximum(nz, 1e-300)[:, None]
         zero = nz == 0
-        def close(a_c, a_un, a_zero):
+        def close(a_c: NDArray[np.int64], a_un: NDArray[np.float64],
+                  a_zero: NDArray[np.bool_]) -> NDArray[np.float64]:
             cos = np.where(c[:, None] == a_c[None, :], un @ a_un.T, -2.0)
             return np.where(zero[:, None] & a_zero[None, :] & (c[:, None] == a_c[None, :]), 1.0, cos)
         if len(self.c):
@@ -342,7 +352,7 @@ class _Points:
         self.P = np.vstack([self.P, model.contact_points(c[keep], Z[keep])])
         return int(keep.sum())
 
-    def add_points(self, P: NDArray[np.float64], dist=0.0) -> int:
+    def add_points(self, P: NDArray[np.float64], dist: float | NDArray[np.float64] = 0.0) -> int:
         """Add the points that are not duplicates of existing ones and lie farther than their ``dist``
         (absolute, per candidate) from every earlier kept candidate."""
         if len(P) == 0:
@@ -360,7 +370,8 @@ class _Points:
         self.P = np.vstack([self.P, P[keep]])
         return int(keep.sum())
 
-    def add_support(self, U, hc, Z, tol, dist=0.0) -> int:
+    def add_support(self, U: NDArray[np.float64], hc: NDArray[np.float64], Z: NDArray[np.float64],
+                    tol: float | NDArray[np.float64], dist: float | NDArray[np.float64] = 0.0) -> int:
         """The support points of directions ``U`` (``hc`` (q, m), ``Z`` (q, m, 3) from the model).
 
         L1: dropped within the angle ``tol`` of a point of the same contact; L-infinity: within ``dist``.
@@ -370,7 +381,8 @@ class _Points:
             return self.add_z(i, Z[np.arange(len(i)), i], tol)
         return self.add_points(self.model.sum_points(Z, (hc > 0).astype(float)), dist)
 
-    def add_local(self, u: NDArray[np.float64], delta: float, frac: float = 0.9, x=None, dist: float = 0.0) -> int:
+    def add_local(self, u: NDArray[np.float64], delta: float, frac: float = 0.9,
+                  x: NDArray[np.float64] | None = None, dist: float = 0.0) -> int:
         """Points around the touching points of the direction ``u``: every contact within ``frac`` of the
         maximum (L1) or every active contact (L-infinity), its maximiser and neighbours at angle ``delta``
         (for pyramids: the next-best vertices)."""
@@ -402,7 +414,7 @@ class _Points:
             g0 = u @ model.Bn.T
             gt = np.einsum("d,mjd->mj", u, model.Bt) * model.s
             vals = np.einsum("mj,mvj->mv", gt, model.V) + g0[:, None]
-            vals = np.where(model.Vmask, vals, -np.inf)
+            vals = np.where(cast("NDArray[np.bool_]", model.Vmask), vals, -np.inf)   # set with V
             top = np.argsort(-vals[act], axis=1)[:, :3]
             ok = np.isfinite(np.take_along_axis(vals[act], top, axis=1))
             cs = np.repeat(act, top.shape[1])[ok.ravel()]
@@ -425,7 +437,7 @@ class _Points:
 
 
 def _radial(model: WrenchModel, norm: str, c: NDArray[np.float64], backend: str, iters: int,
-            rtol: float) -> list:
+            rtol: float) -> list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]:
     """Fixed-point iteration ``c <- u(c)`` on the radial programs; returns ``[(h(u), u, x), ...]``."""
     out = []
     best = np.inf
@@ -453,7 +465,8 @@ def _radial(model: WrenchModel, norm: str, c: NDArray[np.float64], backend: str,
 
 def _epa(model: WrenchModel, norm: str, rtol: float, max_iter: int, backend: str,
          k0: int = 3, spread: float | None = None, coarse: float = 0.3, tau: float = 0.05, max_query: int = 400,
-         max_new: int | None = None, max_starts: int = 8, tau_start: float = 0.05):
+         max_new: int | None = None, max_starts: int = 8,
+         tau_start: float = 0.05) -> tuple[float, float, NDArray[np.float64], int, int, int, bool]:
     """The expanding-polytope method of the module docstring.
 
     Refinement tolerance (L1): the support point of a facet with normal ``n``
@@ -480,7 +493,7 @@ def _epa(model: WrenchModel, norm: str, rtol: float, max_iter: int, backend: str
         _, hc, Z = model.support(U0, norm)
         pts.add_support(U0, hc, Z, 0.0)
     upper, u_best = np.inf, None
-    known: list = []
+    known: list[NDArray[np.float64]] = []
     nsoc = builds = 0
     lower = 0.0
     converged = False

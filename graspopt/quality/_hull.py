@@ -33,6 +33,8 @@ never turned into a quality of 0.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
@@ -68,7 +70,8 @@ def check_hull(h: ConvexHull, P: NDArray[np.float64]) -> str:
     return ""
 
 
-def hull(points: NDArray[np.float64], *, shrink_first: bool = True, what: str = "grasp wrench space") -> tuple:
+def hull(points: NDArray[np.float64], *, shrink_first: bool = True,
+         what: str = "grasp wrench space") -> tuple[ConvexHull, float]:
     """``(ConvexHull, shrink)`` of ``points`` (see module docstring); ``shrink`` is the largest relative move.
 
     ``shrink_first`` skips attempt 1 (the sample sets of exact cones nearly always need the shrink).
@@ -92,7 +95,7 @@ def hull(points: NDArray[np.float64], *, shrink_first: bool = True, what: str = 
                       problem=what)
 
 
-def hull_facets(points: NDArray[np.float64], **kw) -> tuple[NDArray[np.float64], NDArray[np.float64], float, int]:
+def hull_facets(points: NDArray[np.float64], **kw: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], float, int]:
     """Unit outward facet normals (F, D), offsets (F,) (distance of each facet plane from the origin,
     negative when the origin is outside), the shrink used and the number of hull vertices."""
     h, shrink = hull(points, **kw)

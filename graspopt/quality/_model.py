@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +53,7 @@ from ..grasp import Grasp, as_float
 NORMS = {"l1": "L1", "linf": "Linf", "l∞": "Linf", "linfinity": "Linf"}
 
 
-def parse_norm(norm) -> str:
+def parse_norm(norm: object) -> str:
     """``"L1"`` or ``"Linf"`` (``"L∞"`` accepted), else GraspInputError."""
     key = norm.lower().replace("-", "").replace("_", "") if isinstance(norm, str) else None
     if key not in NORMS:
@@ -61,7 +62,7 @@ def parse_norm(norm) -> str:
     return NORMS[key]
 
 
-def parse_torque_scale(torque_scale, grasp: Grasp) -> float:
+def parse_torque_scale(torque_scale: object, grasp: Grasp) -> float:
     """A positive finite length in metres; ``None`` gives the default (see :func:`default_torque_scale`)."""
     if torque_scale is None:
         return default_torque_scale(grasp)
@@ -83,7 +84,7 @@ def default_torque_scale(grasp: Grasp) -> float:
     return L
 
 
-def metric_layout(grasp: Grasp, spec: tuple, L: float) -> Layout:
+def metric_layout(grasp: Grasp, spec: tuple[str, int], L: float) -> Layout:
     """The layout of ``grasp`` with its wrench basis in the metric scaling (torque rows divided by ``L``)."""
     lay = build_layout(grasp, spec)
     if lay.length == L:
@@ -139,10 +140,10 @@ class WrenchModel:
     Bt: NDArray[np.float64]
     V: NDArray[np.float64] | None
     Vmask: NDArray[np.bool_] | None
-    spec: tuple
+    spec: tuple[str, int]
 
     @classmethod
-    def build(cls, grasp: Grasp, spec: tuple, L: float) -> "WrenchModel":
+    def build(cls, grasp: Grasp, spec: tuple[str, int], L: float) -> "WrenchModel":
         lay = metric_layout(grasp, spec, L)
         B = lay.basis
         D = B.shape[0]
@@ -174,12 +175,13 @@ class WrenchModel:
                 Z = np.where(T[..., None] > 0, gt / T[..., None], 0.0)
             return g0 + T, Z
         vals = np.einsum("qmj,mvj->qmv", gt, self.V)
-        vals = np.where(self.Vmask[None], vals, -np.inf)
+        vals = np.where(cast("NDArray[np.bool_]", self.Vmask)[None], vals, -np.inf)   # set with V
         j = vals.argmax(axis=2)
         Z = self.V[np.arange(self.m)[None, :], j]
         return g0 + np.take_along_axis(vals, j[..., None], axis=2)[..., 0], Z
 
-    def support(self, U: NDArray[np.float64], norm: str):
+    def support(self, U: NDArray[np.float64],
+                norm: str) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Support values (q,), per-contact values (q, m) and maximisers (q, m, 3) of the norm's GWS."""
         hc, Z = self.contact_support(U)
         if norm == "L1":
@@ -191,19 +193,21 @@ class WrenchModel:
     # ---------------------------------------------------------------- points
     def contact_points(self, c: NDArray[np.int64], Z: NDArray[np.float64]) -> NDArray[np.float64]:
         """Wrenches ``B_c (1, s_c * z)`` for contact indices ``c`` (p,) and ``Z`` (p, 3)."""
-        return self.Bn[c] + np.einsum("pj,pjd->pd", self.s[c] * Z, self.Bt[c])
+        out: NDArray[np.float64] = self.Bn[c] + np.einsum("pj,pjd->pd", self.s[c] * Z, self.Bt[c])
+        return out
 
     def sum_points(self, Z: NDArray[np.float64], on: NDArray[np.float64]) -> NDArray[np.float64]:
         """Sums over contacts of ``on_i B_i (1, s_i z_i)`` for ``Z`` (p, m, 3) and ``on`` (p, m)."""
-        return on @ self.Bn + np.einsum("pmj,mjd->pd", on[..., None] * self.s[None] * Z, self.Bt)
+        out: NDArray[np.float64] = on @ self.Bn + np.einsum("pmj,mjd->pd", on[..., None] * self.s[None] * Z, self.Bt)
+        return out
 
     def primitives(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """Polyhedral cones: all (contact, vertex) pairs as ``(c, Z)``."""
-        c, j = np.nonzero(self.Vmask)
-        return c, self.V[c, j]
+        c, j = np.nonzero(cast("NDArray[np.bool_]", self.Vmask))
+        return c, cast("NDArray[np.float64]", self.V)[c, j]
 
 
-def _vertices(k: NDArray[np.int64], spec: tuple) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+def _vertices(k: NDArray[np.int64], spec: tuple[str, int]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Cross-section vertices per contact for polyhedral cones, matching :mod:`graspopt.cones`.
 
     One template per number of tangential coordinates (0: the normal force

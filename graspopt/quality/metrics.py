@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from .._blas import pinned
 from ..analysis.common import Attempts, resolve
+from ..cones import ConeSpec
 from ..errors import GraspInputError
 from ..grasp import Grasp
 from ._hull import hull
@@ -50,7 +51,7 @@ class VolumeResult:
     upper: float
     k: int
     torque_scale: float
-    cones: tuple
+    cones: tuple[str, int]
 
 
 @dataclass(frozen=True)
@@ -109,13 +110,13 @@ class MinWeightResult:
     radius: float
     dual_bound: float
     torque_scale: float
-    cones: tuple
+    cones: tuple[str, int]
     status: str
     backend: str
     solve_time: float
 
 
-def _check_k(k) -> int:
+def _check_k(k: object) -> int:
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 3:
         raise GraspInputError(f"k: expected an integer >= 3 (pyramid edges), got {k!r}")
     return int(k)
@@ -133,7 +134,7 @@ def _poly_volume(model: WrenchModel) -> tuple[float, float]:
 
 
 @pinned(0)
-def volume(grasp: Grasp, *, cones="exact", torque_scale: float | None = None, k: int = 16) -> VolumeResult:
+def volume(grasp: Grasp, *, cones: ConeSpec = "exact", torque_scale: float | None = None, k: int = 16) -> VolumeResult:
     """Volume of the L1 grasp wrench space (total normal force <= 1).
 
     Exact cones: certified sandwich ``[vol(inner k-pyramid space), vol(outer
@@ -157,7 +158,7 @@ def volume(grasp: Grasp, *, cones="exact", torque_scale: float | None = None, k:
     return VolumeResult(value=0.5 * (lo + hi), lower=lo, upper=hi, k=k, torque_scale=L, cones=spec)
 
 
-def _singular_values(grasp: Grasp, torque_scale) -> tuple[NDArray[np.float64], int, float]:
+def _singular_values(grasp: Grasp, torque_scale: float | None) -> tuple[NDArray[np.float64], int, float]:
     if not isinstance(grasp, Grasp):
         raise GraspInputError(f"grasp: expected a Grasp, got {type(grasp).__name__}")
     L = parse_torque_scale(torque_scale, grasp)
@@ -192,7 +193,7 @@ def min_singular_value(grasp: Grasp, *, torque_scale: float | None = None) -> Gr
 
 
 @pinned(0)
-def min_weight(grasp: Grasp, *, cones="exact", torque_scale: float | None = None,
+def min_weight(grasp: Grasp, *, cones: ConeSpec = "exact", torque_scale: float | None = None,
                backend: str | None = None) -> MinWeightResult:
     """Min-weight metric: a certified lower bound on the L1 epsilon from one SOCP.
 

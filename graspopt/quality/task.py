@@ -31,12 +31,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._blas import pinned
-from ..analysis.common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
+from ..analysis.common import Attempts, CheckFailed, RankInfo, project_kernel, rank_info, resolve, solve_checked
 from ..certificates import duality_gap
-from ..cones import Layout, build_layout, cone_margins
+from ..cones import ConeSpec, Layout, build_layout, cone_margins
 from ..errors import GraspInputError
 from ..formulations.task import ellipsoid_blocks, task_ellipsoid_program, task_polytope_program
 from ..grasp import Grasp, as_float_array
+from ..program import ConicSolution
 
 GAP_TOL = 1e-6
 FEAS_TOL = 1e-8
@@ -122,14 +123,15 @@ class TaskResult:
     status: str
     backend: str
     solve_time: float
-    cones: tuple
+    cones: tuple[str, int]
 
 
 def _world(layout: Layout, X: NDArray[np.float64]) -> NDArray[np.float64]:
     """World forces (..., m, d) of stacked local variables X (..., n)."""
     agg = np.zeros((layout.m, layout.n))
     agg[layout.contact_of, np.arange(layout.n)] = 1.0
-    return np.einsum("mv,vd,...v->...md", agg, layout.directions, X)
+    out: NDArray[np.float64] = np.einsum("mv,vd,...v->...md", agg, layout.directions, X)
+    return out
 
 
 def _torsion(layout: Layout, X: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -139,21 +141,22 @@ def _torsion(layout: Layout, X: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def _project(layout: Layout, ri, X: NDArray[np.float64], target: NDArray[np.float64]) -> NDArray[np.float64]:
+def _project(layout: Layout, ri: RankInfo, X: NDArray[np.float64], target: NDArray[np.float64]) -> NDArray[np.float64]:
     """Least-norm correction of every column of X (n, q) so that ``W X = target`` (D, q)."""
     if ri.rank < layout.basis.shape[0]:
         return X
     return project_kernel(ri, layout, X, target)
 
 
-def solve_polytope(layout: Layout, V_scaled: NDArray[np.float64], backend: str, stats: Attempts):
+def solve_polytope(layout: Layout, V_scaled: NDArray[np.float64], backend: str,
+                   stats: Attempts) -> tuple[float, NDArray[np.float64], float]:
     """Solve and check the polytope program; returns ``(t, X (p, n), dual bound)``."""
     program = task_polytope_program(layout, V_scaled)
     p = V_scaled.shape[0]
     n = layout.n
     ri = rank_info(layout)
 
-    def check(sol):
+    def check(sol: ConicSolution) -> tuple[float, NDArray[np.float64], float]:
         if sol.status not in ("solved", "almost_solved"):
             raise CheckFailed("solver did not finish")
         t = max(float(sol.x[p * n]), 0.0)
@@ -174,7 +177,7 @@ def solve_polytope(layout: Layout, V_scaled: NDArray[np.float64], backend: str, 
 
 
 def _solve_ellipsoid(layout: Layout, c_s: NDArray[np.float64], A_s: NDArray[np.float64], backend: str,
-                     stats: Attempts):
+                     stats: Attempts) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
     program = task_ellipsoid_program(layout, c_s, A_s)
     n = layout.n
     r = A_s.shape[1]
@@ -184,7 +187,7 @@ def _solve_ellipsoid(layout: Layout, c_s: NDArray[np.float64], A_s: NDArray[np.f
     a = np.zeros(n)
     a[layout.normal_idx] = 1.0
 
-    def check(sol):
+    def check(sol: ConicSolution) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
         if sol.status not in ("solved", "almost_solved"):
             raise CheckFailed("solver did not finish")
         t = max(float(sol.x[n * (1 + r)]), 0.0)
@@ -214,7 +217,7 @@ def _solve_ellipsoid(layout: Layout, c_s: NDArray[np.float64], A_s: NDArray[np.f
     return solve_checked(program, backend, check, stats)
 
 
-def _task_array(task, D: int) -> NDArray[np.float64]:
+def _task_array(task: ArrayLike, D: int) -> NDArray[np.float64]:
     V = as_float_array(task, "task")
     if V.ndim != 2 or V.shape[1] != D or V.shape[0] < 1:
         raise GraspInputError(f"task: expected task wrenches of shape (p, {D}) (one per row; "
@@ -228,7 +231,8 @@ def _task_array(task, D: int) -> NDArray[np.float64]:
 
 
 @pinned(0)
-def task_resistance(grasp: Grasp, task, *, cones="exact", backend: str | None = None) -> TaskResult:
+def task_resistance(grasp: Grasp, task: ArrayLike | TaskEllipsoid, *, cones: ConeSpec = "exact",
+                    backend: str | None = None) -> TaskResult:
     """Largest scale ``t`` of the task wrench set that the grasp resists with total normal force <= 1.
 
     Parameters
