@@ -13,7 +13,7 @@ imports succeed.
 from __future__ import annotations
 
 import importlib
-from typing import Callable
+from typing import Any, Callable
 
 from .._optional import install_hint
 from ..errors import BackendUnavailable
@@ -35,7 +35,7 @@ def _load(name: str) -> Callable[..., ConicSolution]:
     try:
         if name in _DIRECT:
             mod = importlib.import_module(f".{_DIRECT[name]}", __name__)
-            fn = mod.solve
+            fn: Callable[..., ConicSolution] = mod.solve
         elif name.startswith("cvxpy:"):
             from . import cvxpy_
             fn = cvxpy_.solver_for(name.split(":", 1)[1])
@@ -101,7 +101,7 @@ def available_backends(*, conic_only: bool = False) -> list[str]:
     return out
 
 
-def solve(program: ConicProgram, backend: str | None = None, **kwargs) -> ConicSolution:
+def solve(program: ConicProgram, backend: str | None = None, **kwargs: Any) -> ConicSolution:
     """Solve ``program`` once with ``backend`` (no retry; see :mod:`graspopt.analysis.common`)."""
     _, fn = get(backend)
     return fn(program, **kwargs)

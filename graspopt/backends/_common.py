@@ -29,11 +29,11 @@ import contextlib
 import os
 import time
 from dataclasses import dataclass, replace
-from typing import Callable, Optional
+from typing import Any, Callable, Iterator, Optional
 
 import numpy as np
 import scipy.sparse as sp
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .. import certificates as _certs
 from .._caches import BoundedCache
@@ -75,7 +75,7 @@ def active_set_iters(max_iter: int) -> int:
 
 
 @contextlib.contextmanager
-def quiet_stdout():
+def quiet_stdout() -> Iterator[None]:
     """Redirect file descriptor 1 to ``/dev/null`` (for banners printed from C code)."""
     try:
         fd = os.dup(1)
@@ -117,7 +117,7 @@ class RowSplit:
     n_rows: int
     n_zero: int
     n_nonneg: int
-    soc_dims: tuple
+    soc_dims: tuple[int, ...]
     eq_sel: NDArray[np.bool_]
     eq_indptr: NDArray[np.int64]
     eq_indices: NDArray[np.int64]
@@ -125,7 +125,7 @@ class RowSplit:
     in_indices: NDArray[np.int64]
     rows: NDArray[np.int64]
     cols: NDArray[np.int64]
-    soc_groups: tuple
+    soc_groups: tuple[tuple[int, NDArray[np.int64]], ...]
 
     @property
     def n_ineq(self) -> int:
@@ -150,7 +150,7 @@ _SPLITS: BoundedCache[RowSplit] = BoundedCache("row splits", 1024)
 def row_split(program: ConicProgram) -> RowSplit:
     """The cached :class:`RowSplit` of ``program``'s structure."""
     key = (program.A_pattern.key, program.cones)
-    rs = _SPLITS.get(key)
+    rs: RowSplit | None = _SPLITS.get(key)
     if rs is not None:
         return rs
     parts = program.split()
@@ -160,7 +160,7 @@ def row_split(program: ConicProgram) -> RowSplit:
     cols = np.repeat(np.arange(n), np.diff(pat.indptr))
     sel = pat.indices < nz
 
-    def indptr(mask):
+    def indptr(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
         counts = np.bincount(cols[mask], minlength=n)
         return np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
 
@@ -200,8 +200,9 @@ def objective(program: ConicProgram, x: NDArray[np.float64]) -> float:
     return val
 
 
-def make_solution(program: ConicProgram, status: str, x, z, *, t0: float, backend: str, iterations: int = 0,
-                  raw_status: str = "", info: Optional[dict] = None) -> ConicSolution:
+def make_solution(program: ConicProgram, status: str, x: ArrayLike | None, z: ArrayLike | None, *, t0: float,
+                  backend: str, iterations: int = 0, raw_status: str = "",
+                  info: Optional[dict[str, Any]] = None) -> ConicSolution:
     """A :class:`ConicSolution` with ``s``, ``objective`` and ``solve_time`` filled in uniformly.
 
     ``x`` and ``z`` may be ``None`` (filled with NaN).  ``s = b - A x`` except
@@ -286,7 +287,8 @@ def kkt_violation(program: ConicProgram, x: NDArray[np.float64], z: NDArray[np.f
     return primal, dual
 
 
-def guard(program: ConicProgram, status: str, x, z, accuracy: str, info: dict) -> tuple[str, str]:
+def guard(program: ConicProgram, status: str, x: NDArray[np.float64], z: NDArray[np.float64], accuracy: str,
+          info: dict[str, Any]) -> tuple[str, str]:
     """Reject a solved-like answer whose :func:`kkt_violation` exceeds :data:`GUARD_TOL`.
 
     Returns ``(status, note)``: ``("numerical_error", " (rejected: ...)")``
@@ -363,7 +365,7 @@ def _remaining(t0: float, time_limit: float) -> float:
 
 
 def finish(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, accuracy: str, max_iter: int,
-           time_limit: float, t0: float, search: str, cert_tol: Optional[dict] = None) -> ConicSolution:
+           time_limit: float, t0: float, search: str, cert_tol: Optional[dict[str, float]] = None) -> ConicSolution:
     """Check the certificate in ``sol`` and, depending on ``search``, look for one.
 
     Parameters

@@ -12,6 +12,8 @@ retries, keeps Clarabel's defaults with tolerances 1e-10.
 from __future__ import annotations
 
 import time
+from typing import Any
+
 import numpy as np
 
 from .._caches import BoundedCache
@@ -30,10 +32,10 @@ _STATUS = {
 }
 _TOL = {"default": 1e-8, "high": 1e-10, "low": 1e-5}
 # live solvers are updated in place before each solve: one map per thread
-_CACHE: BoundedCache[list] = BoundedCache("clarabel solvers", 64, per_thread=True)
+_CACHE: BoundedCache[list[Any]] = BoundedCache("clarabel solvers", 64, per_thread=True)
 
 
-def _settings(accuracy: str, max_iter: int, time_limit: float):
+def _settings(accuracy: str, max_iter: int, time_limit: float) -> clarabel.DefaultSettings:
     st = clarabel.DefaultSettings()
     st.verbose = False
     st.presolve_enable = False
@@ -60,7 +62,7 @@ def _settings(accuracy: str, max_iter: int, time_limit: float):
     return st
 
 
-def _cones(cones):
+def _cones(cones: tuple[tuple[str, int], ...]) -> list[Any]:
     out = []
     for kind, dim in cones:
         if kind == "zero":

@@ -43,9 +43,10 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import Callable
+from typing import Any, Callable, cast
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..program import ConicProgram, ConicSolution
 from . import _common as C
@@ -53,33 +54,33 @@ from . import _common as C
 import cvxpy as cp  # noqa: E402  (the registry imports this module inside a try)
 
 
-def _clarabel(accuracy, max_iter, time_limit):
+def _clarabel(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
     tol = C.TOL[accuracy]
     return dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, tol_infeas_abs=tol, tol_infeas_rel=tol,
                 tol_ktratio=min(1e-6, 100 * tol), max_iter=int(max_iter), time_limit=float(time_limit))
 
 
-def _ecos(accuracy, max_iter, time_limit):
+def _ecos(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
     tol = C.TOL[accuracy]
     inacc = min(1e3 * tol, 1e-3)
     return dict(abstol=tol, reltol=tol, feastol=tol, abstol_inacc=inacc, reltol_inacc=inacc,
                 feastol_inacc=inacc, max_iters=int(max_iter))
 
 
-def _scs(accuracy, max_iter, time_limit):
+def _scs(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
     eps = C.FIRST_ORDER_TOL[accuracy]
     return dict(eps_abs=eps, eps_rel=eps, eps_infeas=eps, max_iters=C.first_order_iters(max_iter),
                 time_limit_secs=float(max(time_limit, 1e-3)))
 
 
-def _qoco(accuracy, max_iter, time_limit):
+def _qoco(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
     tol = C.TOL[accuracy]
     inacc = min(1e3 * tol, 1e-3)
     return dict(abstol=tol, reltol=tol, abstol_inacc=inacc, reltol_inacc=inacc, max_iters=int(max_iter))
 
 
 #: SOC-capable solvers with known settings: name -> (options(accuracy, max_iter, time_limit), first-order)
-_OPTIONS: dict[str, tuple[Callable[[str, int, float], dict], bool]] = {
+_OPTIONS: dict[str, tuple[Callable[[str, int, float], dict[str, Any]], bool]] = {
     "CLARABEL": (_clarabel, False),
     "ECOS": (_ecos, False),
     "SCS": (_scs, True),
@@ -100,17 +101,22 @@ _STATUS = {
 
 def installed_conic_solvers() -> list[str]:
     """Solvers cvxpy has installed that take second-order cones and are configurable here."""
-    have = set(cp.installed_solvers())
+    have = set(cp.installed_solvers())  # type: ignore[no-untyped-call]  # unannotated in cvxpy
     return [s for s in _OPTIONS if s in have]
 
 
-def _model(program: ConicProgram):
+# per constraint: ("vec", rows of z) or ("soc", head rows, tail rows (blocks, d - 1))
+_Rows = list[tuple[Any, ...]]
+
+
+def _model(program: ConicProgram) -> tuple[cp.Problem, cp.Variable, list[Any], _Rows]:
     """The cvxpy problem and, per constraint, the rows of ``z`` its dual fills."""
     rs = C.row_split(program)
     A, b = program.A(), program.b
     nz, nl = rs.n_zero, rs.n_nonneg
     x = cp.Variable(program.n)
-    cons, rows = [], []
+    cons: list[Any] = []
+    rows: _Rows = []
     if nz:
         cons.append(A[:nz] @ x == b[:nz])
         rows.append(("vec", np.arange(nz)))
@@ -121,16 +127,18 @@ def _model(program: ConicProgram):
         starts = idx[:, 0]
         u_rows = idx[:, 1:].ravel()                                   # block j's u at j*(d-1) + i
         t = b[starts] - A[starts] @ x
-        u = cp.reshape(b[u_rows] - A[u_rows] @ x, (d - 1, len(starts)), order="F")  # column j = block j
+        # cvxpy's type information misses the atoms it re-exports (reshape, sum_squares, multiply)
+        u = cp.reshape(b[u_rows] - A[u_rows] @ x, (d - 1, len(starts)), order="F")  # type: ignore[attr-defined]
         cons.append(cp.SOC(t, u, axis=0))
         rows.append(("soc", starts, u_rows.reshape(len(starts), d - 1)))
     obj = program.q @ x
     if program.P_diag is not None:
-        obj = obj + 0.5 * cp.sum_squares(cp.multiply(np.sqrt(np.asarray(program.P_diag, dtype=float)), x))
+        obj = obj + 0.5 * cp.sum_squares(  # type: ignore[attr-defined]  # (see above)
+            cp.multiply(np.sqrt(np.asarray(program.P_diag, dtype=float)), x))  # type: ignore[attr-defined]
     return cp.Problem(cp.Minimize(obj), cons), x, cons, rows
 
 
-def _duals(program: ConicProgram, cons, rows):
+def _duals(program: ConicProgram, cons: list[Any], rows: _Rows) -> NDArray[np.float64] | None:
     """Clarabel-convention ``z`` from the constraint duals (``None`` if any is missing)."""
     z = np.zeros(program.n_rows)
     for con, r in zip(cons, rows):
@@ -170,8 +178,8 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    # warm_start=True: a retry reuses cvxpy's cached solver object
-                    prob.solve(solver=name, verbose=False, warm_start=True,
+                    # warm_start=True: a retry reuses cvxpy's cached solver object (Problem.solve is unannotated)
+                    prob.solve(solver=name, verbose=False, warm_start=True,  # type: ignore[no-untyped-call]
                                **options(accuracy, max_iter, time_limit))
                 raw_status = str(prob.status)
                 break
@@ -183,11 +191,13 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
         iters = int(stats.num_iters) if stats is not None and stats.num_iters is not None else 0
         xv = None if x.value is None else np.array(x.value, dtype=float)
         z = _duals(program, cons, rows) if status not in C.DUAL_INF else None
-        info: dict = {}
+        info: dict[str, Any] = {}
         if status in C.SOLVED_LIKE and (xv is None or z is None):
             status = "solver_error"
         # e.g. QOCO reports a divergent iterate of an unbounded program as optimal
-        status, note = C.guard(program, status, xv, z, accuracy, info)
+        # (xv or z is None only with a status that is not solved-like, which guard passes through)
+        status, note = C.guard(program, status, cast("NDArray[np.float64]", xv), cast("NDArray[np.float64]", z),
+                               accuracy, info)
         return C.make_solution(program, status, xv if status not in C.PRIMAL_INF else None, z, t0=t0,
                                backend=backend, iterations=iters, raw_status=raw_status + note, info=info)
 

@@ -31,9 +31,11 @@ interface has no data updates.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import NDArray
 
 from ..program import ConicProgram, ConicSolution
 from . import _common as C
@@ -56,14 +58,15 @@ _STATUS = {
 }
 
 
-def _options(accuracy: str, max_iter: int) -> dict:
+def _options(accuracy: str, max_iter: int) -> dict[str, Any]:
     tol = C.TOL[accuracy]
     inacc = min(1e3 * tol, 1e-3)
     return dict(verbose=False, feastol=tol, abstol=tol, reltol=tol, feastol_inacc=inacc,
                 abstol_inacc=inacc, reltol_inacc=inacc, max_iters=int(max_iter))
 
 
-def _epigraph(program: ConicProgram, G, h):
+def _epigraph(program: ConicProgram, G: sp.csc_matrix | None,
+              h: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], sp.csc_matrix, NDArray[np.float64], int]:
     """Append the cone ``t >= x'Px`` (see module docstring): returns ``c, G, h, extra soc dim``."""
     n = program.n
     d = np.asarray(program.P_diag, dtype=float)

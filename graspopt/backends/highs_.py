@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution
@@ -48,13 +49,13 @@ _STATUS = {
 }
 
 with C.quiet_stdout():  # HiGHS prints a banner once, at its first construction
-    highspy.Highs()
+    highspy.Highs()  # type: ignore[no-untyped-call]  # highspy leaves Highs.__init__ unannotated
 # a Highs object holds the model it solves: one per thread
-_SOLVERS: BoundedCache[object] = BoundedCache("highs solvers", 1, per_thread=True)
+_SOLVERS: BoundedCache[highspy.Highs] = BoundedCache("highs solvers", 1, per_thread=True)
 
 
 def _new_highs() -> "highspy.Highs":
-    h = highspy.Highs()
+    h = highspy.Highs()  # type: ignore[no-untyped-call]  # highspy leaves Highs.__init__ unannotated
     h.setOptionValue("output_flag", False)
     return h
 
@@ -93,7 +94,7 @@ def _model(program: ConicProgram) -> "highspy.HighsModel":
     return model
 
 
-def _set_options(h, accuracy: str, max_iter: int, time_limit: float) -> None:
+def _set_options(h: highspy.Highs, accuracy: str, max_iter: int, time_limit: float) -> None:
     tol = C.TOL[accuracy]
     h.setOptionValue("output_flag", False)
     h.setOptionValue("primal_feasibility_tolerance", tol)
@@ -106,9 +107,10 @@ def _set_options(h, accuracy: str, max_iter: int, time_limit: float) -> None:
     h.setOptionValue("presolve", "choose")
 
 
-def _ray(h, primal: bool):
+def _ray(h: highspy.Highs, primal: bool) -> NDArray[np.float64] | None:
     try:
-        _, has, ray = h.getPrimalRay() if primal else h.getDualRay()
+        # highspy's stubs omit getPrimalRay / getDualRay (present at run time)
+        _, has, ray = h.getPrimalRay() if primal else h.getDualRay()  # type: ignore[attr-defined]
     except Exception:  # older highspy signatures
         return None
     return np.asarray(ray, dtype=float) if has else None

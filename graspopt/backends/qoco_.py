@@ -31,6 +31,7 @@ certificate.  ``time_limit`` is otherwise only enforced through
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -49,17 +50,17 @@ _STATUS = {
     "QOCO_UNSOLVED": "unsolved",
 }
 # live solvers are updated in place before each solve: one map per thread
-_CACHE: BoundedCache[dict] = BoundedCache("qoco solvers", 64, per_thread=True)
+_CACHE: BoundedCache[dict[str, Any]] = BoundedCache("qoco solvers", 64, per_thread=True)
 
 
-def _settings(accuracy: str, max_iter: int) -> dict:
+def _settings(accuracy: str, max_iter: int) -> dict[str, Any]:
     tol = C.TOL[accuracy]
     inacc = min(1e3 * tol, 1e-3)
     return dict(verbose=0, abstol=tol, reltol=tol, abstol_inacc=inacc, reltol_inacc=inacc,
                 max_iters=int(max_iter))
 
 
-def _setup(program: ConicProgram, rs: C.RowSplit, accuracy: str, max_iter: int):
+def _setup(program: ConicProgram, rs: C.RowSplit, accuracy: str, max_iter: int) -> qoco.QOCO:
     solver = qoco.QOCO()
     nz = rs.n_zero
     soc = np.asarray(rs.soc_dims, dtype=np.int32)

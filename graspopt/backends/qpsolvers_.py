@@ -33,10 +33,11 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import Callable
+from typing import Any, Callable, cast, overload
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
 
 from ..program import ConicProgram, ConicSolution
 from . import _common as C
@@ -48,36 +49,36 @@ _NEEDS_PD = ("ecos", "quadprog", "qpswift")
 _REG = 1e-11
 
 
-def _clarabel(tol, max_iter, time_limit):
+def _clarabel(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     return dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, tol_infeas_abs=tol, tol_infeas_rel=tol,
                 tol_ktratio=min(1e-6, 100 * tol), max_iter=int(max_iter), time_limit=float(time_limit))
 
 
-def _ecos(tol, max_iter, time_limit):
+def _ecos(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     inacc = min(1e3 * tol, 1e-3)
     return dict(feastol=tol, abstol=tol, reltol=tol, feastol_inacc=inacc, abstol_inacc=inacc,
                 reltol_inacc=inacc, max_iters=int(max_iter))
 
 
-def _osqp(tol, max_iter, time_limit):
+def _osqp(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     # adaptive rho stalls on the degenerate force-closure LPs (50000 iterations without
     # converging where a fixed rho needs a few thousand)
     return dict(eps_abs=tol, eps_rel=tol, eps_prim_inf=tol, eps_dual_inf=tol, polishing=True, adaptive_rho=False,
                 max_iter=C.first_order_iters(max_iter), time_limit=float(time_limit))
 
 
-def _scs(tol, max_iter, time_limit):
+def _scs(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     return dict(eps_abs=tol, eps_rel=tol, eps_infeas=tol, max_iters=C.first_order_iters(max_iter),
                 time_limit_secs=float(time_limit))
 
 
-def _highs(tol, max_iter, time_limit):
+def _highs(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     return dict(output_flag=False, primal_feasibility_tolerance=tol, dual_feasibility_tolerance=tol,
                 time_limit=float(time_limit), ipm_iteration_limit=int(max_iter),
                 simplex_iteration_limit=C.active_set_iters(max_iter), qp_iteration_limit=C.active_set_iters(max_iter))
 
 
-def _daqp(tol, max_iter, time_limit):
+def _daqp(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     # DAQP's primal_tol decides which constraints count as violated in the active-set
     # iterations; below its default 1e-6 it starts to cycle on degenerate LPs
     return dict(primal_tol=1e-6 if tol > 1e-9 else 1e-8, iter_limit=C.active_set_iters(max_iter),
@@ -85,7 +86,7 @@ def _daqp(tol, max_iter, time_limit):
 
 
 #: settings per solver: (tol, max_iter, time_limit) -> keyword arguments
-_OPTIONS: dict[str, Callable[[float, int, float], dict]] = {
+_OPTIONS: dict[str, Callable[[float, int, float], dict[str, Any]]] = {
     "clarabel": _clarabel, "ecos": _ecos, "osqp": _osqp, "scs": _scs, "highs": _highs, "daqp": _daqp,
 }
 #: solvers whose extras carry infeasibility certificates (see _certificates)
@@ -97,7 +98,7 @@ def installed_solvers() -> list[str]:
     return list(qpsolvers.available_solvers)
 
 
-def _status_from_extras(name: str, sol) -> tuple[str, str]:
+def _status_from_extras(name: str, sol: qpsolvers.Solution) -> tuple[str, str]:
     """(status, raw status) from a qpsolvers Solution that was not found."""
     ex = sol.extras or {}
     if name == "clarabel":
@@ -131,12 +132,17 @@ def _status_from_extras(name: str, sol) -> tuple[str, str]:
     return "failed", "not found"
 
 
-def _copy(v):
+@overload
+def _copy(v: None) -> None: ...
+@overload
+def _copy(v: ArrayLike) -> NDArray[np.float64]: ...
+def _copy(v: ArrayLike | None) -> NDArray[np.float64] | None:
     """A private float copy (some wrappers return views of memory the solver frees)."""
     return None if v is None else np.array(v, dtype=float).reshape(-1)
 
 
-def _certificates(name: str, sol, n_eq: int, n_in: int):
+def _certificates(name: str, sol: qpsolvers.Solution, n_eq: int,
+                  n_in: int) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
     """Candidate ``(z, x)`` copied out of a qpsolvers Solution (either may be None).
 
     ``x`` is the solution or, for a dual infeasible problem, the ray.
@@ -160,7 +166,7 @@ def _certificates(name: str, sol, n_eq: int, n_in: int):
     return z, _copy(sol.x)
 
 
-def _iterations(sol) -> int:
+def _iterations(sol: qpsolvers.Solution) -> int:
     """Iteration count where the solver's extras report one (else 0)."""
     ex = sol.extras or {}
     for key in ("iter", "iters", "iterations"):
@@ -184,8 +190,8 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
     if name == "highs":
         with C.quiet_stdout():  # HiGHS's one-time banner
             import highspy
-            highspy.Highs()
-    options = _OPTIONS.get(name, lambda tol, max_iter, time_limit: {})
+            highspy.Highs()  # type: ignore[no-untyped-call]  # highspy leaves Highs.__init__ unannotated
+    options: Callable[[float, int, float], dict[str, Any]] = _OPTIONS.get(name, lambda tol, max_iter, time_limit: {})
     first_order = name in _FIRST_ORDER
     # regularised LPs can come back "solved" far away (unbounded LPs): let the ray search run
     search = "repair" if name in _CERTIFYING and name not in _NEEDS_PD else "always"
@@ -220,7 +226,7 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
             status, raw_status = "solved", "found"
         else:
             status, raw_status = _status_from_extras(name, sol)
-        info: dict = {}
+        info: dict[str, Any] = {}
         if status in C.SOLVED_LIKE:
             if x is None or z is None:
                 status = "failed"
@@ -229,7 +235,9 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
                 info["regularisation"] = pert
                 if pert > tol * (1.0 + abs(C.objective(program, x))):
                     status = "regularisation_too_large"
-            status, note = C.guard(program, status, x, z, accuracy, info)
+            # x or z is None only with status "failed", which guard passes through
+            status, note = C.guard(program, status, cast("NDArray[np.float64]", x), cast("NDArray[np.float64]", z),
+                                   accuracy, info)
             raw_status += note
         if status in C.PRIMAL_INF:
             x = None

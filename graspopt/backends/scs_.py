@@ -23,8 +23,10 @@ matrices); otherwise it is rebuilt.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution
@@ -45,22 +47,22 @@ _STATUS = {
     -5: "failed",
 }
 # live solvers are updated in place before each solve: one map per thread
-_CACHE: BoundedCache[dict] = BoundedCache("scs solvers", 32, per_thread=True)
+_CACHE: BoundedCache[dict[str, Any]] = BoundedCache("scs solvers", 32, per_thread=True)
 
 
-def _settings(accuracy: str, max_iter: int, time_limit: float) -> dict:
+def _settings(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
     eps = C.FIRST_ORDER_TOL[accuracy]
     return dict(verbose=False, eps_abs=eps, eps_rel=eps, eps_infeas=eps,
                 max_iters=C.first_order_iters(max_iter), time_limit_secs=float(max(time_limit, 1e-3)))
 
 
-def _same(a, b) -> bool:
+def _same(a: NDArray[np.float64] | None, b: NDArray[np.float64] | None) -> bool:
     if a is None or b is None:
         return a is None and b is None
     return a.shape == b.shape and np.array_equal(a, b)
 
 
-def _scs_solver(program: ConicProgram, accuracy: str, max_iter: int, time_limit: float):
+def _scs_solver(program: ConicProgram, accuracy: str, max_iter: int, time_limit: float) -> scs.SCS:
     key = (program.structure_key, accuracy, max_iter, time_limit)
     entry = _CACHE.get(key)
     if entry is not None and _same(entry["A"], program.A_data) and _same(entry["P"], program.P_diag):
