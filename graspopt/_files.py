@@ -54,7 +54,7 @@ def check_output_folder(path: Any, field: str = "out") -> str:
     return p
 
 
-def atomic_write(path: str, write: Callable[[IO[Any]], None], *, binary: bool = False) -> str:
+def atomic_write(path: str, write: Callable[[IO[Any]], object], *, binary: bool = False) -> str:
     """Call ``write(file)`` on a temporary file beside ``path``, then move it to ``path``."""
     path = check_output_file(path)
     folder, base = os.path.split(os.path.abspath(path))

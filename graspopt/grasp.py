@@ -39,7 +39,7 @@ from __future__ import annotations
 import numbers
 from dataclasses import dataclass
 from itertools import chain
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -106,7 +106,7 @@ def _short(value: object, limit: int = 60) -> str:
     return r if len(r) <= limit else r[:limit - 3] + "..."
 
 
-def _holds_bool(seq: list | tuple, ndim: int) -> bool:
+def _holds_bool(seq: list[Any] | tuple[Any, ...], ndim: int) -> bool:
     """Whether a list that numpy read as ``ndim``-D numbers has a boolean anywhere (C-level scan for 1-D/2-D)."""
     if ndim == 1:
         return not _BOOL_TYPES.isdisjoint(map(type, seq))
@@ -115,7 +115,7 @@ def _holds_bool(seq: list | tuple, ndim: int) -> bool:
     return _bool_row(seq) >= 0
 
 
-def _bool_row(seq: list | tuple) -> int:
+def _bool_row(seq: list[Any] | tuple[Any, ...]) -> int:
     """Index of the first entry of a (nested) list that is or holds a boolean, else -1."""
     for i, x in enumerate(seq):
         t = type(x)
@@ -127,7 +127,7 @@ def _bool_row(seq: list | tuple) -> int:
     return -1
 
 
-def _not_numbers(value: object, arr: NDArray, field: str) -> GraspInputError:
+def _not_numbers(value: object, arr: NDArray[Any], field: str) -> GraspInputError:
     if arr.ndim == 0:
         return GraspInputError(f"{field}: must be a number, got {_short(value)} ({type(value).__name__})")
     return GraspInputError(f"{field}: must be numbers, got {_KIND_WORDS.get(arr.dtype.kind, 'non-numbers')} "
@@ -148,15 +148,18 @@ def as_float_array(value: ArrayLike, field: str) -> NDArray[np.float64]:
     itself when that is already a float64 array: copy it before freezing or
     writing into it.
     """
+    # mypy does not narrow ``value`` through the saved ``t = type(value)``; the ignores below (no casts) keep
+    # this hot path exactly as fast as it was
     t = type(value)
+    arr: NDArray[Any]
     if t is np.ndarray:                               # fast path: numeric numpy input
-        dt = value.dtype
+        dt = value.dtype  # type: ignore[union-attr]  # value is an ndarray here
         if dt is _F64:
-            return value
+            return value  # type: ignore[return-value]  # a float64 ndarray here
         kind = dt.kind
         if kind in _REAL_KINDS:
-            return value.astype(np.float64)
-        arr = value
+            return value.astype(np.float64)  # type: ignore[union-attr, no-any-return]  # value is an ndarray here
+        arr = value  # type: ignore[assignment]  # value is an ndarray here
     else:
         try:
             arr = np.asarray(value)
@@ -165,9 +168,11 @@ def as_float_array(value: ArrayLike, field: str) -> NDArray[np.float64]:
         dt = arr.dtype
         kind = dt.kind
         if kind in _REAL_KINDS:
-            if (t is list or t is tuple) and _holds_bool(value, arr.ndim):  # numpy reads [0.5, True] as [0.5, 1.0]
-                i = _bool_row(value)
-                x = value[i]
+            # numpy reads [0.5, True] as [0.5, 1.0]; ArrayLike does hold lists and tuples (mypy thinks not)
+            if ((t is list or t is tuple)  # type: ignore[comparison-overlap]
+                    and _holds_bool(value, arr.ndim)):  # type: ignore[arg-type]  # value is a list or tuple here
+                i = _bool_row(value)  # type: ignore[arg-type]  # value is a list or tuple here
+                x = value[i]  # type: ignore[index]  # value is a list or tuple here
                 what = (f"a number, got {_short(x)} ({type(x).__name__})" if isinstance(x, (bool, np.bool_))
                         else f"numbers, got {_short(x)}")
                 raise GraspInputError(f"{field}[{i}]: must be {what}")
@@ -200,7 +205,7 @@ def as_float(value: object, field: str) -> float:
         raise GraspInputError(f"{field}: {_short(value)} is too large for a float") from None
 
 
-def _first_bad(mask: NDArray[np.bool_]) -> int:
+def _first_bad(mask: NDArray[np.bool_] | np.bool_) -> int:
     return int(np.flatnonzero(mask)[0])
 
 
@@ -280,7 +285,8 @@ class Grasp:
                               torsion=[c.torsion for c in contacts], reference=reference)
         self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference)
 
-    def _set(self, points, normals, mu, models, torsion, reference) -> None:
+    def _set(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
+             models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64]) -> None:
         for name, val in (("points", points), ("normals", normals), ("mu", mu),
                           ("torsion", torsion), ("reference", reference)):
             val.setflags(write=False)
@@ -433,7 +439,7 @@ class Grasp:
 
     def frames(self) -> NDArray[np.float64]:
         """Contact frames ``R_i = [-n_i, t1_i, t2_i]`` as columns, shape (m, d, d) (cached)."""
-        cached = self.__dict__.get("_frames")
+        cached: NDArray[np.float64] | None = self.__dict__.get("_frames")
         if cached is not None:
             return cached
         m, d = self.normals.shape

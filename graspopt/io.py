@@ -95,7 +95,7 @@ import math
 import os
 import re
 from pathlib import PurePath
-from typing import Any, NoReturn
+from typing import Any, Callable, NoReturn, TypeVar
 
 import numpy as np
 
@@ -110,6 +110,7 @@ CONVENTIONS = ("outward surface normals; fingers push along -normal; SI units (m
                "to contact 2, z: approach from palm to object) to the object frame")
 FRAME_TOL = 1e-6   # unit axes, perpendicularity, rotation orthonormality and pose/axis agreement
 
+_T = TypeVar("_T")
 _MARKERS = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
 _SHA256 = re.compile(r"[0-9a-fA-F]{64}")
 _GRASP_ERROR = re.compile(r"^(points|normals|mu|torsion|model)\[(\d+)\]: (.*)$", re.S)
@@ -145,7 +146,7 @@ def _unclean(v: Any) -> Any:
     return v
 
 
-def _mesh_record(result: SynthesisResult, folder: str) -> dict:
+def _mesh_record(result: SynthesisResult, folder: str) -> dict[str, Any]:
     src = None if result.mesh_source is None else os.fspath(result.mesh_source)
     path: str | None
     absolute_path: str | None
@@ -164,7 +165,7 @@ def _mesh_record(result: SynthesisResult, folder: str) -> dict:
             "scale": result.mesh_scale, "notes": list(result.mesh_notes)}
 
 
-def grasps_to_dict(result: SynthesisResult, folder: str | os.PathLike | None = None) -> dict:
+def grasps_to_dict(result: SynthesisResult, folder: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """The JSON-ready dictionary of a synthesis run (see the module docstring).
 
     ``folder`` is where the grasp file goes (``mesh.path`` is relative to
@@ -199,10 +200,11 @@ def grasps_to_dict(result: SynthesisResult, folder: str | os.PathLike | None = N
             "scores": s.scores,
             "center": s.center, "axis": s.axis, "approach": s.approach, "width": s.width, "pose": s.pose,
         })
-    return _clean(out)
+    cleaned: dict[str, Any] = _clean(out)
+    return cleaned
 
 
-def save_grasps(result: SynthesisResult, path: str | os.PathLike) -> str:
+def save_grasps(result: SynthesisResult, path: str | os.PathLike[str]) -> str:
     """Write ``result`` as a ``graspopt.grasps/1`` JSON file; returns the path.
 
     The mesh is recorded relative to the file's folder and as an absolute
@@ -228,9 +230,10 @@ def save_grasps(result: SynthesisResult, path: str | os.PathLike) -> str:
 # ---------------------------------------------------------------------- reading
 def _fspath(path: Any) -> str:
     try:
-        return os.fspath(path)
+        p: str = os.fspath(path)
     except TypeError:
         raise GraspInputError(f"path: expected a file path, got {type(path).__name__}") from None
+    return p
 
 
 def _got(v: Any, limit: int = 60) -> str:
@@ -242,13 +245,13 @@ def _fail(where: str, msg: str) -> NoReturn:
     raise GraspInputError(f"{where}: {msg}")
 
 
-def _object(v: Any, where: str, what: str = "an object") -> dict:
+def _object(v: Any, where: str, what: str = "an object") -> dict[str, Any]:
     if not isinstance(v, dict):
         _fail(where, f"expected {what}, got {_got(v)}")
     return v
 
 
-def _required(d: dict, key: str, where: str) -> Any:
+def _required(d: dict[str, Any], key: str, where: str) -> Any:
     if key not in d:
         _fail(f"{where}.{key}" if where else key, "missing required field")
     return d[key]
@@ -341,7 +344,7 @@ def _score(k: str, v: Any, where: str) -> Any:
     return x
 
 
-_NUMERIC_SCORES = {
+_NUMERIC_SCORES: dict[str, tuple[Callable[[float], bool], str]] = {
     "margin": (lambda x: not math.isnan(x), 'a number (or "inf"/"-inf")'),
     "mu_star": (lambda x: x >= 0, 'a number >= 0 or "inf"'),
     "clearance": (lambda x: not math.isnan(x), 'a number (or "inf")'),
@@ -391,7 +394,7 @@ def _parse_grasp(e: Any, where: str) -> SynthesizedGrasp:
     sw = f"{where}.scores"
     scores = {k: _score(k, v, f"{sw}.{k}") for k, v in _object(_required(e, "scores", where), sw).items()}
 
-    def opt(key, parse):
+    def opt(key: str, parse: Callable[[Any, str], _T]) -> _T | None:
         v = e.get(key)
         return None if v is None else parse(v, f"{where}.{key}")
 
@@ -411,7 +414,7 @@ def _parse_grasp(e: Any, where: str) -> SynthesizedGrasp:
                             center=center, axis=axis, approach=approach, width=width, pose=pose)
 
 
-def _parse(data: Any) -> tuple[SynthesisResult, dict]:
+def _parse(data: Any) -> tuple[SynthesisResult, dict[str, Any]]:
     """Validate a ``graspopt.grasps/1`` document; the result and its mesh record (unresolved)."""
     if not isinstance(data, dict):
         _fail("path", f"the top level of a grasp file must be a JSON object, got {type(data).__name__}")
@@ -503,7 +506,7 @@ def _find_mesh(stored: str | None, absolute: str | None, folder: str) -> str | N
     return None
 
 
-def load_grasps(path: str | os.PathLike) -> SynthesisResult:
+def load_grasps(path: str | os.PathLike[str]) -> SynthesisResult:
     """Read a ``graspopt.grasps/1`` file back into a :class:`SynthesisResult` of the same grasps.
 
     Every field is checked (see the module docstring); any problem raises
@@ -531,7 +534,7 @@ def _sha256(path: str) -> str:
     return h.hexdigest()
 
 
-def resolve_mesh(source: SynthesisResult | str | os.PathLike, *, check_sha256: bool = True) -> str:
+def resolve_mesh(source: SynthesisResult | str | os.PathLike[str], *, check_sha256: bool = True) -> str:
     """The absolute path of a synthesis run's mesh file, checked against its recorded SHA-256.
 
     Parameters

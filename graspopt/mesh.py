@@ -16,7 +16,7 @@ from typing import Any, Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._repair import MeshError, repair
+from ._repair import MeshError as MeshError, repair  # MeshError is public here (graspopt.mesh.MeshError)
 from .errors import GraspInputError
 
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "inch": 0.0254, "ft": 0.3048}
