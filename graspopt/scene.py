@@ -44,16 +44,20 @@ from __future__ import annotations
 
 import os
 from numbers import Integral, Real
-from typing import TYPE_CHECKING, Any, Optional
+from typing import TYPE_CHECKING, Any, Iterable, Optional, cast
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .errors import GraspInputError
 from .grasp import Grasp, tangent_basis
 
 if TYPE_CHECKING:
     import trimesh
+
+    from .mesh import ObjectMesh
+    from .synthesis.gripper import ParallelJawGripper
+    from .synthesis.results import SynthesisResult, SynthesizedGrasp
 
 __all__ = ["grasp_scene", "synthesized_grasp_scene", "result_scene", "cone_mesh", "symbol_size"]
 
@@ -67,7 +71,7 @@ CONE_SEGMENTS = 32
 
 
 # =========================================================================== geometry
-def cone_mesh(apex: NDArray, normal: NDArray, mu: float, height: float,
+def cone_mesh(apex: ArrayLike, normal: ArrayLike, mu: float, height: float,
               segments: int = CONE_SEGMENTS) -> "trimesh.Trimesh":
     """An open friction cone: apex at ``apex``, axis along ``-normal``, half-angle ``atan(mu)``.
 
@@ -100,7 +104,7 @@ def cone_mesh(apex: NDArray, normal: NDArray, mu: float, height: float,
     return trimesh.Trimesh(np.vstack([apex[None], rim]), faces, process=False)
 
 
-def _material(rgba) -> Any:
+def _material(rgba: ArrayLike) -> Any:
     from trimesh.visual import TextureVisuals
     from trimesh.visual.material import PBRMaterial
 
@@ -119,7 +123,7 @@ def _color(k: int) -> str:
     return GRASP_COLORS[k % len(GRASP_COLORS)]
 
 
-def symbol_size(object_size: Optional[float], point_sets) -> float:
+def symbol_size(object_size: Optional[float], point_sets: Iterable[NDArray[np.float64]]) -> float:
     """Length (metres) that sets the size of cones, normals and fingertips.
 
     The object's size (bounding-box diagonal), but at most four times the
@@ -135,7 +139,7 @@ def symbol_size(object_size: Optional[float], point_sets) -> float:
 
 
 # =========================================================================== checks
-def _check_obj(obj):
+def _check_obj(obj: Any) -> Optional[ObjectMesh]:
     from .mesh import ObjectMesh
 
     if obj is not None and not isinstance(obj, ObjectMesh):
@@ -146,12 +150,13 @@ def _check_obj(obj):
 def _check_mu(mu: Any) -> Optional[float]:
     if mu is None:
         return None
-    if isinstance(mu, bool) or not isinstance(mu, Real) or not (np.isfinite(mu) and mu >= 0):
+    real = not isinstance(mu, bool) and isinstance(mu, Real)   # a separate test, so that mypy keeps mu as Any below
+    if not real or not (np.isfinite(mu) and mu >= 0):
         raise GraspInputError(f"mu: must be None or a finite number >= 0, got {mu!r}")
     return float(mu)
 
 
-def _spatial(grasp: Grasp) -> tuple[NDArray, NDArray]:
+def _spatial(grasp: Grasp) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Points and normals in 3-D (a planar grasp lies in the plane z = 0)."""
     p, n = grasp.points, grasp.normals
     if grasp.dim == 2:
@@ -160,14 +165,15 @@ def _spatial(grasp: Grasp) -> tuple[NDArray, NDArray]:
     return p, n
 
 
-def _object_geometry(obj) -> "trimesh.Trimesh":
-    m = obj.mesh.copy()
+def _object_geometry(obj: ObjectMesh) -> "trimesh.Trimesh":
+    m: trimesh.Trimesh = obj.mesh.copy()
     m.visual = _material(OBJECT_RGBA)
     return m
 
 
 # =========================================================================== building blocks
-def _add_contacts(scene, prefix: str, points: NDArray, normals: NDArray, mu: NDArray, size: float,
+def _add_contacts(scene: trimesh.Scene, prefix: str, points: NDArray[np.float64], normals: NDArray[np.float64],
+                  mu: NDArray[np.float64], size: float,
                   color: str) -> None:
     """Cones and normal segments of one grasp."""
     import trimesh
@@ -188,7 +194,8 @@ def _add_contacts(scene, prefix: str, points: NDArray, normals: NDArray, mu: NDA
     scene.add_geometry(path, geom_name=f"{prefix}normals", node_name=f"{prefix}normals")
 
 
-def _add_gripper(scene, prefix: str, gripper, pose: NDArray, width: float, color: str) -> None:
+def _add_gripper(scene: trimesh.Scene, prefix: str, gripper: ParallelJawGripper, pose: NDArray[np.float64],
+                 width: float, color: str) -> None:
     import trimesh
 
     boxes = gripper.boxes(np.array([float(width)]))[0]                           # (3, [lo, hi], 3)
@@ -200,7 +207,8 @@ def _add_gripper(scene, prefix: str, gripper, pose: NDArray, width: float, color
         scene.add_geometry(box, geom_name=f"{prefix}{name}", node_name=f"{prefix}{name}")
 
 
-def _add_fingertips(scene, prefix: str, points: NDArray, normals: NDArray, radius: float, color: str) -> None:
+def _add_fingertips(scene: trimesh.Scene, prefix: str, points: NDArray[np.float64], normals: NDArray[np.float64],
+                    radius: float, color: str) -> None:
     import trimesh
 
     for i in range(len(points)):
@@ -210,7 +218,8 @@ def _add_fingertips(scene, prefix: str, points: NDArray, normals: NDArray, radiu
         scene.add_geometry(ball, geom_name=f"{prefix}fingertip{i}", node_name=f"{prefix}fingertip{i}")
 
 
-def _add_synthesized(scene, prefix: str, g, gripper, mu: Optional[float], size: float, color: str) -> None:
+def _add_synthesized(scene: trimesh.Scene, prefix: str, g: SynthesizedGrasp, gripper: Optional[ParallelJawGripper],
+                     mu: Optional[float], size: float, color: str) -> None:
     p, n = _spatial(g.grasp)
     cmu = np.full(len(p), mu) if mu is not None else np.asarray(g.grasp.mu, dtype=float)
     _add_contacts(scene, prefix, p, n, cmu, size, color)
@@ -223,7 +232,7 @@ def _add_synthesized(scene, prefix: str, g, gripper, mu: Optional[float], size: 
         _add_fingertips(scene, prefix, p, n, TIP_FRACTION * size, color)
 
 
-def _new_scene(obj) -> "trimesh.Scene":
+def _new_scene(obj: Optional[ObjectMesh]) -> "trimesh.Scene":
     import trimesh
 
     scene = trimesh.Scene()
@@ -233,7 +242,8 @@ def _new_scene(obj) -> "trimesh.Scene":
 
 
 # =========================================================================== public functions
-def grasp_scene(grasp: Grasp, mu: Optional[float] = None, obj=None) -> "trimesh.Scene":
+def grasp_scene(grasp: Grasp | SynthesizedGrasp, mu: Optional[float] = None,
+                obj: Optional[ObjectMesh] = None) -> "trimesh.Scene":
     """A scene of a grasp's contacts: friction cones and outward normals (and the object, if given).
 
     Parameters
@@ -266,7 +276,9 @@ def grasp_scene(grasp: Grasp, mu: Optional[float] = None, obj=None) -> "trimesh.
     return scene
 
 
-def synthesized_grasp_scene(grasp, obj=None, *, gripper=None, mu: Optional[float] = None) -> "trimesh.Scene":
+def synthesized_grasp_scene(grasp: SynthesizedGrasp, obj: Optional[ObjectMesh] = None, *,
+                            gripper: Optional[ParallelJawGripper] = None,
+                            mu: Optional[float] = None) -> "trimesh.Scene":
     """A scene of one synthesised grasp: cones, normals, and the gripper's boxes or the fingertips.
 
     Parameters
@@ -302,12 +314,12 @@ def synthesized_grasp_scene(grasp, obj=None, *, gripper=None, mu: Optional[float
     return scene
 
 
-def _result_mesh(result, obj):
+def _result_mesh(result: SynthesisResult, obj: Any) -> ObjectMesh:
     """The mesh to draw a result on: ``obj``, else ``result.object_mesh``, else ``result.mesh_source`` loaded."""
     from .mesh import ObjectMesh
 
     if obj is not None:
-        return _check_obj(obj)
+        return cast("ObjectMesh", _check_obj(obj))
     if isinstance(result.object_mesh, ObjectMesh):
         return result.object_mesh
     src = result.mesh_source
@@ -324,7 +336,7 @@ def _result_mesh(result, obj):
     return loaded
 
 
-def _result_gripper(result):
+def _result_gripper(result: SynthesisResult) -> ParallelJawGripper:
     from .synthesis.gripper import ParallelJawGripper
 
     params = (result.parameters or {}).get("gripper")
@@ -336,7 +348,8 @@ def _result_gripper(result):
     return ParallelJawGripper()
 
 
-def result_scene(result, obj=None, top: Optional[int] = None) -> "trimesh.Scene":
+def result_scene(result: SynthesisResult, obj: Optional[ObjectMesh] = None,
+                 top: Optional[int] = None) -> "trimesh.Scene":
     """A scene of a synthesis result's best grasps on their object mesh.
 
     Parameters

@@ -17,6 +17,7 @@ both fingers, ``palm_depth`` deep, behind the jaws.  All lengths in metres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +25,9 @@ from numpy.typing import NDArray
 from .._optional import require
 from ..errors import GraspInputError
 from ..grasp import as_float
+
+if TYPE_CHECKING:
+    from ..mesh import ObjectMesh
 
 
 @dataclass(frozen=True)
@@ -105,7 +109,7 @@ def frames_from_axes(axis: NDArray[np.float64], approach: NDArray[np.float64]) -
     return np.stack([axis, y, approach], axis=2)
 
 
-def poses(center: NDArray, axis: NDArray, approach: NDArray) -> NDArray[np.float64]:
+def poses(center: NDArray[np.float64], axis: NDArray[np.float64], approach: NDArray[np.float64]) -> NDArray[np.float64]:
     """4x4 gripper poses (P, 4, 4) mapping the gripper frame to the object frame."""
     P = len(center)
     T = np.zeros((P, 4, 4))
@@ -122,7 +126,8 @@ def approach_directions(axis: NDArray[np.float64], count: int, offset: float = 0
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     v = np.cross(axis, u)
     phi = offset + 2 * np.pi * np.arange(count) / count
-    return np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * v[:, None, :]
+    out: NDArray[np.float64] = np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * v[:, None, :]
+    return out
 
 
 class Collider:
@@ -132,7 +137,7 @@ class Collider:
     inside the object (its centre is inside).  Built once per mesh.
     """
 
-    def __init__(self, obj) -> None:
+    def __init__(self, obj: ObjectMesh) -> None:
         fcl = require("fcl", "parallel-jaw synthesis (exact gripper collision checks)", verb="needs")
 
         m = obj.mesh
@@ -144,18 +149,20 @@ class Collider:
         self._obj = fcl.CollisionObject(bvh, fcl.Transform())
         self._mesh = obj
 
-    def _centres(self, boxes: NDArray, pose: NDArray) -> NDArray:
+    def _centres(self, boxes: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.float64]:
         """Box centres in the object frame, (P, B, 3)."""
         local = 0.5 * (boxes[:, :, 0] + boxes[:, :, 1])                       # (P, B, 3)
-        return np.einsum("pij,pbj->pbi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
+        out: NDArray[np.float64] = np.einsum("pij,pbj->pbi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
+        return out
 
-    def _objects(self, boxes: NDArray) -> list:
+    def _objects(self, boxes: NDArray[np.float64]) -> list[Any]:
         """One fcl box object per box of the first pose (every pose has the same box sizes)."""
         fcl = self._fcl
         ext = boxes[0, :, 1] - boxes[0, :, 0]
         return [fcl.CollisionObject(fcl.Box(*e), fcl.Transform()) for e in ext]
 
-    def collides(self, gripper: ParallelJawGripper, pose: NDArray, width: NDArray) -> NDArray[np.bool_]:
+    def collides(self, gripper: ParallelJawGripper, pose: NDArray[np.float64],
+                 width: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Whether the jaws or the palm intersect the object, per pose (P,)."""
         fcl = self._fcl
         P = len(pose)
@@ -164,7 +171,7 @@ class Collider:
         boxes = gripper.boxes(width)
         centres = self._centres(boxes, pose)
         # a box wholly inside the object touches no triangle: its centre is inside
-        hit = self._mesh.contains(centres.reshape(-1, 3)).reshape(P, -1).any(axis=1)
+        hit = cast(NDArray[np.bool_], self._mesh.contains(centres.reshape(-1, 3)).reshape(P, -1).any(axis=1))
         objs = self._objects(boxes)
         req = fcl.CollisionRequest()
         for p in np.flatnonzero(~hit).tolist():  # one native BVH query per box; the mesh is never looped over
@@ -176,7 +183,8 @@ class Collider:
                     break
         return hit
 
-    def palm_clearance(self, gripper: ParallelJawGripper, pose: NDArray, width: NDArray) -> NDArray[np.float64]:
+    def palm_clearance(self, gripper: ParallelJawGripper, pose: NDArray[np.float64],
+                       width: NDArray[np.float64]) -> NDArray[np.float64]:
         """Distance (metres) between the palm box and the object, per pose (0 if touching)."""
         fcl = self._fcl
         out = np.empty(len(pose))

@@ -42,12 +42,13 @@ OBJECTIVES = ("margin", "min_friction", "epsilon")
 MODELS = ("point", "soft")
 
 
-def _pairwise_ok(points: NDArray, min_spacing: float, max_span: float) -> NDArray[np.bool_]:
+def _pairwise_ok(points: NDArray[np.float64], min_spacing: float, max_span: float) -> NDArray[np.bool_]:
     """(k,) whether every pair of contacts in each set (k, m, 3) is within [min_spacing, max_span]."""
     d = np.linalg.norm(points[:, :, None, :] - points[:, None, :, :], axis=3)
     iu = np.triu_indices(points.shape[1], 1)
     pair = d[:, iu[0], iu[1]]
-    return (pair.min(axis=1) >= min_spacing) & (pair.max(axis=1) <= max_span)
+    ok: NDArray[np.bool_] = (pair.min(axis=1) >= min_spacing) & (pair.max(axis=1) <= max_span)
+    return ok
 
 
 def _integer(value: Any, field: str, lo: int, hi: int | None = None) -> int:
@@ -62,15 +63,17 @@ def _integer(value: Any, field: str, lo: int, hi: int | None = None) -> int:
 class _Evaluator:
     """Objective values with a budget counter (every call is one exact evaluation)."""
 
-    def __init__(self, mu, model, torsion, reference, objective, torque_scale=None):
+    def __init__(self, mu: float, model: str, torsion: float, reference: NDArray[np.float64], objective: str,
+                 torque_scale: float | None = None) -> None:
         self.mu, self.model, self.torsion, self.reference, self.objective = mu, model, torsion, reference, objective
         self.torque_scale = torque_scale  # objective "epsilon": one fixed length for every candidate
         self.calls = 0
 
-    def grasp(self, p: NDArray, n: NDArray) -> Grasp:
+    def grasp(self, p: NDArray[np.float64], n: NDArray[np.float64]) -> Grasp:
         return Grasp.from_arrays(p, n, mu=self.mu, model=self.model, torsion=self.torsion, reference=self.reference)
 
-    def __call__(self, p: NDArray, n: NDArray, with_gradient: bool = False):
+    def __call__(self, p: NDArray[np.float64], n: NDArray[np.float64],
+                 with_gradient: bool = False) -> tuple[float, NDArray[np.float64] | None]:
         """(value to maximise, margin gradient or None); ``-inf`` for an unusable set."""
         self.calls += 1
         try:
@@ -165,11 +168,11 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
                   n_starts=n_starts, n_iters=n_iters, n_candidates=n_candidates, min_spacing=min_spacing,
                   max_span=None if not np.isfinite(max_span) else max_span, min_distance=min_distance, seed=seed,
                   local_search=local_search)
-    stats: dict = {"rejected": {"spacing": 0, "unusable": 0, "suppressed": 0, "below_top_k": 0}}
+    stats: dict[str, Any] = {"rejected": {"spacing": 0, "unusable": 0, "suppressed": 0, "below_top_k": 0}}
     rng = np.random.default_rng(seed)
     ev = _Evaluator(mu, model, torsion, obj.center_mass, objective, torque_scale=0.5 * size)
 
-    def done(grasps, reason=""):
+    def done(grasps: list[SynthesizedGrasp], reason: str = "") -> SynthesisResult:
         stats["evaluations"] = ev.calls
         stats["returned"] = len(grasps)
         return SynthesisResult(grasps=tuple(grasps), reason=reason, stats=stats, parameters=params,
@@ -196,7 +199,7 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         bar = tqdm(total=len(draws) + (n_iters if local_search else 0), desc="multi-finger", leave=False)
     try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included
         vals = np.empty(len(draws))
-        grads = [None] * len(draws)
+        grads: list[NDArray[np.float64] | None] = [None] * len(draws)
         for k, d in enumerate(draws):  # one exact SOCP per candidate set
             vals[k], grads[k] = ev(pool_p[d], pool_n[d])
             if bar is not None:
@@ -205,7 +208,7 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         stats["time_sampling"] = time.perf_counter() - t0
         archive_p = [pool_p[d] for d in draws]
         archive_n = [pool_n[d] for d in draws]
-        archive_v = list(vals)
+        archive_v: list[float] = list(vals)
 
         if local_search:
             t1 = time.perf_counter()

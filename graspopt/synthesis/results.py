@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Iterator, Optional, Sequence, SupportsIndex, overload
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..grasp import Grasp
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from ..mesh import ObjectMesh
+    from .gripper import ParallelJawGripper
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,14 +44,15 @@ class SynthesizedGrasp:
     grasp: Grasp
     points: NDArray[np.float64]
     normals: NDArray[np.float64]
-    scores: dict
+    scores: dict[str, Any]
     center: Optional[NDArray[np.float64]] = None
     axis: Optional[NDArray[np.float64]] = None
     approach: Optional[NDArray[np.float64]] = None
     width: Optional[float] = None
     pose: Optional[NDArray[np.float64]] = None
 
-    def scene(self, obj=None, *, gripper=None, mu: Optional[float] = None):
+    def scene(self, obj: Optional[ObjectMesh] = None, *, gripper: Optional[ParallelJawGripper] = None,
+              mu: Optional[float] = None) -> trimesh.Scene:
         """A 3-D :class:`trimesh.Scene` of this grasp; see :func:`graspopt.scene.synthesized_grasp_scene`.
 
         Parameters
@@ -65,7 +72,7 @@ class SynthesizedGrasp:
 
 
 @dataclass(frozen=True, eq=False)
-class SynthesisResult(Sequence):
+class SynthesisResult(Sequence[SynthesizedGrasp]):
     """The grasps found (best first), why the list may be empty, and per-stage statistics.
 
     Attributes
@@ -99,16 +106,16 @@ class SynthesisResult(Sequence):
         the mesh file by ``mesh_source``).
     """
 
-    grasps: tuple
+    grasps: tuple[SynthesizedGrasp, ...]
     reason: str = ""
-    stats: dict = field(default_factory=dict)
-    parameters: dict = field(default_factory=dict)
+    stats: dict[str, Any] = field(default_factory=dict)
+    parameters: dict[str, Any] = field(default_factory=dict)
     mesh_source: Optional[str] = None
     mesh_sha256: Optional[str] = None
     pipeline: str = ""
     mesh_scale: float = 1.0
-    mesh_notes: tuple = ()
-    object_mesh: Optional[object] = field(default=None, repr=False)
+    mesh_notes: tuple[str, ...] = ()
+    object_mesh: Optional[ObjectMesh] = field(default=None, repr=False)
     grasp_file: Optional[str] = None
     mesh_path: Optional[str] = None
     mesh_absolute_path: Optional[str] = None
@@ -116,7 +123,13 @@ class SynthesisResult(Sequence):
     def __len__(self) -> int:
         return len(self.grasps)
 
-    def __getitem__(self, i):
+    @overload
+    def __getitem__(self, i: SupportsIndex) -> SynthesizedGrasp: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> tuple[SynthesizedGrasp, ...]: ...
+
+    def __getitem__(self, i: SupportsIndex | slice) -> SynthesizedGrasp | tuple[SynthesizedGrasp, ...]:
         return self.grasps[i]
 
     def __iter__(self) -> Iterator[SynthesizedGrasp]:
@@ -125,7 +138,7 @@ class SynthesisResult(Sequence):
     def __bool__(self) -> bool:
         return bool(self.grasps)
 
-    def scene(self, obj=None, top: Optional[int] = None):
+    def scene(self, obj: Optional[ObjectMesh] = None, top: Optional[int] = None) -> trimesh.Scene:
         """A 3-D :class:`trimesh.Scene` of the best ``top`` grasps (all by default) on the object.
 
         The mesh is ``obj`` if given, else ``object_mesh``, else the file
@@ -166,7 +179,7 @@ def _greedy(dup_rows: Any, order: NDArray[np.int64], limit: int, budget: int = 5
     return keep
 
 
-def nms_parallel(center: NDArray, axis: NDArray, order: NDArray, min_distance: float,
+def nms_parallel(center: NDArray[np.float64], axis: NDArray[np.float64], order: NDArray[np.int64], min_distance: float,
                  min_angle: float, limit: int) -> list[int]:
     """Greedy non-maximum suppression over jaw grasps (best first in ``order``).
 
@@ -183,9 +196,10 @@ def nms_parallel(center: NDArray, axis: NDArray, order: NDArray, min_distance: f
 
     cc = np.einsum("ij,ij->i", c, c)
 
-    def dup_rows(idx: NDArray) -> NDArray[np.bool_]:
+    def dup_rows(idx: NDArray[np.int64]) -> NDArray[np.bool_]:
         d2 = cc[idx][:, None] + cc[None, :] - 2.0 * (c[idx] @ c.T)   # |c_i - c_j|^2 as two matmuls
-        return (d2 < min_distance ** 2) & (np.abs(a[idx] @ a.T) > cos_min)
+        dup: NDArray[np.bool_] = (d2 < min_distance ** 2) & (np.abs(a[idx] @ a.T) > cos_min)
+        return dup
     return _greedy(dup_rows, order, limit)
 
 
