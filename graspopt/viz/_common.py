@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 from contextlib import contextmanager
 from numbers import Integral, Real
-from typing import Any, Optional
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Iterator, Optional
 
 import numpy as np
 
@@ -14,10 +15,15 @@ from .._optional import require
 from ..errors import GraspInputError
 from ..scene import GRASP_COLORS
 
+if TYPE_CHECKING:
+    from matplotlib.backend_bases import RendererBase
+    from matplotlib.figure import Figure
+    from matplotlib.transforms import Bbox
+
 _MM = 1000.0              # metres -> millimetres
 
 
-def require_matplotlib():
+def require_matplotlib() -> ModuleType:
     """matplotlib, or :class:`~graspopt.errors.MissingDependency` with the one-line install command."""
     return require("matplotlib", "pictures", verb="need")
 
@@ -64,7 +70,8 @@ def check_int(value: Any, name: str, lo: int) -> int:
 
 
 def check_positive(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, Real) or not (np.isfinite(value) and value > 0):
+    real = not isinstance(value, bool) and isinstance(value, Real)   # a separate test, so that mypy keeps value as Any
+    if not real or not (np.isfinite(value) and value > 0):
         raise GraspInputError(f"{name}: must be a positive finite number, got {value!r}")
     return float(value)
 
@@ -72,7 +79,8 @@ def check_positive(value: Any, name: str) -> float:
 def check_mu(mu: Any) -> Optional[float]:
     if mu is None:
         return None
-    if isinstance(mu, bool) or not isinstance(mu, Real) or not (np.isfinite(mu) and mu >= 0):
+    real = not isinstance(mu, bool) and isinstance(mu, Real)   # a separate test, so that mypy keeps mu as Any
+    if not real or not (np.isfinite(mu) and mu >= 0):
         raise GraspInputError(f"mu: must be None or a finite number >= 0, got {mu!r}")
     return float(mu)
 
@@ -95,7 +103,7 @@ def check_title(title: Any) -> Optional[str]:
 
 
 # =========================================================================== small helpers
-def colors(n: int) -> list:
+def colors(n: int) -> list[Any]:
     """``n`` grasp colours: the palette, then tab20."""
     if n <= len(GRASP_COLORS):
         return list(GRASP_COLORS[:n])
@@ -119,11 +127,11 @@ def fmt(x: Any) -> str:
 
 
 # =========================================================================== figures
-_RC = {"grid.color": "#d9d9d9", "grid.linewidth": 0.5, "axes.edgecolor": "#444444", "font.size": 8}
+_RC: dict[Any, Any] = {"grid.color": "#d9d9d9", "grid.linewidth": 0.5, "axes.edgecolor": "#444444", "font.size": 8}
 
 
 @contextmanager
-def agg_figure(figsize: tuple[float, float]):
+def agg_figure(figsize: tuple[float, float]) -> Iterator[Figure]:
     """A figure on matplotlib's Agg canvas, with graspopt's style.
 
     The canvas is attached directly instead of calling ``matplotlib.use("Agg")``
@@ -136,7 +144,8 @@ def agg_figure(figsize: tuple[float, float]):
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    import mpl_toolkits.mplot3d  # noqa: F401  (registers the "3d" projection)
+    # mpl_toolkits ships no type information (mypy reports it once per module, here)
+    import mpl_toolkits.mplot3d  # type: ignore[import-untyped]  # noqa: F401  (registers the "3d" projection)
 
     with matplotlib.rc_context(_RC):
         fig = Figure(figsize=figsize)
@@ -144,13 +153,14 @@ def agg_figure(figsize: tuple[float, float]):
         yield fig
 
 
-def content_bbox(ax, renderer):
+def content_bbox(ax: Any, renderer: RendererBase) -> Bbox:
     """Display-space box of what an axes really shows (a 3-D axes' own box is mostly empty)."""
     from matplotlib.transforms import Bbox
     from mpl_toolkits.mplot3d import proj3d
 
     if getattr(ax, "name", "") != "3d":
-        return ax.get_tightbbox(renderer)
+        own: Bbox = ax.get_tightbbox(renderer)
+        return own
     boxes = [a.get_tightbbox(renderer) for a in (ax.xaxis, ax.yaxis, ax.zaxis)]
     lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])        # (3, 2)
     bits = (np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1
@@ -165,8 +175,8 @@ def content_bbox(ax, renderer):
     return Bbox.union([b for b in boxes if b is not None and (b.width > 0 or b.height > 0)])
 
 
-def fit_to_content(fig, *, title: str | None = None, title_size: float = 11,
-                   legend: dict | None = None) -> None:
+def fit_to_content(fig: Figure, *, title: str | None = None, title_size: float = 11,
+                   legend: dict[str, Any] | None = None) -> None:
     """Place the title above and the legend below the drawn content, then shrink the figure to it.
 
     ``bbox_inches="tight"`` would keep the empty parts of 3-D axes boxes.
@@ -178,7 +188,8 @@ def fit_to_content(fig, *, title: str | None = None, title_size: float = 11,
     from matplotlib.transforms import Bbox
 
     fig.canvas.draw()
-    r = fig.canvas.get_renderer()
+    canvas: Any = fig.canvas               # agg_figure's FigureCanvasAgg (backend_agg has no type information)
+    r: RendererBase = canvas.get_renderer()
     content = Bbox.union([content_bbox(ax, r) for ax in fig.axes])
     W, H = fig.bbox.width, fig.bbox.height
     gap = 6.0 * fig.dpi / 72.0                                                   # 6 points
@@ -201,7 +212,7 @@ def fit_to_content(fig, *, title: str | None = None, title_size: float = 11,
     for ax in fig.axes:
         p = ax.get_position()
         x0, y0 = move(p.x0, p.y0)
-        ax.set_position([x0, y0, p.width * w_in / box.width, p.height * h_in / box.height])
+        ax.set_position((x0, y0, p.width * w_in / box.width, p.height * h_in / box.height))
     if sup is not None:
         sup.set_position(move(*sup.get_position()))
     if leg is not None:
@@ -209,7 +220,7 @@ def fit_to_content(fig, *, title: str | None = None, title_size: float = 11,
     fig.set_size_inches(box.width, box.height)
 
 
-def write_figure(fig, path: str, dpi: float) -> None:
+def write_figure(fig: Figure, path: str, dpi: float) -> None:
     """Write ``fig`` to ``path`` atomically (:func:`graspopt._files.atomic_write`): a killed or failed
     run never leaves an empty or truncated image, and an earlier picture stays until the new one is
     complete."""

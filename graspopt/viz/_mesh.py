@@ -6,12 +6,18 @@ matplotlib.  Everything is vectorised over triangles, edges and contacts.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..grasp import tangent_basis
+
+if TYPE_CHECKING:
+    import trimesh
+
+F = NDArray[np.float64]   # float arrays (coordinates, colours)
+I = NDArray[np.int64]     # index arrays (faces, edges)
 
 MESH_COLOR = (0.72, 0.72, 0.72)
 MAX_FACES = 4000          # the mesh is decimated to at most this many faces
@@ -19,12 +25,12 @@ MIN_FACES = 800           # coarse meshes (primitive boxes) are subdivided for s
 CONE_SEGMENTS = 28        # triangles per drawn cone
 
 
-def unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+def unit(v: F) -> F:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
 
-def cluster_vertices(v: NDArray, f: NDArray, cell: float) -> tuple[NDArray, NDArray]:
+def cluster_vertices(v: F, f: I, cell: float) -> tuple[F, I]:
     """Vertex-clustering decimation: snap vertices to a grid of ``cell`` and merge them.
 
     Faces that collapse, repeat another face, flip over (their normal turns
@@ -73,7 +79,7 @@ def cluster_vertices(v: NDArray, f: NDArray, cell: float) -> tuple[NDArray, NDAr
     return nv, nf
 
 
-def fill_triangle_holes(f: NDArray) -> NDArray:
+def fill_triangle_holes(f: I) -> I:
     """Close the three-edge holes of an oriented triangle mesh (left by :func:`cluster_vertices`)."""
     directed = f[:, [[0, 1], [1, 2], [2, 0]]].reshape(-1, 2)
     n = int(f.max()) + 1
@@ -87,7 +93,7 @@ def fill_triangle_holes(f: NDArray) -> NDArray:
     uniq, cnt = np.unique(starts, return_counts=True)
     simple = np.isin(border[:, 1], uniq[cnt == 1])                 # exactly one border edge leaves b
 
-    def follow(v):
+    def follow(v: I) -> I:
         i = np.clip(np.searchsorted(starts, v), 0, len(starts) - 1)
         ok = starts[i] == v
         return np.where(ok, border[order[i], 1], -1)
@@ -102,14 +108,14 @@ def fill_triangle_holes(f: NDArray) -> NDArray:
     return np.concatenate([f, tri[np.sort(first)]])
 
 
-def display_triangles(mesh, max_faces: int = MAX_FACES, min_faces: int = MIN_FACES) -> NDArray[np.float64]:
+def display_triangles(mesh: trimesh.Trimesh, max_faces: int = MAX_FACES, min_faces: int = MIN_FACES) -> F:
     """Triangles (k, 3, 3) in metres for drawing: :func:`display_mesh` as a triangle soup."""
     v, f = display_mesh(mesh, max_faces, min_faces)
     return v[f]
 
 
-def display_mesh(mesh, max_faces: int = MAX_FACES,
-                 min_faces: int = MIN_FACES) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def display_mesh(mesh: trimesh.Trimesh, max_faces: int = MAX_FACES,
+                 min_faces: int = MIN_FACES) -> tuple[F, I]:
     """Vertices (metres) and faces for drawing: a decimated (or, if coarse, subdivided) copy of the mesh.
 
     Dense meshes are decimated by vertex clustering on a grid whose cell is
@@ -144,7 +150,7 @@ def display_mesh(mesh, max_faces: int = MAX_FACES,
     return v, f
 
 
-def feature_edges(mesh, angle_deg: float = 40.0) -> NDArray[np.float64]:
+def feature_edges(mesh: trimesh.Trimesh, angle_deg: float = 40.0) -> F:
     """Segments (k, 2, 3) along the creases of a piecewise-flat mesh (dihedral angle above ``angle_deg``).
 
     Scanned meshes have no clean creases, only noise: when moderately bent
@@ -156,27 +162,28 @@ def feature_edges(mesh, angle_deg: float = 40.0) -> NDArray[np.float64]:
     if not sharp.any() or np.count_nonzero((angles > 15.0) & ~sharp) > 0.25 * np.count_nonzero(sharp):
         return np.zeros((0, 2, 3))
     edges = np.asarray(mesh.face_adjacency_edges)[sharp]
-    return np.asarray(mesh.vertices, dtype=float)[edges]
+    seg: F = np.asarray(mesh.vertices, dtype=float)[edges]
+    return seg
 
 
-def triangle_normals(tri: NDArray[np.float64]) -> NDArray[np.float64]:
+def triangle_normals(tri: F) -> F:
     return unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
 
 
-def view_direction(elev: float, azim: float) -> NDArray[np.float64]:
+def view_direction(elev: float, azim: float) -> F:
     """Unit vector from the scene towards the camera for matplotlib's (elev, azim)."""
     e, a = np.radians(elev), np.radians(azim)
     return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
 
 
-def shade(rgb: NDArray, normals: NDArray, light: NDArray, ambient: float = 0.5) -> NDArray[np.float64]:
+def shade(rgb: F, normals: F, light: F, ambient: float = 0.5) -> F:
     """Lambert shading, two-sided (the surfaces are translucent, both sides are seen)."""
     lam = np.abs(normals @ light)
     return np.clip(rgb * (ambient + (1.0 - ambient) * lam)[:, None], 0.0, 1.0)
 
 
-def cone_geometry(points: NDArray, normals: NDArray, mu: NDArray, length: float,
-                   segments: int = CONE_SEGMENTS) -> tuple[NDArray, NDArray, NDArray]:
+def cone_geometry(points: F, normals: F, mu: F, length: float,
+                   segments: int = CONE_SEGMENTS) -> tuple[F, F, F]:
     """Friction cones (apex at each contact, opening along ``-normal``), vectorised over contacts.
 
     Returns triangles (m, segments, 3, 3), rim polylines (m, segments + 1, 3)
@@ -195,7 +202,7 @@ def cone_geometry(points: NDArray, normals: NDArray, mu: NDArray, length: float,
     return tris, rim, base
 
 
-def box_geometry(lo: NDArray, hi: NDArray, pose: NDArray) -> tuple[NDArray, NDArray]:
+def box_geometry(lo: F, hi: F, pose: F) -> tuple[F, F]:
     """Triangles (12, 3, 3) and edges (12, 2, 3) of the box ``[lo, hi]`` (gripper frame) moved by ``pose``."""
     bits = (np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1                 # corner i: bit k -> axis k
     corners = np.where(bits == 1, hi, lo) @ pose[:3, :3].T + pose[:3, 3]
@@ -210,11 +217,11 @@ class Layer:
     """Translucent triangles of one drawing layer, with base colours and opacities per triangle."""
 
     def __init__(self) -> None:
-        self._tri: list = []
-        self._rgb: list = []
-        self._alpha: list = []
+        self._tri: list[F] = []
+        self._rgb: list[F] = []
+        self._alpha: list[F] = []
 
-    def add(self, tri: NDArray, rgb: Any, alpha: float) -> None:
+    def add(self, tri: F, rgb: Any, alpha: float) -> None:
         self._tri.append(np.asarray(tri, dtype=float).reshape(-1, 3, 3))
         self._rgb.append(np.broadcast_to(np.asarray(rgb, dtype=float), (len(self._tri[-1]), 3)))
         self._alpha.append(np.full(len(self._tri[-1]), float(alpha)))
@@ -222,13 +229,13 @@ class Layer:
     def __len__(self) -> int:
         return sum(len(t) for t in self._tri)
 
-    def triangles(self) -> NDArray[np.float64]:
+    def triangles(self) -> F:
         return np.concatenate(self._tri) if self._tri else np.zeros((0, 3, 3))
 
-    def points(self) -> NDArray[np.float64]:
+    def points(self) -> F:
         return self.triangles().reshape(-1, 3)
 
-    def colors(self, light: NDArray) -> NDArray[np.float64]:
+    def colors(self, light: F) -> F:
         """RGBA per triangle, Lambert-shaded for a light from direction ``light``."""
         tri = self.triangles()
         rgb = shade(np.concatenate(self._rgb), triangle_normals(tri), light)
@@ -240,7 +247,7 @@ _EZ = np.array([0.0, 0.0, 1.0])
 PREFERRED_ELEVATION = np.radians(20.0)   # cameras look slightly down on the world z = up
 
 
-def outline_edges(v: NDArray, f: NDArray, frame: NDArray, eps: float) -> NDArray[np.float64]:
+def outline_edges(v: F, f: I, frame: F, eps: float) -> F:
     """Segments (k, 2, 3) of the outer outline of the mesh ``(v, f)`` seen by the camera ``frame``.
 
     Silhouette edges (one adjacent face towards the camera, the other away)
@@ -257,7 +264,7 @@ def outline_edges(v: NDArray, f: NDArray, frame: NDArray, eps: float) -> NDArray
         return np.zeros((0, 2, 3))
     front = np.asarray(m.face_normals) @ frame[2] > 0
     on = front[adj[:, 0]] != front[adj[:, 1]]
-    seg = v[np.asarray(m.face_adjacency_edges)[on]]                            # (k, 2, 3)
+    seg: F = v[np.asarray(m.face_adjacency_edges)[on]]                          # (k, 2, 3)
     if not len(seg):
         return seg
     s2 = seg @ frame[:2].T                                                      # (k, 2, 2)
@@ -271,13 +278,13 @@ def outline_edges(v: NDArray, f: NDArray, frame: NDArray, eps: float) -> NDArray
     return seg[~inside[:k] | ~inside[k:]]
 
 
-def points_in_triangles(p: NDArray, tri: NDArray, chunk_elements: int = 2_000_000) -> NDArray[np.bool_]:
+def points_in_triangles(p: F, tri: F, chunk_elements: int = 2_000_000) -> NDArray[np.bool_]:
     """Whether each 2-D point (n, 2) lies in at least one of the 2-D triangles (F, 3, 2)."""
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
     out = np.zeros(len(p), dtype=bool)
     step = max(1, chunk_elements // max(len(tri), 1))
 
-    def cross(o, e, q):   # z of (e - o) x (q - o), broadcast (c, F)
+    def cross(o: F, e: F, q: F) -> F:   # z of (e - o) x (q - o), broadcast (c, F)
         return (e[None, :, 0] - o[None, :, 0]) * (q[:, None, 1] - o[None, :, 1]) - \
                (e[None, :, 1] - o[None, :, 1]) * (q[:, None, 0] - o[None, :, 0])
 
@@ -290,7 +297,7 @@ def points_in_triangles(p: NDArray, tri: NDArray, chunk_elements: int = 2_000_00
     return out
 
 
-def camera_frame(direction: NDArray, up_hint: NDArray | None = None) -> NDArray[np.float64]:
+def camera_frame(direction: F, up_hint: F | None = None) -> F:
     """Rows ``(right, up, towards the camera)`` of an orthographic camera looking from ``direction``.
 
     ``up`` is the world z axis projected onto the image plane, or
@@ -307,13 +314,14 @@ def camera_frame(direction: NDArray, up_hint: NDArray | None = None) -> NDArray[
     return np.stack([np.cross(up, d), up, d])
 
 
-def _best_elevation(dirs: NDArray, penalty: NDArray, weight: float = 1.0) -> NDArray[np.float64]:
+def _best_elevation(dirs: F, penalty: F, weight: float = 1.0) -> F:
     """The row of ``dirs`` minimising ``weight * |elevation - 20 deg| + penalty`` (radians)."""
     elev = np.arcsin(np.clip(dirs @ _EZ, -1.0, 1.0))
-    return dirs[int(np.argmin(weight * np.abs(elev - PREFERRED_ELEVATION) + penalty))]
+    best: F = dirs[int(np.argmin(weight * np.abs(elev - PREFERRED_ELEVATION) + penalty))]
+    return best
 
 
-def jaw_view(pose: NDArray) -> NDArray[np.float64]:
+def jaw_view(pose: F) -> F:
     """Camera direction for a parallel-jaw grasp: across the jaws, 20-55 deg off their plane.
 
     The gripper's closing axis (x) and approach (z) then both lie nearly in
@@ -326,6 +334,8 @@ def jaw_view(pose: NDArray) -> NDArray[np.float64]:
     x, y, z = pose[:3, 0], pose[:3, 1], pose[:3, 2]
     phi = np.radians(np.arange(20.0, 46.0, 5.0))                               # off the jaw plane
     theta = np.radians(np.array([0.0, 10.0, -10.0, 20.0, -20.0, 25.0, -25.0]))   # towards the approach
+    sx: F
+    sy: F
     sx, sy = np.meshgrid([1.0, -1.0], [1.0, -1.0])
     sx, sy = sx.ravel(), sy.ravel()
     inplane = (sy[:, None, None] * np.cos(phi)[None, :, None] * y
@@ -336,7 +346,7 @@ def jaw_view(pose: NDArray) -> NDArray[np.float64]:
     return _best_elevation(dirs.reshape(-1, 3), penalty.reshape(-1), weight=0.3)
 
 
-def contacts_view(points: NDArray, normals: NDArray) -> NDArray[np.float64]:
+def contacts_view(points: F, normals: F) -> F:
     """Camera direction for contacts without a gripper: at most 40 deg off the contacts' best-fit plane normal.
 
     Three or more contacts then spread out in the image and their friction

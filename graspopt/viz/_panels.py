@@ -9,12 +9,17 @@ are blended in depth order.  The axes keep equal scales and no ticks.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ._mesh import MESH_COLOR, camera_frame, points_in_triangles, shade, triangle_normals, unit
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+F = NDArray[np.float64]   # float arrays (coordinates, colours)
 
 MESH_ALPHA = 0.16          # the object is drawn lightly: the grasp is the subject
 PANEL_INCHES = 3.0         # longer side of the largest panel (2.6 in beyond 6 panels)
@@ -28,25 +33,26 @@ CAPTION_LINE = 0.2         # inches per caption line
 class Panel:
     """Geometry of one panel, in millimetres in the object frame, and its camera."""
 
-    def __init__(self, title: str, direction: NDArray, up_hint: NDArray | None = None):
+    def __init__(self, title: str, direction: F, up_hint: F | None = None):
         self.title = title
         self.frame = camera_frame(direction, up_hint)       # rows: right, up, towards the camera
-        self.tri: list[tuple[NDArray, NDArray, float]] = []   # (triangles (k, 3, 3), rgb (k, 3), alpha)
-        self.lines: list[tuple[NDArray, Any, float, Any]] = []   # (segments (k, 2, 3), colour, width, style)
-        self.dots: list[tuple[NDArray, Any, float]] = []       # (points (k, 3), face colour, size)
-        self.circles: list[tuple[NDArray, float, Any, list]] = []   # (centres (k, 3), radius, colour, labels)
-        self.focus: list[NDArray] = []                         # points the panel must show
-        self.tips_from: NDArray | None = None                  # the contacts of the fingertip discs
-        self.arrows: list[tuple[NDArray, NDArray, Any]] = []   # (tail (3,), head (3,), colour)
-        self.texts: list[tuple[NDArray, str, Any]] = []        # (anchor (3,), text, colour)
+        self.tri: list[tuple[F, F, float]] = []   # (triangles (k, 3, 3), rgb (k, 3), alpha)
+        self.lines: list[tuple[F, Any, float, Any]] = []   # (segments (k, 2, 3), colour, width, style)
+        self.dots: list[tuple[F, Any, float]] = []       # (points (k, 3), face colour, size)
+        self.circles: list[tuple[F, float, Any, list[str]]] = []   # (centres (k, 3), radius, colour, labels)
+        self.focus: list[F] = []                         # points the panel must show
+        self.tips_from: F | None = None                  # the contacts of the fingertip discs
+        self.arrows: list[tuple[F, F, Any]] = []   # (tail (3,), head (3,), colour)
+        self.texts: list[tuple[F, str, Any]] = []        # (anchor (3,), text, colour)
         self.overview = False                                  # shows the whole object at its own scale
 
-    def add_tri(self, tri: NDArray, rgb: Any, alpha: float) -> None:
+    def add_tri(self, tri: F, rgb: Any, alpha: float) -> None:
         tri = np.asarray(tri, dtype=float).reshape(-1, 3, 3)
         self.tri.append((tri, np.broadcast_to(np.asarray(rgb, dtype=float), (len(tri), 3)), alpha))
 
-    def project(self, p: NDArray) -> NDArray[np.float64]:
-        return np.asarray(p, dtype=float) @ self.frame.T
+    def project(self, p: F) -> F:
+        out: F = np.asarray(p, dtype=float) @ self.frame.T
+        return out
 
 
 # =========================================================================== drawing
@@ -62,7 +68,8 @@ def wrap(parts: list[str], width_in: float, fontsize: float) -> list[str]:
     return lines
 
 
-def layout(regions: list[NDArray], own_scale: list[bool], has_title: bool, caption_parts: list[str]):
+def layout(regions: list[F], own_scale: list[bool], has_title: bool, caption_parts: list[str]
+           ) -> tuple[tuple[float, float], list[tuple[float, float, float, float]], list[tuple[F, F]], list[str]]:
     """Figure size (inches), axes rectangles (figure fractions), the panels' data limits and the caption lines.
 
     All panels have the same size; those not flagged in ``own_scale`` share
@@ -79,26 +86,28 @@ def layout(regions: list[NDArray], own_scale: list[bool], has_title: bool, capti
     cw, ch = cell * scale
     t_h, gap, margin = 0.36, 0.14, 0.08
 
-    def size(ncols, caption_lines=1):
+    def size(ncols: int, caption_lines: int = 1) -> tuple[float, float, float]:
         nrows = -(-n // ncols)
         head = (0.32 if has_title else 0.0) + CAPTION_LINE * caption_lines + 0.08
         return (2 * margin + ncols * cw + (ncols - 1) * gap,
                 head + margin + nrows * (ch + t_h) + (nrows - 1) * gap, head)
 
-    def cost(c):
+    def cost(c: int) -> float:
         w, h, _ = size(c)
         empty = -(-n // c) * c - n
-        return abs(np.log(w / h / 1.8)) + 0.3 * empty + (0.5 if w > 14.0 else 0.0)
+        value: float = abs(np.log(w / h / 1.8)) + 0.3 * empty + (0.5 if w > 14.0 else 0.0)
+        return value
 
     ncols = min(range(1, min(n, 6) + 1), key=cost)
     lines = wrap(caption_parts, size(ncols)[0] - 0.2, CAPTION_SIZE)
     W, H, head = size(ncols, len(lines))
-    rects, limits = [], []
+    rects: list[tuple[float, float, float, float]] = []
+    limits: list[tuple[F, F]] = []
     for k, r in enumerate(regions):
         row, c = divmod(k, ncols)
         x0 = margin + c * (cw + gap)
         y0 = H - head - (row + 1) * (ch + t_h) - row * gap
-        rects.append([x0 / W, y0 / H, cw / W, ch / H])
+        rects.append((x0 / W, y0 / H, cw / W, ch / H))
         centre = 0.5 * (r[0] + r[1])
         shrink = max(1.0, float(np.max(1.06 * spans[k] / cell))) if own_scale[k] else 1.0
         limits.append((centre - 0.5 * shrink * cell, centre + 0.5 * shrink * cell))
@@ -115,31 +124,32 @@ def _nice_length(span: float) -> float:
     return float(10 ** k)
 
 
-def draw_panel(ax, panel: Panel, mesh_tri: NDArray, mesh_sharp: NDArray, silhouette: NDArray,
-                lo: NDArray, hi: NDArray, content: NDArray) -> None:
+def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F,
+                lo: F, hi: F, content: F) -> None:
     from matplotlib.collections import LineCollection, PolyCollection
     from matplotlib.patches import Circle
 
     R = panel.frame
     light = unit(R[2] + 0.6 * R[1] + 0.3 * R[0])
-    tri = [mesh_tri] + [t for t, _, _ in panel.tri]
-    rgb = [np.broadcast_to(MESH_COLOR, (len(mesh_tri), 3))] + [c for _, c, _ in panel.tri]
-    alpha = [np.full(len(mesh_tri), MESH_ALPHA)] + [np.full(len(t), a) for t, _, a in panel.tri]
-    tri, rgb, alpha = np.concatenate(tri), np.concatenate(rgb), np.concatenate(alpha)
+    tris = [mesh_tri] + [t for t, _, _ in panel.tri]
+    rgbs = [np.broadcast_to(MESH_COLOR, (len(mesh_tri), 3))] + [c for _, c, _ in panel.tri]
+    alphas = [np.full(len(mesh_tri), MESH_ALPHA)] + [np.full(len(t), a) for t, _, a in panel.tri]
+    tri, rgb, alpha = np.concatenate(tris), np.concatenate(rgbs), np.concatenate(alphas)
     q = tri @ R.T                                                              # (k, 3, 3) screen + depth
     order = np.argsort(q[:, :, 2].mean(axis=1), kind="stable")               # far first (painter)
     face = np.concatenate([shade(rgb, triangle_normals(tri), light), alpha[:, None]], axis=1)
     ax.add_collection(PolyCollection(q[order, :, :2], facecolors=face[order], edgecolors="none",
                                      linewidths=0.0, antialiased=False, zorder=1))
-    label_pts = []
+    label_pts: list[tuple[Any, Any] | F] = []
     outline = [silhouette] + ([mesh_sharp] if len(mesh_sharp) else [])
     ax.add_collection(LineCollection(np.concatenate(outline)[..., :] @ R[:2].T, colors=[(0.45, 0.45, 0.45, 0.7)],
                                      linewidths=0.6, zorder=2))
     for seg, col, lw, ls in panel.lines:
         ax.add_collection(LineCollection(seg @ R[:2].T, colors=[col], linewidths=lw, linestyles=ls, zorder=3))
+    tips_from = cast(F, panel.tips_from)   # set whenever there are circles
     for centres, r, col, labels in panel.circles:
         c2 = panel.project(centres)[:, :2]
-        out2 = (centres - panel.tips_from) @ R[:2].T                        # outward, in the image
+        out2 = (centres - tips_from) @ R[:2].T                        # outward, in the image
         n2 = np.linalg.norm(out2, axis=1, keepdims=True)
         away = np.where(n2 > 0.3 * r, out2 / np.maximum(n2, 1e-300), np.array([0.7071, 0.7071]))
         for (x, y), a, lab in zip(c2, away, labels):
@@ -152,9 +162,10 @@ def draw_panel(ax, panel: Panel, mesh_tri: NDArray, mesh_sharp: NDArray, silhoue
         ax.scatter(p2[:, 0], p2[:, 1], s=s, c=[col], edgecolors="black", linewidths=0.7, zorder=5)
     for tail, head, col in panel.arrows:
         t2, h2 = panel.project(tail)[:2], panel.project(head)[:2]
-        ax.annotate("", xy=h2, xytext=t2, zorder=5, arrowprops=dict(arrowstyle="-|>", color=col, lw=1.4,
-                                                                     mutation_scale=9, shrinkA=0, shrinkB=0))
-    placed: list[NDArray] = []
+        # matplotlib's stubs want tuples for xy/xytext; any pair of numbers works
+        ax.annotate("", xy=h2, xytext=t2, zorder=5,  # type: ignore[arg-type]
+                    arrowprops=dict(arrowstyle="-|>", color=col, lw=1.4, mutation_scale=9, shrinkA=0, shrinkB=0))
+    placed: list[F] = []
     step = 0.075 * float((hi - lo).max())
     for anchor, text, col in panel.texts:   # ranks of grasps at the same place are set side by side
         a2 = panel.project(anchor)[:2]
@@ -178,7 +189,7 @@ def draw_panel(ax, panel: Panel, mesh_tri: NDArray, mesh_sharp: NDArray, silhoue
     _decorations(ax, R, lo, hi, q[:, :, :2], content)
 
 
-def _corners_by_emptiness(tri2: NDArray, points: NDArray, lo: NDArray, hi: NDArray,
+def _corners_by_emptiness(tri2: F, points: F, lo: F, hi: F,
                            frac: float = 0.24) -> list[int]:
     """Corners (0 lower left, 1 lower right, 2 upper left, 3 upper right), emptiest first.
 
@@ -201,14 +212,14 @@ def _corners_by_emptiness(tri2: NDArray, points: NDArray, lo: NDArray, hi: NDArr
     return sorted(range(4), key=lambda k: (fill[k], k))
 
 
-def _decorations(ax, R: NDArray, lo: NDArray, hi: NDArray, tri2: NDArray, points: NDArray) -> None:
+def _decorations(ax: Axes, R: F, lo: F, hi: F, tri2: F, points: F) -> None:
     """A world-axes triad and a scale bar, in the two emptiest corners of the panel."""
     span = hi - lo
     s = float(span.max())
     first, second = _corners_by_emptiness(tri2, points, lo, hi)[:2]
     L = 0.065 * s
 
-    def corner(k, inset):
+    def corner(k: int, inset: F) -> F:
         x = lo[0] + inset[0] if k in (0, 2) else hi[0] - inset[0]
         y = lo[1] + inset[1] if k in (0, 1) else hi[1] - inset[1]
         return np.array([x, y])
@@ -217,7 +228,7 @@ def _decorations(ax, R: NDArray, lo: NDArray, hi: NDArray, tri2: NDArray, points
     vecs = R[:2, :3].T * L                                                     # world x, y, z in the image
     for k, name in enumerate("xyz"):
         v = vecs[k]
-        ax.annotate("", xy=anchor + v, xytext=anchor, zorder=7,
+        ax.annotate("", xy=anchor + v, xytext=anchor, zorder=7,  # type: ignore[arg-type]  # (stubs want a tuple)
                     arrowprops=dict(arrowstyle="-|>", color="#555555", lw=0.8, mutation_scale=6,
                                     shrinkA=0, shrinkB=0))
         nv = float(np.linalg.norm(v))

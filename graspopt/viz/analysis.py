@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from numbers import Real
 from typing import TYPE_CHECKING, Any
 
@@ -15,13 +16,17 @@ from ._common import (_MM, agg_figure, check_mu, check_path, check_positive, che
 from ._mesh import Layer, cone_geometry, unit as _unit, view_direction
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.figure import Figure
+
+    from ..synthesis.results import SynthesizedGrasp
 
 __all__ = ["plot_grasp_analysis"]
 
 
 # =========================================================================== 3-D axes styling
-def _style_axes_3d(ax, lo: NDArray, hi: NDArray, unit: str, labelsize: float = 7.0) -> None:
+def _style_axes_3d(ax: Any, lo: NDArray[np.float64], hi: NDArray[np.float64], unit: str,
+                   labelsize: float = 7.0) -> None:
     """Equal-scale limits, sparse ticks, light panes; lengths already in ``unit``."""
     from matplotlib.ticker import MaxNLocator
 
@@ -41,7 +46,9 @@ def _style_axes_3d(ax, lo: NDArray, hi: NDArray, unit: str, labelsize: float = 7
 
 
 # =========================================================================== plot_grasp_analysis
-def _analysis_inputs(grasp, forces, certificate, result, mu):
+def _analysis_inputs(grasp: Any, forces: ArrayLike | None, certificate: ArrayLike | None, result: Any,
+                     mu: float | None) -> tuple[Grasp, NDArray[np.float64] | None, NDArray[np.float64] | None,
+                                                NDArray[np.float64], str]:
     """Validated ``(grasp, forces or None, certificate or None, cone mu per contact)``."""
     from ..synthesis.results import SynthesizedGrasp
 
@@ -57,8 +64,10 @@ def _analysis_inputs(grasp, forces, certificate, result, mu):
         if certificate is None:
             certificate = getattr(result, "certificate", None)
         # A MinFrictionResult's witness lives at its mu (draw the cones there), its certificate at `lower`.
-        res_mu, res_lower = getattr(result, "mu", None), getattr(result, "lower", None)
-        if isinstance(res_lower, Real) and isinstance(res_mu, Real):
+        res_mu: Any = getattr(result, "mu", None)
+        res_lower: Any = getattr(result, "lower", None)
+        both_real = isinstance(res_lower, Real) and isinstance(res_mu, Real)   # (a separate test: both stay Any)
+        if both_real:
             if mu is None and np.isfinite(res_mu):
                 mu = float(res_mu)
             if certificate is not None and getattr(result, "certificate", None) is certificate:
@@ -88,7 +97,7 @@ def _analysis_inputs(grasp, forces, certificate, result, mu):
     return grasp, forces, certificate, cone_mu, cert_note
 
 
-def _length_unit(points: NDArray, reference: NDArray) -> tuple[float, str, float]:
+def _length_unit(points: NDArray[np.float64], reference: NDArray[np.float64]) -> tuple[float, str, float]:
     """(factor from metres, unit name, drawing scale in those units) for a typed-in grasp."""
     pts = np.vstack([points, reference[None]])
     size = float(np.linalg.norm(np.ptp(pts, axis=0)))
@@ -98,9 +107,9 @@ def _length_unit(points: NDArray, reference: NDArray) -> tuple[float, str, float
     return factor, unit, size * factor
 
 
-def plot_grasp_analysis(grasp, path=None, *, forces: ArrayLike | None = None,
-                        certificate: ArrayLike | None = None, result: Any = None, mu: float | None = None,
-                        view: tuple[float, float] = (25, -60), dpi: float = 150,
+def plot_grasp_analysis(grasp: Grasp | SynthesizedGrasp, path: str | os.PathLike[str] | None = None, *,
+                        forces: ArrayLike | None = None, certificate: ArrayLike | None = None, result: Any = None,
+                        mu: float | None = None, view: tuple[float, float] = (25, -60), dpi: float = 150,
                         title: str | None = None) -> "Figure":
     """Draw a typed-in grasp (no mesh) with its friction cones and, optionally, analysis output.
 
@@ -181,18 +190,20 @@ _WRENCH_RGB = "#D55E00"
 _TORQUE_RGB = "#CC79A7"
 
 
-def _caption_mu(cone_mu: NDArray) -> str:
+def _caption_mu(cone_mu: NDArray[np.float64]) -> str:
     lo, hi = float(cone_mu.min()), float(cone_mu.max())
     if hi - lo <= 1e-9 * max(1.0, hi):
         return rf"friction cones, $\mu$ = {lo:.3g}"
     return rf"friction cones, $\mu$ = {lo:.3g} ... {hi:.3g}"
 
 
-def _wrench_label(c: NDArray) -> str:
+def _wrench_label(c: NDArray[np.float64]) -> str:
     return "unresisted wrench c = (" + ", ".join(_fmt(v) for v in c) + ")"
 
 
-def _analysis_planar(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit, note) -> list:
+def _analysis_planar(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: NDArray[np.float64],
+                     cone_mu: NDArray[np.float64], L: float, forces: NDArray[np.float64] | None,
+                     certificate: NDArray[np.float64] | None, unit: str, note: str) -> list[Artist]:
     from matplotlib.lines import Line2D
     from matplotlib.patches import FancyArrowPatch, Patch, Polygon
 
@@ -203,8 +214,8 @@ def _analysis_planar(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit
     base = pts - height[:, None] * n
     side = (height * cone_mu)[:, None] * t
     wedges = np.stack([pts, base + side, base - side], axis=1)        # (m, 3, 2)
-    handles = [Patch(facecolor=_CONE_RGB, alpha=0.35, edgecolor=_CONE_RGB, label=_caption_mu(cone_mu)),
-               Line2D([], [], color=_NORMAL_RGB, lw=1.0, label="outward normal")]
+    handles: list[Artist] = [Patch(facecolor=_CONE_RGB, alpha=0.35, edgecolor=_CONE_RGB, label=_caption_mu(cone_mu)),
+                             Line2D([], [], color=_NORMAL_RGB, lw=1.0, label="outward normal")]
     extent = [pts, ref[None], wedges.reshape(-1, 2), pts + 0.5 * L * n]
     for i in range(grasp.m):
         ax.add_patch(Polygon(wedges[i], closed=True, facecolor=_CONE_RGB, alpha=0.3, edgecolor="none", zorder=1))
@@ -228,7 +239,8 @@ def _analysis_planar(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit
         fpart = c[:2]
         if np.linalg.norm(fpart) > tiny:
             tip = ref + 1.2 * L * fpart / np.linalg.norm(fpart)
-            ax.add_patch(FancyArrowPatch(ref, tip, arrowstyle="-|>", mutation_scale=12, color=_WRENCH_RGB,
+            ax.add_patch(FancyArrowPatch(ref, tip,  # type: ignore[arg-type]  # (stubs want tuples; any pair works)
+                                         arrowstyle="-|>", mutation_scale=12, color=_WRENCH_RGB,
                                          lw=2.0, zorder=4))
             extent.append(tip[None])
             handles.append(Line2D([], [], color=_WRENCH_RGB, lw=2.0, marker=">", markersize=5,
@@ -266,8 +278,8 @@ def _analysis_planar(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit
     ax.set_aspect("equal", adjustable="box")
     width = 3.6 if target <= 1 else 3.6 / target
     fig.set_size_inches(width + 1.2, width * target + 1.0)
-    ax.set_position([0.8 / (width + 1.2), 0.6 / (width * target + 1.0), width / (width + 1.2),
-                     width * target / (width * target + 1.0)])
+    ax.set_position((0.8 / (width + 1.2), 0.6 / (width * target + 1.0), width / (width + 1.2),
+                     width * target / (width * target + 1.0)))
     ax.set_xlabel(f"x [{unit}]", fontsize=8)
     ax.set_ylabel(f"y [{unit}]", fontsize=8)
     ax.tick_params(labelsize=7)
@@ -276,13 +288,17 @@ def _analysis_planar(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit
     return handles
 
 
-def _analysis_spatial(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit, view, note) -> list:
+def _analysis_spatial(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: NDArray[np.float64],
+                      cone_mu: NDArray[np.float64], L: float, forces: NDArray[np.float64] | None,
+                      certificate: NDArray[np.float64] | None, unit: str, view: tuple[float, float],
+                      note: str) -> list[Artist]:
     from matplotlib.colors import to_rgb
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+    # mpl_toolkits ships no type information: its 3-D axes and collections are Any here
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # type: ignore[import-untyped]
 
-    ax = fig.add_subplot(1, 1, 1, projection="3d", computed_zorder=False)
+    ax: Any = fig.add_subplot(1, 1, 1, projection="3d", computed_zorder=False)
     elev, azim = view
     cam = view_direction(elev, azim)
     light = _unit(cam + np.array([0.0, 0.0, 0.8]) + 0.5 * np.cross([0.0, 0.0, 1.0], cam))
@@ -296,8 +312,8 @@ def _analysis_spatial(fig, grasp, pts, ref, cone_mu, L, forces, certificate, uni
                                          colors=[_CONE_RGB], linewidths=0.9, zorder=2))
     ax.add_collection3d(Line3DCollection(np.stack([pts, pts + 0.5 * L * n], axis=1), colors=[_NORMAL_RGB],
                                          linewidths=1.0, zorder=2))
-    handles = [Patch(facecolor=_CONE_RGB, alpha=0.35, edgecolor=_CONE_RGB, label=_caption_mu(cone_mu)),
-               Line2D([], [], color=_NORMAL_RGB, lw=1.0, label="outward normal")]
+    handles: list[Artist] = [Patch(facecolor=_CONE_RGB, alpha=0.35, edgecolor=_CONE_RGB, label=_caption_mu(cone_mu)),
+                             Line2D([], [], color=_NORMAL_RGB, lw=1.0, label="outward normal")]
     extent = [pts, ref[None], rim.reshape(-1, 3), pts + 0.8 * L * n]      # 0.8: room for the index labels
     if forces is not None:
         f = forces * (L / max(float(np.linalg.norm(forces, axis=1).max()), 1e-300))

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Optional, Sequence
+import os
+from typing import TYPE_CHECKING, Any, Optional, Sequence, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +20,10 @@ from ._panels import CAPTION_LINE, CAPTION_SIZE, Panel, draw_panel, layout
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from ..mesh import ObjectMesh
+    from ..synthesis.gripper import ParallelJawGripper
+    from ..synthesis.results import SynthesisResult, SynthesizedGrasp
+
 __all__ = ["plot_grasps"]
 
 BOX_ALPHA = 0.35
@@ -31,7 +36,9 @@ CONE_ALPHA = 0.55
 class _Item:
     """What plot_grasps needs of one grasp."""
 
-    def __init__(self, points, normals, mu, scores, pose=None, width=None):
+    def __init__(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
+                 scores: dict[str, Any] | None, pose: NDArray[np.float64] | None = None,
+                 width: float | None = None) -> None:
         self.points = np.asarray(points, dtype=float).reshape(-1, 3)
         self.normals = unit(np.asarray(normals, dtype=float).reshape(-1, 3))
         self.mu = np.asarray(mu, dtype=float).reshape(-1)
@@ -44,11 +51,13 @@ class _Item:
         return self.pose is not None and self.width is not None
 
 
-def _items(result_or_grasps: Any) -> tuple[list[_Item], Optional[dict], str]:
+def _items(result_or_grasps: Any) -> tuple[list[_Item], Optional[dict[str, Any]], str]:
     """Grasps to draw (best first), gripper parameters recorded by a synthesis run, and the run's reason."""
     from ..synthesis.results import SynthesisResult, SynthesizedGrasp
 
-    gripper_params, reason = None, ""
+    gripper_params: Optional[dict[str, Any]] = None
+    reason = ""
+    seq: list[object]
     if isinstance(result_or_grasps, SynthesisResult):
         params = result_or_grasps.parameters or {}
         gripper_params = params.get("gripper") if isinstance(params.get("gripper"), dict) else None
@@ -61,7 +70,7 @@ def _items(result_or_grasps: Any) -> tuple[list[_Item], Optional[dict], str]:
     else:
         raise GraspInputError("result_or_grasps: expected a SynthesisResult, a SynthesizedGrasp, a Grasp or a "
                               f"sequence of them, got {type(result_or_grasps).__name__}")
-    items = []
+    items: list[_Item] = []
     for i, g in enumerate(seq):
         if isinstance(g, SynthesizedGrasp):
             if g.points.shape[-1] != 3:
@@ -77,7 +86,8 @@ def _items(result_or_grasps: Any) -> tuple[list[_Item], Optional[dict], str]:
     return items, gripper_params, reason
 
 
-def _resolve_gripper(gripper, gripper_params):
+def _resolve_gripper(gripper: Optional[ParallelJawGripper],
+                     gripper_params: Optional[dict[str, Any]]) -> ParallelJawGripper:
     from ..synthesis.gripper import ParallelJawGripper
 
     if gripper is not None:
@@ -108,7 +118,7 @@ def panel_title(rank: int, item: _Item) -> str:
     return "   ".join(first) + "\n" + "   ".join(second)
 
 
-def caption(shown: int, total: int, mus: NDArray) -> list[str]:
+def caption(shown: int, total: int, mus: NDArray[np.float64]) -> list[str]:
     """The parts of the figure's caption: how many grasps are drawn, and the friction of the cones."""
     if total == 0:
         return []
@@ -125,19 +135,20 @@ def caption(shown: int, total: int, mus: NDArray) -> list[str]:
 
 
 # =========================================================================== panels
-def _grasp_panel(rank: int, it: _Item, col: Any, cmu: NDArray, gripper, cone_len: float, tip_r: float,
-                 view: NDArray | None) -> Panel:
+def _grasp_panel(rank: int, it: _Item, col: Any, cmu: NDArray[np.float64], gripper: Optional[ParallelJawGripper],
+                 cone_len: float, tip_r: float, view: NDArray[np.float64] | None) -> Panel:
     from matplotlib.colors import to_rgb
 
     rgb = np.array(to_rgb(col))
     pts = it.points * _MM
+    pose = cast("NDArray[np.float64]", it.pose)   # read only when it.is_jaw
     if view is not None:
         direction = view
     elif it.is_jaw:
-        direction = jaw_view(it.pose)
+        direction = jaw_view(pose)
     else:
         direction = contacts_view(it.points, it.normals)
-    up_hint = it.pose[:3, 2] if it.is_jaw else None
+    up_hint = pose[:3, 2] if it.is_jaw else None
     panel = Panel(panel_title(rank, it), direction, up_hint)
     ctri, rim, base = cone_geometry(pts, it.normals, cmu, cone_len)
     panel.add_tri(ctri, rgb, CONE_ALPHA)
@@ -146,8 +157,9 @@ def _grasp_panel(rank: int, it: _Item, col: Any, cmu: NDArray, gripper, cone_len
                         "solid"))
     panel.focus += [pts, rim.reshape(-1, 3)]
     if it.is_jaw:
-        boxes = gripper.boxes(np.array([it.width]))[0] * _MM                     # (3, 2, 3)
-        pose_mm = it.pose.copy()
+        jaws = cast("ParallelJawGripper", gripper)                                # resolved when a grasp has jaws
+        boxes = jaws.boxes(np.array([it.width]))[0] * _MM                        # (3, 2, 3)
+        pose_mm = pose.copy()
         pose_mm[:3, 3] *= _MM
         for b in range(3):
             btri, bedge = box_geometry(boxes[b, 0], boxes[b, 1], pose_mm)
@@ -164,8 +176,8 @@ def _grasp_panel(rank: int, it: _Item, col: Any, cmu: NDArray, gripper, cone_len
     return panel
 
 
-def _overview_panel(items: list[_Item], cols: list, reach: float, size: float,
-                    direction: NDArray | None) -> Panel:
+def _overview_panel(items: list[_Item], cols: list[Any], reach: float, size: float,
+                    direction: NDArray[np.float64] | None) -> Panel:
     """All drawn grasps in one world view: contacts, closing lines or finger spokes, approach arrows, ranks."""
     panel = Panel("overview: where the grasps are", direction if direction is not None
                   else view_direction(20.0, -60.0))
@@ -173,7 +185,8 @@ def _overview_panel(items: list[_Item], cols: list, reach: float, size: float,
     for rank, (it, col) in enumerate(zip(items, cols), start=1):
         pts = it.points * _MM
         if it.is_jaw:
-            centre, approach = it.pose[:3, 3] * _MM, it.pose[:3, 2]
+            pose = cast("NDArray[np.float64]", it.pose)
+            centre, approach = pose[:3, 3] * _MM, pose[:3, 2]
             tail = centre - reach * approach
             panel.lines.append((pts[None, :2], col, 1.6, "solid"))
             panel.arrows.append((tail, centre - 0.15 * reach * approach, col))
@@ -189,7 +202,10 @@ def _overview_panel(items: list[_Item], cols: list, reach: float, size: float,
     return panel
 
 # =========================================================================== plot_grasps
-def plot_grasps(obj, result_or_grasps, path=None, *, gripper=None, top: int = 4, mu: float | None = None,
+def plot_grasps(obj: ObjectMesh,
+                result_or_grasps: SynthesisResult | SynthesizedGrasp | Grasp | Sequence[SynthesizedGrasp | Grasp],
+                path: str | os.PathLike[str] | None = None, *, gripper: Optional[ParallelJawGripper] = None,
+                top: int = 4, mu: float | None = None,
                 view: tuple[float, float] | None = None, dpi: float = 200, title: str | None = None) -> "Figure":
     """Draw the best grasps on their object mesh, one panel per grasp.
 
@@ -286,8 +302,8 @@ def plot_grasps(obj, result_or_grasps, path=None, *, gripper=None, top: int = 4,
     mesh_tri = mesh_v[mesh_f]
     sharp = feature_edges(obj.mesh) * _MM
     cols = colors(len(items))
-    mus = []
-    panels = []
+    mus: list[NDArray[np.float64]] = []
+    panels: list[Panel] = []
     for rank, (it, col) in enumerate(zip(items, cols), start=1):
         cmu = np.full(len(it.points), mu) if mu is not None else it.mu
         mus.append(cmu)
@@ -302,7 +318,9 @@ def plot_grasps(obj, result_or_grasps, path=None, *, gripper=None, top: int = 4,
     # With an overview, grasp panels zoom in on their grasp (gripper, cones, fingertips) when the
     # object is much larger; they share one scale, the overview has its own.
     zoom = any(p.overview for p in panels)
-    regions, outlines, contents = [], [], []
+    regions: list[NDArray[np.float64]] = []
+    outlines: list[NDArray[np.float64]] = []
+    contents: list[NDArray[np.float64]] = []
     for p in panels:
         body = p.project(mesh_v)[:, :2]
         focus = p.project(np.concatenate(p.focus))[:, :2] if p.focus else np.zeros((0, 2))
