@@ -51,7 +51,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, NoReturn, Sequence
+from typing import Any, Callable, Iterable, NoReturn, Sequence, TextIO, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -94,6 +94,8 @@ _ANALYSIS_KEYS = {
     "wrench_resistance": ("kind", "label", "cones", "direction", "expect"),
 }
 _EXPECT_KEYS = ("value", "rtol", "atol", "source", "derivation", "citation", "solver", "note")
+
+_FPath = tuple[str | int, ...]   # a field's path: keys and array indices, e.g. ("contacts", 2, "mu")
 
 
 class ProblemFileError(GraspInputError):
@@ -164,9 +166,12 @@ class Expectation:
         got = float(got)
         if math.isnan(got):
             return False
+        met: bool
         if math.isinf(self.value) or math.isinf(got):
-            return got == self.value
-        return abs(got - self.value) <= self.atol + self.rtol * abs(self.value)
+            met = got == self.value
+        else:
+            met = abs(got - self.value) <= self.atol + self.rtol * abs(self.value)
+        return met
 
 
 @dataclass(frozen=True)
@@ -194,12 +199,12 @@ class AnalysisSpec:
 
     kind: str
     label: str = ""
-    cones: tuple = ("exact", 0)
+    cones: tuple[str, int] = ("exact", 0)
     tol: float | None = None
     with_wrench: bool = False
     objective: str | None = None
-    direction: tuple | None = None
-    expect: tuple = ()
+    direction: tuple[float, ...] | None = None
+    expect: tuple[Expectation, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,13 +217,13 @@ class Problem:
     """
 
     grasp: Grasp
-    analyses: tuple
+    analyses: tuple[AnalysisSpec, ...]
     name: str = ""
     description: str = ""
-    wrench: tuple | None = None
-    max_normal_force: float | tuple | None = None
-    hand_jacobian: tuple | None = None
-    joint_torque_limits: tuple | None = None
+    wrench: tuple[float, ...] | None = None
+    max_normal_force: float | tuple[float, ...] | None = None
+    hand_jacobian: tuple[tuple[float, ...], ...] | None = None
+    joint_torque_limits: tuple[float, ...] | None = None
     path: str | None = field(default=None, compare=False)
 
     def __eq__(self, other: object) -> bool:
@@ -278,8 +283,8 @@ class AnalysisOutcome:
     index: int
     kind: str
     label: str
-    values: dict
-    checks: tuple
+    values: dict[str, Any]
+    checks: tuple[CheckResult, ...]
     error: str | None
     backend: str
     solve_time: float
@@ -302,14 +307,14 @@ class _KeyLines:
     def __init__(self, text: str):
         self.s = text
         self.starts = [0] + [m.end() for m in re.finditer(r"\n", text)]
-        self.lines: dict[tuple, int] = {}
-        self.aot: dict[tuple, int] = {}
+        self.lines: dict[_FPath, int] = {}
+        self.aot: dict[_FPath, int] = {}
         try:
             self._scan()
         except (IndexError, ValueError, tomllib.TOMLDecodeError):  # only used for messages: keep what we have
             pass
 
-    def line_of(self, path: Sequence) -> int:
+    def line_of(self, path: Sequence[str | int]) -> int:
         """Line of the longest recorded prefix of ``path`` (1 if none)."""
         path = tuple(path)
         for k in range(len(path), 0, -1):
@@ -321,7 +326,7 @@ class _KeyLines:
     def _line(self, i: int) -> int:
         return bisect.bisect_right(self.starts, i)
 
-    def _record(self, path: tuple, i: int) -> None:
+    def _record(self, path: _FPath, i: int) -> None:
         self.lines.setdefault(path, self._line(i))
 
     def _skip_blank(self, i: int, newlines: bool) -> int:
@@ -352,7 +357,7 @@ class _KeyLines:
         raw = s[i:j + 1]
         return (tomllib.loads(f"k = {raw}")["k"] if q == '"' else raw[1:-1]), j + 1
 
-    def _key(self, i: int) -> tuple[tuple, int]:
+    def _key(self, i: int) -> tuple[tuple[str, ...], int]:
         s = self.s
         parts = []
         while True:
@@ -373,7 +378,7 @@ class _KeyLines:
                 continue
             return tuple(parts), i
 
-    def _value(self, i: int, path: tuple) -> int:
+    def _value(self, i: int, path: _FPath) -> int:
         s = self.s
         c = s[i]
         if c in "\"'":
@@ -415,8 +420,8 @@ class _KeyLines:
             j += 1
         return j
 
-    def _resolve(self, keys: tuple, array: bool) -> tuple:
-        path: list = []
+    def _resolve(self, keys: tuple[str, ...], array: bool) -> _FPath:
+        path: list[str | int] = []
         for n, k in enumerate(keys):
             path.append(k)
             t = tuple(path)
@@ -431,7 +436,7 @@ class _KeyLines:
     def _scan(self) -> None:
         s = self.s
         i = 0
-        current: tuple = ()
+        current: _FPath = ()
         while True:
             i = self._skip_blank(i, True)
             if i >= len(s):
@@ -452,7 +457,7 @@ class _KeyLines:
                 i = self._value(self._skip_blank(i + 1, False), current + keys)
 
 
-def _field_name(path: Sequence) -> str:
+def _field_name(path: Sequence[str | int]) -> str:
     out = ""
     for p in path:
         if isinstance(p, int):
@@ -470,13 +475,14 @@ class _Ctx:
         self.text = text
         self._lines: _KeyLines | None = None
 
-    def fail(self, fpath: Sequence, message: str) -> NoReturn:
+    def fail(self, fpath: Sequence[str | int], message: str) -> NoReturn:
         if self._lines is None:
             self._lines = _KeyLines(self.text)
         raise ProblemFileError(self.path, self._lines.line_of(fpath), _field_name(fpath), message)
 
     # ---------------------------------------------------------- typed readers
-    def table(self, value: Any, fpath: tuple, allowed: Sequence[str], required: Sequence[str] = ()) -> dict:
+    def table(self, value: Any, fpath: _FPath, allowed: Sequence[str],
+              required: Sequence[str] = ()) -> dict[str, Any]:
         if not isinstance(value, dict):
             self.fail(fpath, f"expected a table, got {_describe(value)}")
         for key in value:
@@ -489,7 +495,7 @@ class _Ctx:
                 self.fail(fpath + (key,), "missing required field")
         return value
 
-    def string(self, value: Any, fpath: tuple, choices: Sequence[str] | None = None) -> str:
+    def string(self, value: Any, fpath: _FPath, choices: Sequence[str] | None = None) -> str:
         if not isinstance(value, str):
             self.fail(fpath, f"expected a string, got {_describe(value)}")
         if choices is not None and value not in choices:
@@ -498,12 +504,12 @@ class _Ctx:
             self.fail(fpath, f"unknown value {value!r}{hint}; use one of {', '.join(map(repr, choices))}")
         return value
 
-    def boolean(self, value: Any, fpath: tuple) -> bool:
+    def boolean(self, value: Any, fpath: _FPath) -> bool:
         if not isinstance(value, bool):
             self.fail(fpath, f"expected true or false, got {_describe(value)}")
         return value
 
-    def number(self, value: Any, fpath: tuple, *, minimum: float | None = None, positive: bool = False,
+    def number(self, value: Any, fpath: _FPath, *, minimum: float | None = None, positive: bool = False,
                allow_inf: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(fpath, f"expected a number, got {_describe(value)}")
@@ -516,7 +522,7 @@ class _Ctx:
             self.fail(fpath, f"must be >= {minimum}, got {x}")
         return x
 
-    def vector(self, value: Any, fpath: tuple, length: int | None = None, what: str = "") -> tuple:
+    def vector(self, value: Any, fpath: _FPath, length: int | None = None, what: str = "") -> tuple[float, ...]:
         if not isinstance(value, list):
             self.fail(fpath, f"expected an array of numbers, got {_describe(value)}")
         if length is not None and len(value) != length:
@@ -543,7 +549,7 @@ _GRASP_TO_CONTACT = {"points": "position", "normals": "normal", "mu": "mu", "mod
 
 
 # ====================================================================== loading
-def load_problem(path: str | os.PathLike) -> Problem:
+def load_problem(path: str | os.PathLike[str]) -> Problem:
     """Read and validate a problem file.
 
     Parameters
@@ -610,7 +616,7 @@ def _syntax_field(text: str, line: int) -> str:
     return "(syntax)"
 
 
-def _build_problem(ctx: _Ctx, doc: dict) -> Problem:
+def _build_problem(ctx: _Ctx, doc: dict[str, Any]) -> Problem:
     ctx.table(doc, (), _TOP_KEYS, required=("contacts", "analysis"))
     if "format" in doc:
         ctx.string(doc["format"], ("format",), (FORMAT,))
@@ -631,9 +637,9 @@ def _build_problem(ctx: _Ctx, doc: dict) -> Problem:
     if not contacts:
         ctx.fail(("contacts",), "no contacts given")
     pts, nrm, mus, models, tors = [], [], [], [], []
-    dim = None
+    dim: int | None = None
     for i, c in enumerate(contacts):
-        fp = ("contacts", i)
+        fp: _FPath = ("contacts", i)
         ctx.table(c, fp, _CONTACT_KEYS, required=("position", "normal"))
         if dim is None:
             if not isinstance(c["position"], list) or len(c["position"]) not in (2, 3):
@@ -669,6 +675,7 @@ def _build_problem(ctx: _Ctx, doc: dict) -> Problem:
         models.append(model)
         tors.append(tor)
     m = len(pts)
+    assert dim is not None   # contacts is not empty
     D = 6 if dim == 3 else 3
 
     reference = ctx.vector(doc["reference"], ("reference",), dim, f" ({dim}-D grasp)") if "reference" in doc else None
@@ -686,7 +693,7 @@ def _build_problem(ctx: _Ctx, doc: dict) -> Problem:
         ctx.fail((head,) if head in _TOP_KEYS else ("contacts",), rest or msg)
 
     limits = ctx.table(doc.get("limits", {}), ("limits",), _LIMIT_KEYS)
-    fmax = None
+    fmax: float | tuple[float, ...] | None = None
     if "max_normal_force" in limits:
         v = limits["max_normal_force"]
         fp = ("limits", "max_normal_force")
@@ -730,7 +737,8 @@ def _build_problem(ctx: _Ctx, doc: dict) -> Problem:
                    max_normal_force=fmax, hand_jacobian=jac, joint_torque_limits=jlim, path=ctx.path)
 
 
-def _build_analysis(ctx: _Ctx, a: Any, fp: tuple, D: int, wrench, fmax) -> AnalysisSpec:
+def _build_analysis(ctx: _Ctx, a: Any, fp: _FPath, D: int, wrench: tuple[float, ...] | None,
+                    fmax: float | tuple[float, ...] | None) -> AnalysisSpec:
     if not isinstance(a, dict):
         ctx.fail(fp, f"expected a table, got {_describe(a)}")
     if "kind" not in a:
@@ -761,7 +769,7 @@ def _build_analysis(ctx: _Ctx, a: Any, fp: tuple, D: int, wrench, fmax) -> Analy
                         direction=direction, expect=exps)
 
 
-def _parse_cones(ctx: _Ctx, v: Any, fp: tuple) -> tuple:
+def _parse_cones(ctx: _Ctx, v: Any, fp: _FPath) -> tuple[str, int]:
     if v == "exact":
         return ("exact", 0)
     if (isinstance(v, list) and len(v) == 2 and v[0] in ("inner", "outer") and isinstance(v[1], int)
@@ -770,7 +778,7 @@ def _parse_cones(ctx: _Ctx, v: Any, fp: tuple) -> tuple:
     ctx.fail(fp, f"expected \"exact\", [\"inner\", k] or [\"outer\", k] with integer k >= 3, got {_describe(v)}")
 
 
-def _build_expectation(ctx: _Ctx, quantity: str, e: Any, fp: tuple, qtype: str) -> Expectation:
+def _build_expectation(ctx: _Ctx, quantity: str, e: Any, fp: _FPath, qtype: str) -> Expectation:
     if not isinstance(e, dict):
         ctx.fail(fp, f"expected a table with value, source and a tolerance, got {_describe(e)} "
                  f"(write e.g. {quantity} = {{ value = ..., source = \"closed form\", derivation = \"...\" }})")
@@ -808,7 +816,7 @@ def _toml_str(s: str) -> str:
     return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
-def _toml_float(x: float) -> str:
+def _toml_float(x: float | np.floating[Any]) -> str:
     x = float(x)
     if math.isnan(x):
         return "nan"
@@ -879,7 +887,7 @@ def dumps_problem(problem: Problem, header: str | None = None) -> str:
             out += ["", f"[analysis.expect.{e.quantity}]", f"value = {_toml_value(e.value)}"]
             if e.rtol is not None:
                 out.append(f"rtol = {_toml_float(e.rtol)}")
-                out.append(f"atol = {_toml_float(e.atol)}")
+                out.append(f"atol = {_toml_float(cast(float, e.atol))}")   # set together with rtol
             out.append(f"source = {_toml_str(e.source)}")
             for k in ("derivation", "citation", "solver", "note"):
                 if getattr(e, k):
@@ -887,7 +895,7 @@ def dumps_problem(problem: Problem, header: str | None = None) -> str:
     return "\n".join(out) + "\n"
 
 
-def dump_problem(problem: Problem, path: str | os.PathLike, header: str | None = None) -> str:
+def dump_problem(problem: Problem, path: str | os.PathLike[str], header: str | None = None) -> str:
     """Write ``problem`` as a ``graspopt.problem/1`` TOML file; returns the path.
 
     Every field is written explicitly (defaults expanded), so
@@ -908,7 +916,7 @@ def dump_problem(problem: Problem, path: str | os.PathLike, header: str | None =
 
 
 # ====================================================================== running
-def _run_one(problem: Problem, a: AnalysisSpec, backend: str | None) -> tuple[dict, str]:
+def _run_one(problem: Problem, a: AnalysisSpec, backend: str | None) -> tuple[dict[str, Any], str]:
     from .analysis.distribution import distribute_forces, wrench_resistance
     from .analysis.force_closure import force_closure
     from .analysis.min_friction import min_friction
@@ -916,25 +924,28 @@ def _run_one(problem: Problem, a: AnalysisSpec, backend: str | None) -> tuple[di
     g = problem.grasp
     cones = "exact" if a.cones[0] == "exact" else a.cones
     if a.kind == "force_closure":
-        r = force_closure(g, cones=cones, backend=backend, tol=a.tol)
-        return ({"is_force_closure": r.is_force_closure, "margin": r.margin, "on_boundary": r.on_boundary,
-                 "rank": r.rank}, r.backend)
+        fc = force_closure(g, cones=cones, backend=backend, tol=a.tol)
+        return ({"is_force_closure": fc.is_force_closure, "margin": fc.margin, "on_boundary": fc.on_boundary,
+                 "rank": fc.rank}, fc.backend)
     if a.kind == "min_friction":
-        r = min_friction(g, wrench=problem.wrench if a.with_wrench else None, cones=cones, backend=backend,
-                         tol=a.tol)
-        return {"mu_star": r.mu, "mu_lower": r.lower}, r.backend
+        mf = min_friction(g, wrench=problem.wrench if a.with_wrench else None, cones=cones, backend=backend,
+                          tol=a.tol)
+        return {"mu_star": mf.mu, "mu_lower": mf.lower}, mf.backend
     if a.kind == "distribute_forces":
         fmax = problem.max_normal_force
-        r = distribute_forces(g, problem.wrench, objective=a.objective or "min_total_normal",
+        wrench = cast("tuple[float, ...]", problem.wrench)      # loading checks that distribute_forces has one
+        r = distribute_forces(g, wrench, objective=a.objective or "min_total_normal",
                               max_normal_force=list(fmax) if isinstance(fmax, tuple) else fmax,
                               hand_jacobian=None if problem.hand_jacobian is None else np.array(problem.hand_jacobian),
                               joint_torque_limits=problem.joint_torque_limits, cones=cones, backend=backend)
+        normal = cast("NDArray[np.float64]", r.normal_forces)   # set when r.feasible
         vals = {"feasible": r.feasible, "objective_value": r.objective_value if r.feasible else None,
-                "total_normal": float(r.normal_forces.sum()) if r.feasible else None,
-                "max_normal": float(r.normal_forces.max()) if r.feasible else None}
+                "total_normal": float(normal.sum()) if r.feasible else None,
+                "max_normal": float(normal.max()) if r.feasible else None}
         return vals, r.backend
-    r = wrench_resistance(g, a.direction, cones=cones, backend=backend)
-    return {"resistance": r.value, "dual_bound": r.dual_bound}, r.backend
+    direction = cast("tuple[float, ...]", a.direction)        # required for wrench_resistance
+    res = wrench_resistance(g, direction, cones=cones, backend=backend)
+    return {"resistance": res.value, "dual_bound": res.dual_bound}, res.backend
 
 
 def run_problem(problem: Problem, backend: str | None = None) -> list[AnalysisOutcome]:
@@ -971,7 +982,7 @@ def run_problem(problem: Problem, backend: str | None = None) -> list[AnalysisOu
     return out
 
 
-def _meets(e: "Expectation", values: dict) -> bool:
+def _meets(e: "Expectation", values: dict[str, Any]) -> bool:
     """``e.check`` on the value, or for ``mu_star`` on the certified bracket ``[mu_lower, mu_star]``.
 
     ``min_friction`` returns both ends of a numpy-certified bracket; the true
@@ -987,7 +998,8 @@ def _meets(e: "Expectation", values: dict) -> bool:
     if math.isinf(e.value) or math.isinf(got):
         return False
     tol = e.atol + e.rtol * abs(e.value)
-    return lower - tol <= e.value <= got + tol
+    inside: bool = lower - tol <= e.value <= got + tol
+    return inside
 
 
 # ====================================================================== graspopt solve
@@ -1048,7 +1060,7 @@ def expand_paths(items: Iterable[str]) -> list[str]:
 
 
 def solve_files(paths: Sequence[str], backend: str | None = None, out: str | None = None,
-                stream=None) -> int:
+                stream: TextIO | None = None) -> int:
     """Load every file (all must be valid), run them, print a table, optionally write JSON.
 
     Returns the exit status: 0 when every expectation is met and no analysis
@@ -1062,7 +1074,7 @@ def solve_files(paths: Sequence[str], backend: str | None = None, out: str | Non
     _backends.get(backend)  # unknown or missing backend: BackendUnavailable (an input error) up front
     files = expand_paths(paths)
     problems = [load_problem(p) for p in files]
-    rows = []
+    rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     for prob in problems:
         for o in run_problem(prob, backend):
@@ -1097,7 +1109,7 @@ def solve_files(paths: Sequence[str], backend: str | None = None, out: str | Non
     widths = [max([len(h)] + [len(t[k]) for t in table]) for k, h in enumerate(head)]
     widths = [min(w, 60) for w in widths]
 
-    def line(cols):
+    def line(cols: Sequence[object]) -> str:
         return "  ".join(str(c)[:w].ljust(w) for c, w in zip(cols, widths)).rstrip()
 
     print(line(head), file=stream)
@@ -1203,7 +1215,7 @@ class SampledProblem:
     torsion: Any
     reference: NDArray[np.float64]
     wrench: NDArray[np.float64] | None
-    reference_values: dict
+    reference_values: dict[str, Any]
 
     def grasp(self) -> Grasp:
         """The :class:`~graspopt.Grasp` of this problem."""
@@ -1225,7 +1237,7 @@ def sampled_classes() -> list[str]:
     return sorted(p.stem for p in sampled_dir().glob("*.jsonl"))
 
 
-def _sampled_path(path_or_class: str | os.PathLike) -> Path:
+def _sampled_path(path_or_class: str | os.PathLike[str]) -> Path:
     p = Path(path_or_class)
     if p.is_file():
         return p
@@ -1237,7 +1249,7 @@ def _sampled_path(path_or_class: str | os.PathLike) -> Path:
     raise ProblemFileError(str(p), 0, "path", "no such sampled-suite file")
 
 
-def load_sampled(path_or_class: str | os.PathLike) -> list[SampledProblem]:
+def load_sampled(path_or_class: str | os.PathLike[str]) -> list[SampledProblem]:
     """Read a sampled suite: a ``.jsonl`` path, or a class name such as ``"point4"``.
 
     Each line is one JSON object with the keys of
@@ -1271,7 +1283,8 @@ def load_sampled(path_or_class: str | os.PathLike) -> list[SampledProblem]:
                 if k not in rv:
                     raise ProblemFileError(str(path), lineno, f"reference_values.{k}", "missing field")
             try:
-                num = lambda v, f: float(v) if v in ("inf", "-inf") else as_float(v, f)  # noqa: E731
+                num: Callable[[Any, str], float] = (  # noqa: E731
+                    lambda v, f: float(v) if v in ("inf", "-inf") else as_float(v, f))
                 ref = {"is_force_closure": bool(rv["is_force_closure"]),
                        "margin": num(rv["margin"], "reference_values.margin"),
                        "mu_star": num(rv["mu_star"], "reference_values.mu_star"),
