@@ -53,13 +53,20 @@ import time
 import warnings
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Optional, Sequence, overload
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ._caches import lru
 from ._optional import available, install_hint
+
+if TYPE_CHECKING:
+    from .analysis.distribution import DistributionResult, ResistanceResult
+    from .analysis.force_closure import ForceClosureResult
+    from .analysis.min_friction import MinFrictionResult
+    from .grasp import Grasp
+    from .program import ConicProgram, ConicSolution
 
 CLASSES = ("force_closure", "min_friction", "force_distribution", "wrench_resistance")
 SETTINGS = ("default", "high", "low")
@@ -79,6 +86,7 @@ COLUMNS = ("problem", "group", "analysis", "m", "models", "backend", "setting", 
            "solver_time_s", "iterations", "primal_residual", "cone_violation", "dual_residual", "gap",
            "farkas_violation", "objective", "ref_objective", "obj_error", "verdict", "ref_verdict", "verdict_error",
            "used_backend", "solves", "error")
+_Row = dict[str, Any]              # one row of results.csv (or one about to be written)
 
 # ============================================================================ problems
 @dataclass(frozen=True, eq=False)
@@ -106,9 +114,9 @@ class Problem:
     id: str
     cls: str
     group: str
-    grasp: object
+    grasp: Grasp
     wrench: NDArray[np.float64]
-    ref: dict = field(default_factory=dict)
+    ref: dict[str, Any] = field(default_factory=dict)
 
     @property
     def models(self) -> str:
@@ -121,7 +129,7 @@ class Variant:
     """A backend with a cone model (``("exact", 0)``, ``("inner", k)`` or ``("outer", k)``)."""
 
     solver: str
-    cones: tuple
+    cones: tuple[str, int]
 
     @property
     def exact(self) -> bool:
@@ -136,7 +144,7 @@ class Variant:
         return "exact" if self.exact else f"{self.cones[0]}-{self.cones[1]}"
 
 
-def _float(v) -> float:
+def _float(v: Any) -> float:
     return np.inf if v in ("inf", "Infinity") else (np.nan if v is None else float(v))
 
 
@@ -157,15 +165,16 @@ def suite_dir(suite: str) -> Optional[Path]:
     return next((c for c in cands if c.is_dir()), None)
 
 
-def _as_mapping(item) -> Mapping:
+def _as_mapping(item: Any) -> Mapping[str, Any]:
     if isinstance(item, Mapping):
         return item
     if is_dataclass(item):
         return {f.name: getattr(item, f.name) for f in fields(item)}
-    return vars(item)
+    attrs: dict[str, Any] = vars(item)
+    return attrs
 
 
-def suite_problems(group: str, item, classes: Sequence[str] = CLASSES) -> list:
+def suite_problems(group: str, item: Any, classes: Sequence[str] = CLASSES) -> list[Problem]:
     """The :class:`Problem` of each analysis for one sampled-suite record.
 
     ``item`` is a JSON-lines dict or a loader's record (``graspopt.problemfile.SampledProblem``)
@@ -182,8 +191,8 @@ def suite_problems(group: str, item, classes: Sequence[str] = CLASSES) -> list:
         g = Grasp.from_arrays(d["points"], d["normals"], mu=d["mu"], model=d["model"],
                               torsion=d.get("torsion", 0.0), reference=d.get("reference"))
     rv = _as_mapping(d.get("reference_values") or {})
-    ref = {"is_force_closure": bool(rv.get("is_force_closure")), "margin": _float(rv.get("margin")),
-           "mu_star": _float(rv.get("mu_star"))}
+    ref: dict[str, Any] = {"is_force_closure": bool(rv.get("is_force_closure")), "margin": _float(rv.get("margin")),
+                           "mu_star": _float(rv.get("mu_star"))}
     w = d.get("wrench")
     if w is None:
         w = GRAVITY[:g.wrench_dim]
@@ -196,7 +205,7 @@ def suite_problems(group: str, item, classes: Sequence[str] = CLASSES) -> list:
     return [Problem(id=pid, cls=c, group=group, grasp=g, wrench=w, ref=ref) for c in classes]
 
 
-def _read_group(path: Path) -> list:
+def _read_group(path: Path) -> list[Any]:
     """Records of one suite file, through ``graspopt.problemfile.load_sampled`` when it is there."""
     try:
         from .problemfile import load_sampled
@@ -207,7 +216,7 @@ def _read_group(path: Path) -> list:
 
 
 def load_suite(suite: str = "sampled", *, classes: Sequence[str] = CLASSES, n: Optional[int] = None,
-               groups: Optional[Sequence[str]] = None, seed: int = 0) -> tuple[dict, str]:
+               groups: Optional[Sequence[str]] = None, seed: int = 0) -> tuple[dict[str, list[Problem]], str]:
     """Problems per analysis: every grasp of the suite under each analysis in ``classes``.
 
     ``suite`` is ``"sampled"`` (the files ``problems/sampled/<group>.jsonl``), a folder holding
@@ -231,8 +240,8 @@ def load_suite(suite: str = "sampled", *, classes: Sequence[str] = CLASSES, n: O
             if missing:
                 raise ValueError(f"--groups: no {sorted(missing)} in {folder}; have {[p.stem for p in paths]}")
             paths = [p for p in paths if p.stem in groups]
-        if paths:
-            out: dict = {c: [] for c in classes}
+        if paths and folder is not None:   # (paths is empty without a folder)
+            out: dict[str, list[Problem]] = {c: [] for c in classes}
             for path in paths:
                 recs = _read_group(path)
                 for i in np.random.default_rng(seed).permutation(len(recs))[:n]:
@@ -247,7 +256,7 @@ def load_suite(suite: str = "sampled", *, classes: Sequence[str] = CLASSES, n: O
         f"random grasps on problems/meshes (seed {seed}), {20 if n is None else n} grasps"
 
 
-def _mesh_paths() -> list:
+def _mesh_paths() -> list[Path]:
     folder = suite_dir("meshes")
     if folder is not None:
         paths = sorted(folder.glob("*.obj"))
@@ -256,7 +265,7 @@ def _mesh_paths() -> list:
     return [Path(__file__).parent / "data" / "meshes" / "tm_fuze.obj"]
 
 
-def wrench_references(grasp, wrench) -> dict:
+def wrench_references(grasp: Grasp, wrench: NDArray[np.float64]) -> dict[str, Any]:
     """``min_total_normal`` (``None`` if infeasible) and ``resistance`` from Clarabel at high accuracy."""
     from . import backends
     from .cones import build_layout
@@ -273,7 +282,7 @@ def wrench_references(grasp, wrench) -> dict:
             else np.nan}
 
 
-def reference_values(grasp, wrench) -> dict:
+def reference_values(grasp: Grasp, wrench: NDArray[np.float64]) -> dict[str, Any]:
     """Reference answers from Clarabel: certified verdict and ``mu*``, high-accuracy margin and objectives."""
     from . import backends, force_closure, min_friction
     from .analysis.common import rank_info
@@ -293,7 +302,8 @@ def reference_values(grasp, wrench) -> dict:
 
 
 @lru("benchmark surface samples", 4)
-def _surface_samples(seed: int) -> tuple:
+def _surface_samples(seed: int
+                     ) -> tuple[tuple[str, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], ...]:
     """(name, points, normals, centre of mass) of ~300 even surface samples per mesh."""
     from .mesh import ObjectMesh
 
@@ -307,7 +317,7 @@ def _surface_samples(seed: int) -> tuple:
     return tuple(out)
 
 
-def random_suite(*, classes: Sequence[str] = CLASSES, n: int = 20, seed: int = 0) -> dict:
+def random_suite(*, classes: Sequence[str] = CLASSES, n: int = 20, seed: int = 0) -> dict[str, list[Problem]]:
     """``n`` seeded random grasps on real meshes (group ``"random"``), with Clarabel reference values.
 
     Per grasp: a mesh from ``problems/meshes``, 2 to 8 contacts drawn from ~300 evenly
@@ -321,7 +331,7 @@ def random_suite(*, classes: Sequence[str] = CLASSES, n: int = 20, seed: int = 0
 
     meshes = _surface_samples(seed)
     rng = np.random.default_rng(seed)
-    out: dict = {c: [] for c in classes}
+    out: dict[str, list[Problem]] = {c: [] for c in classes}
     count = 0
     while count < n:
         name, pts, nrm, com = meshes[rng.integers(len(meshes))]
@@ -350,7 +360,7 @@ def random_suite(*, classes: Sequence[str] = CLASSES, n: int = 20, seed: int = 0
 
 
 # ============================================================================ variants
-def variants(backends: Optional[Iterable[str]] = None, k_values: Sequence[int] = K_VALUES) -> list:
+def variants(backends: Optional[Iterable[str]] = None, k_values: Sequence[int] = K_VALUES) -> list[Variant]:
     """Exact cones on every conic backend, pyramids ``(inner|outer, k)`` on every LP/QP backend.
 
     ``backends`` filters by solver name (``"highs"``) or by variant label (``"highs@inner-8"``).
@@ -375,7 +385,7 @@ def variants(backends: Optional[Iterable[str]] = None, k_values: Sequence[int] =
 
 
 # ============================================================================ one row
-def class_program(problem: Problem, cones: tuple):
+def class_program(problem: Problem, cones: tuple[str, int]) -> ConicProgram:
     """The conic program of ``problem``'s class under a cone model (see the module docstring)."""
     from .analysis.common import rank_info
     from .analysis.min_friction import NU_CAP, _nu_vector
@@ -401,7 +411,7 @@ def class_program(problem: Problem, cones: tuple):
     return resistance_program(lay, lay.scale_wrench(u))
 
 
-def program_checks(program, sol) -> dict:
+def program_checks(program: ConicProgram, sol: ConicSolution) -> dict[str, float]:
     """Numpy residuals of a solver's answer (relative, see :data:`CHECK_TOL`)."""
     from .certificates import cone_violation, duality_gap, farkas_violation
 
@@ -420,13 +430,13 @@ def program_checks(program, sol) -> dict:
             "objective": dg["objective"]}
 
 
-def _base_row(problem: Problem, variant: Variant, setting: str) -> dict:
+def _base_row(problem: Problem, variant: Variant, setting: str) -> _Row:
     return {"problem": problem.id, "group": problem.group, "m": problem.grasp.m, "models": problem.models,
             "backend": variant.label, "setting": setting, "analysis": problem.cls}
 
 
-def program_row(problem: Problem, variant: Variant, setting: str, program, ref: tuple, *,
-                time_limit: float, max_iter: int) -> dict:
+def program_row(problem: Problem, variant: Variant, setting: str, program: ConicProgram | None,
+                ref: tuple[str | None, float], *, time_limit: float, max_iter: int) -> _Row:
     """Solve ``program`` once with ``variant.solver`` at ``setting`` and check it in numpy.
 
     ``ref`` is ``(status, objective)`` of Clarabel at high accuracy on the same program.
@@ -461,7 +471,7 @@ def program_row(problem: Problem, variant: Variant, setting: str, program, ref: 
             "solves": 1}
 
 
-def _rel(v: float, r: float, floor: float = 1e-9) -> float:
+def _rel(v: float | None, r: float | None, floor: float = 1e-9) -> float:
     """``|v - r| / max(|r|, floor)``; 0 for equal infinities, ``inf`` for one infinity."""
     if r is None or v is None or np.isnan(r) or np.isnan(v):
         return np.nan
@@ -470,13 +480,14 @@ def _rel(v: float, r: float, floor: float = 1e-9) -> float:
     return abs(v - r) / max(abs(r), floor)
 
 
-def analysis_row(problem: Problem, variant: Variant) -> dict:
+def analysis_row(problem: Problem, variant: Variant) -> _Row:
     """Call the class's public analysis with ``backend=variant.solver`` and compare with the reference."""
     from . import distribute_forces, force_closure, min_friction, wrench_resistance
     from .errors import GraspInputError, SolverError
 
     row = _base_row(problem, variant, API)
     g, ref, spec = problem.grasp, problem.ref, variant.cones
+    r: ForceClosureResult | MinFrictionResult | DistributionResult | ResistanceResult
     t0 = time.perf_counter()
     try:
         if problem.cls == "force_closure":
@@ -521,7 +532,7 @@ def analysis_row(problem: Problem, variant: Variant) -> dict:
 
 
 # ============================================================================ CSV
-def _cell(v) -> str:
+def _cell(v: Any) -> str:
     if v is None:
         return ""
     if isinstance(v, (bool, np.bool_)):
@@ -531,11 +542,11 @@ def _cell(v) -> str:
     return str(v)
 
 
-def _key(row: Mapping) -> tuple:
+def _key(row: Mapping[str, Any]) -> tuple[Any, ...]:
     return (row["problem"], row["backend"], row["setting"], row["analysis"])
 
 
-def _open_csv(path: Path) -> set:
+def _open_csv(path: Path) -> set[tuple[Any, ...]]:
     """Existing keys; repairs a last line cut by an interruption; checks the header."""
     if not path.exists() or path.stat().st_size == 0:
         with open(path, "w", newline="") as fh:
@@ -553,7 +564,7 @@ def _open_csv(path: Path) -> set:
         return {_key(r) for r in rd if r.get("error") is not None}
 
 
-def load_results(path) -> list:
+def load_results(path: str | os.PathLike[str]) -> list[_Row]:
     """Rows of a ``results.csv`` (a file or its folder) as dicts with numbers parsed.
 
     Numeric columns become floats (empty -> NaN), ``success``/``verdict_error`` bools or
@@ -564,8 +575,9 @@ def load_results(path) -> list:
         path = path / "results.csv"
     nums = ("m", "time_s", "solver_time_s", "iterations", "primal_residual", "cone_violation", "dual_residual",
             "gap", "farkas_violation", "objective", "ref_objective", "obj_error", "solves")
-    out = []
+    out: list[_Row] = []
     with open(path, newline="") as fh:
+        r: _Row
         for r in csv.DictReader(fh):
             if r.get("error") is None:  # cut line
                 continue
@@ -592,7 +604,7 @@ class BenchRun:
     seconds: float
 
 
-def run_benchmark(out, *, suite: str = "sampled", backends: Optional[Sequence[str]] = None,
+def run_benchmark(out: str | os.PathLike[str], *, suite: str = "sampled", backends: Optional[Sequence[str]] = None,
                   settings: Sequence[str] = SETTINGS + (API,), classes: Sequence[str] = CLASSES,
                   n: Optional[int] = 20, k_values: Sequence[int] = K_VALUES, time_limit: float = 1.0,
                   max_iter: int = 200, limit: Optional[int] = None, progress: bool = True, seed: int = 0,
@@ -645,9 +657,10 @@ def run_benchmark(out, *, suite: str = "sampled", backends: Optional[Sequence[st
     jobs.sort(key=lambda j: order[j[0].id])  # grasp by grasp: an interrupted run has whole grasps
     todo_all = [j for j in jobs if (j[0].id, j[1].label, j[2], j[0].cls) not in done]
     todo = todo_all if limit is None else todo_all[:max(int(limit), 0)]
-    added, warmed = 0, set()
-    progs: dict = {}
-    refs: dict = {}
+    added = 0
+    warmed: set[str | tuple[str, str]] = set()
+    progs: dict[tuple[str, str, tuple[str, int]], ConicProgram | None] = {}
+    refs: dict[tuple[str, str, tuple[str, int]], tuple[str | None, float]] = {}
     with open(csv_path, "a", newline="") as fh, warnings.catch_warnings():
         warnings.simplefilter("ignore")
         wr = csv.DictWriter(fh, fieldnames=COLUMNS)
@@ -692,13 +705,14 @@ def run_benchmark(out, *, suite: str = "sampled", backends: Optional[Sequence[st
 
 
 # ============================================================================ statistics
-def shifted_geometric_mean(t, shift: float = SHIFT) -> float:
+def shifted_geometric_mean(t: ArrayLike, shift: float = SHIFT) -> float:
     """``exp(mean(log(t + shift))) - shift`` (NaN for no values)."""
     t = np.asarray(t, dtype=float)
     return float(np.exp(np.log(t + shift).mean()) - shift) if t.size else np.nan
 
 
-def performance_profile(times: NDArray[np.float64], taus: NDArray[np.float64] | None = None):
+def performance_profile(times: NDArray[np.float64], taus: NDArray[np.float64] | None = None
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Dolan-More profile of a (problems, solvers) time matrix with ``inf`` for failures.
 
     Problems no solver solved are dropped.  Returns ``(taus, rho)`` with ``rho[j, i]`` the
@@ -718,30 +732,30 @@ def performance_profile(times: NDArray[np.float64], taus: NDArray[np.float64] | 
     return taus, rho
 
 
-def _group(rows: list, *keys: str) -> dict:
-    out: dict = {}
+def _group(rows: list[_Row], *keys: str) -> dict[tuple[Any, ...], list[_Row]]:
+    out: dict[tuple[Any, ...], list[_Row]] = {}
     for r in rows:
         out.setdefault(tuple(r[k] for k in keys), []).append(r)
     return out
 
 
-def _col(rows: list, key: str) -> NDArray[np.float64]:
+def _col(rows: list[_Row], key: str) -> NDArray[np.float64]:
     return np.array([r[key] for r in rows], dtype=float)
 
 
-def _med(x) -> float:
-    x = np.asarray(x, dtype=float)
-    x = x[~np.isnan(x)]
-    return float(np.median(x)) if x.size else np.nan
+def _med(x: ArrayLike) -> float:
+    a = np.asarray(x, dtype=float)
+    a = a[~np.isnan(a)]
+    return float(np.median(a)) if a.size else np.nan
 
 
-def _max(x) -> float:
-    x = np.asarray(x, dtype=float)
-    x = x[~np.isnan(x)]
-    return float(x.max()) if x.size else np.nan
+def _max(x: ArrayLike) -> float:
+    a = np.asarray(x, dtype=float)
+    a = a[~np.isnan(a)]
+    return float(a.max()) if a.size else np.nan
 
 
-def time_stats(rows: list, time_limit: float = 1.0) -> dict:
+def time_stats(rows: list[_Row], time_limit: float = 1.0) -> dict[str, float]:
     """Success rate, shifted geometric mean time (failures at ``time_limit``) and median time."""
     rows = [r for r in rows if r["success"] is not None]
     ok = np.array([bool(r["success"]) for r in rows])
@@ -777,20 +791,20 @@ def _us(t: float) -> str:
     return "-" if not np.isfinite(t) else f"{t * 1e6:.0f}" if t < 1e-1 else f"{t * 1e6:.3g}"
 
 
-def _e(x: float) -> str:
+def _e(x: float | np.floating[Any] | None) -> str:
     return "-" if x is None or np.isnan(x) else "inf" if np.isinf(x) else "0" if x == 0 else f"{x:.1e}"
 
 
-def _pct(x: float) -> str:
+def _pct(x: float | np.floating[Any] | None) -> str:
     return "-" if x is None or np.isnan(x) else f"{100 * x:.1f}%"
 
 
-def _table(head: Sequence[str], body: Iterable[Sequence[str]]) -> list:
+def _table(head: Sequence[str], body: Iterable[Sequence[object]]) -> list[str]:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     return lines + ["| " + " | ".join(map(str, r)) + " |" for r in body]
 
 
-def _program_table(rows: list, key: str, time_limit: float) -> list:
+def _program_table(rows: list[_Row], key: str, time_limit: float) -> list[str]:
     groups = _group(rows, key)
     stats = {k: time_stats(g, time_limit) for k, g in groups.items()}
     best = min((s["shgeom"] for s in stats.values() if np.isfinite(s["shgeom"])), default=np.nan)
@@ -806,7 +820,8 @@ def _program_table(rows: list, key: str, time_limit: float) -> list:
                    "obj. err max"], body)
 
 
-def _matrix(rows: list, rkey: str, ckey: str, cell, cols: Sequence[str] | None = None) -> list:
+def _matrix(rows: list[_Row], rkey: str, ckey: str, cell: Callable[[list[_Row]], str],
+            cols: Sequence[str] | None = None) -> list[str]:
     groups = _group(rows, rkey, ckey)
     rnames = sorted({k[0] for k in groups}, key=_spec_sort if rkey == "cones" else None)
     cnames = list(cols) if cols is not None else sorted({k[1] for k in groups})
@@ -814,12 +829,12 @@ def _matrix(rows: list, rkey: str, ckey: str, cell, cols: Sequence[str] | None =
     return _table([rkey] + list(cnames), body)
 
 
-def _spec_sort(spec: str) -> tuple:
+def _spec_sort(spec: str) -> tuple[str, int]:
     kind, _, k = spec.partition("-")
     return (kind, int(k) if k else 0)
 
 
-def polyhedral_errors(rows: list, solver: Optional[str] = None) -> dict:
+def polyhedral_errors(rows: list[_Row], solver: Optional[str] = None) -> dict[str, dict[str, Any]]:
     """Verdict and ``mu*`` errors of the pyramid models against the exact reference.
 
     Uses the analysis rows of one LP solver (default :data:`REFERENCE_LP`, else the LP
@@ -853,7 +868,7 @@ def polyhedral_errors(rows: list, solver: Optional[str] = None) -> dict:
     return out
 
 
-def _profile_matrix(rows: list, item_keys: tuple, nm: str) -> tuple:
+def _profile_matrix(rows: list[_Row], item_keys: tuple[str, ...], nm: str) -> tuple[list[str], NDArray[np.float64]]:
     """(competitor names, time matrix) with one row per item attempted by every competitor."""
     by_item = _group(rows, *item_keys)
     names = sorted({r[nm] for r in rows})
@@ -865,7 +880,7 @@ def _profile_matrix(rows: list, item_keys: tuple, nm: str) -> tuple:
     return names, np.array(mat, dtype=float).reshape(-1, len(names))
 
 
-def plot_profiles(rows: list, path, *, exact: bool = True) -> Optional[str]:
+def plot_profiles(rows: list[_Row], path: str | os.PathLike[str], *, exact: bool = True) -> Optional[str]:
     """Performance profiles of the program solves, one panel per setting, into a PNG (None without matplotlib)."""
     if not available("matplotlib"):
         return None
@@ -898,7 +913,7 @@ def plot_profiles(rows: list, path, *, exact: bool = True) -> Optional[str]:
     return str(path)
 
 
-def plot_polyhedral(errors: dict, path) -> Optional[str]:
+def plot_polyhedral(errors: dict[str, dict[str, Any]], path: str | os.PathLike[str]) -> Optional[str]:
     """Misclassification rate and ``mu*`` relative error against ``k``, inner and outer, into a PNG."""
     if not available("matplotlib"):
         return None
@@ -940,7 +955,7 @@ def plot_polyhedral(errors: dict, path) -> Optional[str]:
     return str(path)
 
 
-def _api_table(rows: list, key: str) -> list:
+def _api_table(rows: list[_Row], key: str) -> list[str]:
     body = []
     for (name,), g in sorted(_group(rows, key).items()):
         g = [r for r in g if r["success"] is not None]
@@ -957,7 +972,7 @@ def _api_table(rows: list, key: str) -> list:
                    "margin err max", "mu* err med", "mu* err max", "sum f_n err max", "resistance err max"], body)
 
 
-def write_report(out, *, source: Optional[str] = None, command: Optional[str] = None,
+def write_report(out: str | os.PathLike[str], *, source: Optional[str] = None, command: Optional[str] = None,
                  time_limit: float = 1.0) -> Path:
     """Write ``report.md`` and the PNGs in ``out`` from its ``results.csv`` (all rows, all runs)."""
     out = Path(out)
@@ -1080,8 +1095,9 @@ def write_report(out, *, source: Optional[str] = None, command: Optional[str] = 
 
 
 # ============================================================================ command line
-def add_bench_parser(subparsers) -> argparse.ArgumentParser:
+def add_bench_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``graspopt bench`` to an ``argparse`` subparsers object (handler: :func:`bench`)."""
+    p: argparse.ArgumentParser
     p = subparsers.add_parser("bench", help="benchmark every backend on the problem suites (CSV, Markdown, PNG)",
                               description=__doc__.split("\n\n")[0])
     p.add_argument("--suite", default="sampled", help="'sampled' (problems/sampled of a graspopt checkout), a folder with "
@@ -1107,7 +1123,13 @@ def add_bench_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _split(s: Optional[str]) -> Optional[list]:
+@overload
+def _split(s: str) -> list[str]: ...
+@overload
+def _split(s: None) -> None: ...
+
+
+def _split(s: Optional[str]) -> Optional[list[str]]:
     return None if s is None else [x.strip() for x in s.split(",") if x.strip()]
 
 
