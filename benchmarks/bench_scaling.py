@@ -9,7 +9,11 @@ per-round median, the time per contact and the unpinned/pinned ratio; every meas
 as it is taken.
 
     python benchmarks/bench_scaling.py                    # 3 rounds
+    python benchmarks/bench_scaling.py --busy 1           # with one other core kept busy
     python benchmarks/bench_scaling.py --rounds 1 --n 10  # quick look
+
+Multithreaded BLAS hurts most when the other cores are busy (a loaded workstation, a thread or process
+pool, CI): ``--busy N`` starts N processes that spin on the CPU for the whole run.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -44,8 +50,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=40, help="grasps per case and round (default 40)")
     ap.add_argument("--rounds", type=int, default=3, help="rounds; the table shows the best median (default 3)")
+    ap.add_argument("--busy", type=int, default=0, help="processes spinning on the CPU during the run (default 0)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_scaling.csv"))
     args = ap.parse_args()
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.busy)]
+    try:
+        run(args)
+    finally:
+        for s in spinners:
+            s.kill()
+
+
+def run(args: argparse.Namespace) -> None:
     gravity = np.array([0, 0, -9.81 * 0.2, 0, 0, 0])
     analyses = {
         "force_closure": (SIZES, lambda g: go.force_closure(g)),
@@ -54,13 +70,14 @@ def main() -> None:
         "epsilon (exact, rtol 1e-2)": (EPS_SIZES, lambda g: go.quality.epsilon(g, rtol=1e-2)),
     }
     libs = _blas.blas_threads()
-    print(f"BLAS libraries and their threads: {libs}; cores available: {len(os.sched_getaffinity(0))}")
+    print(f"BLAS libraries and their threads: {libs}; cores available: {len(os.sched_getaffinity(0))}; "
+          f"busy processes: {args.busy}")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     new = not os.path.exists(args.out)
     fh = open(args.out, "a", newline="")
     wr = csv.writer(fh)
     if new:
-        wr.writerow(["analysis", "m", "blas", "round", "grasp", "seconds"])
+        wr.writerow(["analysis", "m", "blas", "busy", "round", "grasp", "seconds"])
     jobs = [(a, m, mode) for a, (sizes, _) in analyses.items() for m in sizes for mode in ("pinned", "unpinned")]
     best: dict = {}
     saved = _blas._libs
@@ -78,14 +95,15 @@ def main() -> None:
                 fn(g)
                 dt = time.perf_counter() - t0
                 times.append(dt)
-                wr.writerow([analysis, m, mode, rnd, i, f"{dt:.7f}"])
+                wr.writerow([analysis, m, mode, args.busy, rnd, i, f"{dt:.7f}"])
             fh.flush()
             key = (analysis, m, mode)
             best[key] = min(best.get(key, np.inf), float(np.median(times)))
     finally:
         _blas._libs = saved
         fh.close()
-    print(f"\nbest per-round median over {args.rounds} rounds of {args.n} grasps (CSV: {args.out})")
+    print(f"\nbest per-round median over {args.rounds} rounds of {args.n} grasps, {args.busy} busy processes "
+          f"(CSV: {args.out})")
     print("| analysis | m | pinned [us] | per contact [us] | unpinned [us] | unpinned / pinned |")
     print("|---|---|---|---|---|---|")
     for analysis, (sizes, _) in analyses.items():

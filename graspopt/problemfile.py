@@ -903,15 +903,11 @@ def dump_problem(problem: Problem, path: str | os.PathLike[str], header: str | N
     written first as ``#`` comment lines, e.g. a derivation.  The file is
     written to a temporary name and renamed, so it is never half-written.
     """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise GraspInputError(f"path: directory {folder!r} does not exist")
+    from ._files import atomic_write, check_output_file
+
+    path = check_output_file(path, "path")
     text = dumps_problem(problem, header)
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    atomic_write(path, lambda fh: fh.write(text))
     return path
 
 
@@ -1128,11 +1124,9 @@ def solve_files(paths: Sequence[str], backend: str | None = None, out: str | Non
                 "summary": {"files": len(problems), "expectations": len(checks), "met": len(checks) - len(failed),
                             "not_met": len(failed), "errors": len(errors), "seconds": elapsed},
                 "results": [{k: v for k, v in r.items() if k != "_check"} for r in rows]}
-        folder = os.path.dirname(os.path.abspath(out))
-        if not os.path.isdir(folder):
-            raise GraspInputError(f"out: directory {folder!r} does not exist")
-        with open(out, "w") as fh:
-            json.dump(_jsonable(data), fh, indent=1)
+        from ._files import atomic_write, check_output_file
+
+        atomic_write(check_output_file(out, "out"), lambda fh: json.dump(_jsonable(data), fh, indent=1))
         print(f"wrote {out}", file=stream)
     return 1 if (failed or errors) else 0
 

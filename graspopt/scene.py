@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import GraspInputError
+from .grasp import as_float
 from .grasp import Grasp, tangent_basis
 
 if TYPE_CHECKING:
@@ -151,9 +152,10 @@ def _check_mu(mu: Any) -> Optional[float]:
     if mu is None:
         return None
     real = not isinstance(mu, bool) and isinstance(mu, Real)   # a separate test, so that mypy keeps mu as Any below
-    if not real or not (np.isfinite(mu) and mu >= 0):
+    value = as_float(mu, "mu") if real else np.nan               # as_float refuses ints too large for a float
+    if not real or not (np.isfinite(value) and value >= 0):
         raise GraspInputError(f"mu: must be None or a finite number >= 0, got {mu!r}")
-    return float(mu)
+    return value
 
 
 def _spatial(grasp: Grasp) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -351,7 +351,7 @@ def test_write_replaces_an_existing_picture(tmp_path, box, jaw_result):
 def test_path_is_a_directory(tmp_path, box, jaw_result):
     with raises("path") as info:
         viz.plot_grasps(box, jaw_result, tmp_path)
-    assert "is a directory" in str(info.value)
+    assert "is a folder" in str(info.value)
     with raises("path"):
         viz.plot_grasp_analysis(spatial_grasp(), tmp_path)
     assert os.listdir(tmp_path) == []

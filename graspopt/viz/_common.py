@@ -10,9 +10,10 @@ from typing import TYPE_CHECKING, Any, Iterator, Optional
 
 import numpy as np
 
-from .._files import atomic_write
+from .._files import atomic_write, check_output_file
 from .._optional import require
 from ..errors import GraspInputError
+from ..grasp import as_float
 from ..scene import GRASP_COLORS
 
 if TYPE_CHECKING:
@@ -38,20 +39,7 @@ def check_path(path: Any) -> Optional[str]:
     """
     if path is None:
         return None
-    if not isinstance(path, (str, os.PathLike)):
-        raise GraspInputError(f"path: expected a file path (str or PathLike) or None, got {type(path).__name__}")
-    p = os.fspath(path)
-    if isinstance(p, bytes):
-        p = os.fsdecode(p)
-    if not p or p.endswith(("/", os.sep)):
-        raise GraspInputError(f"path: expected a file name, got {p!r}")
-    if os.path.isdir(p):
-        raise GraspInputError(f"path: {p!r} is a directory; give a file name such as {os.path.join(p, 'grasps.png')!r}")
-    folder = os.path.dirname(os.path.abspath(p))
-    if not os.path.isdir(folder):
-        raise GraspInputError(f"path: directory {folder!r} does not exist (create it first)")
-    if not os.access(folder, os.W_OK):
-        raise GraspInputError(f"path: directory {folder!r} is not writable")
+    p = check_output_file(path, "path")
     ext = os.path.splitext(p)[1].lower().lstrip(".")
     from matplotlib.backend_bases import FigureCanvasBase
 
@@ -71,18 +59,20 @@ def check_int(value: Any, name: str, lo: int) -> int:
 
 def check_positive(value: Any, name: str) -> float:
     real = not isinstance(value, bool) and isinstance(value, Real)   # a separate test, so that mypy keeps value as Any
-    if not real or not (np.isfinite(value) and value > 0):
+    v = as_float(value, name) if real else np.nan                  # as_float refuses ints too large for a float
+    if not real or not (np.isfinite(v) and v > 0):
         raise GraspInputError(f"{name}: must be a positive finite number, got {value!r}")
-    return float(value)
+    return v
 
 
 def check_mu(mu: Any) -> Optional[float]:
     if mu is None:
         return None
     real = not isinstance(mu, bool) and isinstance(mu, Real)   # a separate test, so that mypy keeps mu as Any
-    if not real or not (np.isfinite(mu) and mu >= 0):
+    value = as_float(mu, "mu") if real else np.nan               # as_float refuses ints too large for a float
+    if not real or not (np.isfinite(value) and value >= 0):
         raise GraspInputError(f"mu: must be None or a finite number >= 0, got {mu!r}")
-    return float(mu)
+    return value
 
 
 def check_view(view: Any, name: str) -> tuple[float, float]:
