@@ -193,7 +193,8 @@ def test_mesh_loading_errors(tmp_path):
 
 def test_units_scale_the_mesh():
     a = go.ObjectMesh.load(MESHES / "pb_domino.obj")
-    b = go.ObjectMesh.load(MESHES / "pb_domino.obj", units="mm")
+    with pytest.warns(go.mesh.MeshUnitsWarning, match="outside 5 mm"):   # a 5.7 cm domino read as mm: 57 um
+        b = go.ObjectMesh.load(MESHES / "pb_domino.obj", units="mm")
     assert b.size == pytest.approx(a.size * 1e-3, rel=1e-12)
 
 

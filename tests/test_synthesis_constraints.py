@@ -130,3 +130,19 @@ def test_a_trimesh_and_a_path_are_accepted(bottle):
     assert len(a) == len(b) == len(c) == 3
     for x, y, z in zip(a, b, c):
         assert np.allclose(x.points, y.points, atol=1e-9) and np.allclose(x.points, z.points, atol=1e-9)
+
+
+def test_a_holed_scan_gives_verified_parallel_jaw_grasps():
+    """An open scan (the base never seen by the scanner) is closed on loading and then grasped."""
+    from graspopt.mesh import MeshRepairWarning
+
+    mug = _mug()
+    open_scan = mug.copy()
+    open_scan.update_faces(~(open_scan.triangles_center[:, 2] < 1e-9))      # drop the base's faces
+    open_scan.remove_unreferenced_vertices()
+    assert not open_scan.is_watertight
+    with pytest.warns(MeshRepairWarning, match="closed 1 hole"):
+        res = go.synthesize_antipodal(open_scan, mu=0.5, top_k=5, seed=0, support_plane="below")
+    assert len(res) == 5
+    for g in res:
+        assert go.force_closure(g.grasp).margin == pytest.approx(g.scores["margin"], abs=1e-6)
