@@ -101,7 +101,8 @@ import numpy as np
 
 from ._files import atomic_write, check_output_file
 from .errors import GraspInputError
-from .grasp import MODELS, Grasp, as_float_array
+from ._numbers import as_float_array
+from .grasp import MODELS, Grasp
 from .synthesis.results import SynthesisResult, SynthesizedGrasp
 
 SCHEMA = "graspopt.grasps/1"

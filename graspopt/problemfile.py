@@ -57,7 +57,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import GraspInputError, SolverError
-from .grasp import MODELS, Grasp, as_float, as_float_array
+from ._numbers import as_float, as_float_array
+from .grasp import MODELS, Grasp
 
 if sys.version_info >= (3, 11):
     import tomllib

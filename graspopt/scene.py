@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import GraspInputError
-from .grasp import as_float
+from ._numbers import as_float
 from .grasp import Grasp, tangent_basis
 
 if TYPE_CHECKING:
@@ -148,7 +148,8 @@ def _check_obj(obj: Any) -> Optional[ObjectMesh]:
     return obj
 
 
-def _check_mu(mu: Any) -> Optional[float]:
+def check_mu(mu: Any) -> Optional[float]:
+    """``None``, or the friction coefficient to draw cones for: a finite number >= 0."""
     if mu is None:
         return None
     real = not isinstance(mu, bool) and isinstance(mu, Real)   # a separate test, so that mypy keeps mu as Any below
@@ -269,7 +270,7 @@ def grasp_scene(grasp: Grasp | SynthesizedGrasp, mu: Optional[float] = None,
         grasp = grasp.grasp
     if not isinstance(grasp, Grasp):
         raise GraspInputError(f"grasp: expected a Grasp, got {type(grasp).__name__}")
-    mu = _check_mu(mu)
+    mu = check_mu(mu)
     obj = _check_obj(obj)
     p, n = _spatial(grasp)
     cmu = np.full(len(p), mu) if mu is not None else np.asarray(grasp.mu, dtype=float)
@@ -308,7 +309,7 @@ def synthesized_grasp_scene(grasp: SynthesizedGrasp, obj: Optional[ObjectMesh] =
                               + ("; use grasp_scene for a Grasp" if isinstance(grasp, Grasp) else ""))
     if gripper is not None and not isinstance(gripper, ParallelJawGripper):
         raise GraspInputError(f"gripper: expected a ParallelJawGripper or None, got {type(gripper).__name__}")
-    mu = _check_mu(mu)
+    mu = check_mu(mu)
     obj = _check_obj(obj)
     scene = _new_scene(obj)
     size = symbol_size(obj.size if obj is not None else None, [_spatial(grasp.grasp)[0]])

@@ -19,7 +19,8 @@ from scipy.linalg.lapack import dgesdd as _dgesdd
 from .. import backends
 from ..cones import ConeSpec, Layout, dual_margins, parse_cones
 from ..errors import GraspInputError, SolverError
-from ..grasp import Grasp, as_float
+from .._numbers import as_float
+from ..grasp import Grasp
 from ..program import ConicProgram, ConicSolution
 
 T = TypeVar("T")

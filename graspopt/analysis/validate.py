@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import GraspInputError
-from ..grasp import as_float, as_float_array
+from .._numbers import as_float, as_float_array
 
 if TYPE_CHECKING:
     from ..cones import Layout

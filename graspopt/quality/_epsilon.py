@@ -76,7 +76,8 @@ from ..cones import ConeSpec
 from ..errors import GraspInputError, SolverError
 from ..formulations.resistance import resistance_program
 from ..formulations.task import linf_radial_program
-from ..grasp import Grasp, as_float
+from .._numbers import as_float
+from ..grasp import Grasp
 from ._hull import hull_facets
 from ._model import WrenchModel, initial_z, parse_norm, parse_torque_scale, spread_z
 

@@ -48,7 +48,8 @@ from numpy.typing import NDArray
 
 from ..cones import Layout, _soft_polytope, build_layout
 from ..errors import GraspInputError
-from ..grasp import Grasp, as_float
+from .._numbers import as_float
+from ..grasp import Grasp
 
 NORMS = {"l1": "L1", "linf": "Linf", "l∞": "Linf", "linfinity": "Linf"}
 

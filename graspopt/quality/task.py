@@ -36,7 +36,8 @@ from ..certificates import duality_gap
 from ..cones import ConeSpec, Layout, build_layout, cone_margins
 from ..errors import GraspInputError
 from ..formulations.task import ellipsoid_blocks, task_ellipsoid_program, task_polytope_program
-from ..grasp import Grasp, as_float_array
+from .._numbers import as_float_array
+from ..grasp import Grasp
 from ..program import ConicSolution
 
 GAP_TOL = 1e-6

@@ -40,7 +40,8 @@ from .._blas import pinned
 from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..errors import GraspInputError
-from ..grasp import Grasp, as_float
+from .._numbers import as_float, as_int
+from ..grasp import Grasp
 from ..mesh import MeshUnitsWarning, ObjectMesh, as_object_mesh
 from .constraints import ApproachCone, SupportPlane
 from .gripper import Collider, ParallelJawGripper, approach_directions, poses
@@ -299,10 +300,9 @@ def _validate(obj: Any, gripper: Any, mu: Any, top_k: Any, n_samples: Any, rays_
     mu = as_float(mu, "mu")
     if not (np.isfinite(mu) and mu > 0):
         raise GraspInputError(f"mu: must be a positive finite number, got {mu!r}")
-    for name, val, lo in (("top_k", top_k, 1), ("n_samples", n_samples, 1), ("rays_per_sample", rays_per_sample, 1),
-                          ("n_approach", n_approach, 1), ("max_samples", max_samples, 1)):
-        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
-            raise GraspInputError(f"{name}: must be an integer >= {lo}, got {val!r}")
+    for name, val in (("top_k", top_k), ("n_samples", n_samples), ("rays_per_sample", rays_per_sample),
+                      ("n_approach", n_approach), ("max_samples", max_samples)):
+        as_int(val, name, 1)
     if rank_by not in RANKINGS:
         raise GraspInputError(f"rank_by: unknown {rank_by!r}; use one of {RANKINGS}")
     return obj, gripper, mu
@@ -382,10 +382,7 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
     max_samples = 8 * n_samples if max_samples is None else max_samples
     obj, gripper, mu = _validate(obj, gripper, mu, top_k, n_samples, rays_per_sample, n_approach, max_samples,
                                  rank_by)
-    if n_score is not None and (isinstance(n_score, bool) or not isinstance(n_score, (int, np.integer))
-                                or n_score < 1):
-        raise GraspInputError(f"n_score: must be an integer >= 1, got {n_score!r}")
-    n_score = int(n_score or 8 * top_k)
+    n_score = 8 * top_k if n_score is None else as_int(n_score, "n_score", 1)
     s = _Settings(obj=obj, gripper=gripper, mu=float(mu), n_samples=int(n_samples),
                   rays_per_sample=int(rays_per_sample), n_approach=int(n_approach), n_score=n_score,
                   nms_distance=0.1 * obj.size if nms_distance is None else as_float(nms_distance, "nms_distance"),

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from .._optional import require
 from ..errors import GraspInputError
-from ..grasp import as_float
+from .._numbers import as_float
 
 if TYPE_CHECKING:
     from ..mesh import ObjectMesh

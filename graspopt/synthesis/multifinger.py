@@ -33,7 +33,8 @@ from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..analysis.sensitivity import margin_gradient
 from ..errors import GraspInputError, SolverError
-from ..grasp import Grasp, as_float
+from .._numbers import as_float, as_int
+from ..grasp import Grasp
 from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
@@ -49,15 +50,6 @@ def _pairwise_ok(points: NDArray[np.float64], min_spacing: float, max_span: floa
     pair = d[:, iu[0], iu[1]]
     ok: NDArray[np.bool_] = (pair.min(axis=1) >= min_spacing) & (pair.max(axis=1) <= max_span)
     return ok
-
-
-def _integer(value: Any, field: str, lo: int, hi: int | None = None) -> int:
-    """An integer argument in ``[lo, hi]`` (booleans, floats and strings are refused)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo \
-            or (hi is not None and value > hi):
-        span = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
-        raise GraspInputError(f"{field}: must be an integer {span}, got {value!r}")
-    return int(value)
 
 
 class _Evaluator:
@@ -140,7 +132,7 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         says why fewer than ``top_k`` were found.
     """
     obj = as_object_mesh(obj)
-    n_fingers = _integer(n_fingers, "n_fingers", 2, 12)
+    n_fingers = as_int(n_fingers, "n_fingers", 2, 12)
     mu = as_float(mu, "mu")
     if not (np.isfinite(mu) and mu >= 0):
         raise GraspInputError(f"mu: must be >= 0 and finite, got {mu}")
@@ -148,9 +140,9 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         raise GraspInputError(f"model: use one of {MODELS}, got {model!r}")
     if objective not in OBJECTIVES:
         raise GraspInputError(f"objective: use one of {OBJECTIVES}, got {objective!r}")
-    top_k, n_starts = _integer(top_k, "top_k", 1), _integer(n_starts, "n_starts", 1)
-    n_iters = _integer(n_iters, "n_iters", 0)
-    n_candidates = None if n_candidates is None else _integer(n_candidates, "n_candidates", 1)
+    top_k, n_starts = as_int(top_k, "top_k", 1), as_int(n_starts, "n_starts", 1)
+    n_iters = as_int(n_iters, "n_iters", 0)
+    n_candidates = None if n_candidates is None else as_int(n_candidates, "n_candidates", 1)
     size = obj.size
     min_spacing = 0.1 * size if min_spacing is None else as_float(min_spacing, "min_spacing")
     max_span = np.inf if max_span is None else as_float(max_span, "max_span")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from contextlib import contextmanager
-from numbers import Integral, Real
+from numbers import Real
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Iterator, Optional
 
@@ -13,7 +13,7 @@ import numpy as np
 from .._files import atomic_write, check_output_file
 from .._optional import require
 from ..errors import GraspInputError
-from ..grasp import as_float
+from .._numbers import as_float
 from ..scene import GRASP_COLORS
 
 if TYPE_CHECKING:
@@ -51,28 +51,12 @@ def check_path(path: Any) -> Optional[str]:
     return p
 
 
-def check_int(value: Any, name: str, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < lo:
-        raise GraspInputError(f"{name}: must be an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
 def check_positive(value: Any, name: str) -> float:
     real = not isinstance(value, bool) and isinstance(value, Real)   # a separate test, so that mypy keeps value as Any
     v = as_float(value, name) if real else np.nan                  # as_float refuses ints too large for a float
     if not real or not (np.isfinite(v) and v > 0):
         raise GraspInputError(f"{name}: must be a positive finite number, got {value!r}")
     return v
-
-
-def check_mu(mu: Any) -> Optional[float]:
-    if mu is None:
-        return None
-    real = not isinstance(mu, bool) and isinstance(mu, Real)   # a separate test, so that mypy keeps mu as Any
-    value = as_float(mu, "mu") if real else np.nan               # as_float refuses ints too large for a float
-    if not real or not (np.isfinite(value) and value >= 0):
-        raise GraspInputError(f"mu: must be None or a finite number >= 0, got {mu!r}")
-    return value
 
 
 def check_view(view: Any, name: str) -> tuple[float, float]:

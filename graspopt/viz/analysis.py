@@ -11,7 +11,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import GraspInputError
 from ..grasp import Grasp
-from ._common import (_MM, agg_figure, check_mu, check_path, check_positive, check_title, check_view, fit_to_content,
+from ..scene import check_mu
+from ._common import (_MM, agg_figure, check_path, check_positive, check_title, check_view, fit_to_content,
                       fmt as _fmt, require_matplotlib, write_figure)
 from ._mesh import Layer, cone_geometry, unit as _unit, view_direction
 

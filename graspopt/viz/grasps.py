@@ -10,9 +10,10 @@ from numpy.typing import NDArray
 
 from ..errors import GraspInputError
 from ..grasp import Grasp
-from ._common import (_MM, agg_figure, check_int, check_mu, check_path, check_positive, check_title, check_view,
-                      colors, fmt, require_matplotlib, write_figure)
-from ..scene import CONE_FRACTION, TIP_FRACTION, symbol_size
+from .._numbers import as_int
+from ._common import (_MM, agg_figure, check_path, check_positive, check_title, check_view, colors, fmt,
+                      require_matplotlib, write_figure)
+from ..scene import CONE_FRACTION, TIP_FRACTION, check_mu, symbol_size
 from ._mesh import (box_geometry, cone_geometry, contacts_view, display_mesh, feature_edges, jaw_view,
                     outline_edges, unit, view_direction)
 from ._panels import CAPTION_LINE, CAPTION_SIZE, Panel, draw_panel, layout
@@ -282,7 +283,7 @@ def plot_grasps(obj: ObjectMesh,
     if not isinstance(obj, ObjectMesh):
         raise GraspInputError(f"obj: expected an ObjectMesh, got {type(obj).__name__}")
     path = check_path(path)
-    top = check_int(top, "top", 1)
+    top = as_int(top, "top", 1)
     mu = check_mu(mu)
     direction = None if view is None else view_direction(*check_view(view, "view"))
     dpi = check_positive(dpi, "dpi")
