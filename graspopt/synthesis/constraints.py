@@ -12,18 +12,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._numbers import as_float_array
 from ..errors import GraspInputError
 
 
-def _unit_vector(value: Any, field: str) -> NDArray[np.float64]:
-    if isinstance(value, (str, bytes)):
-        raise GraspInputError(f"{field}: expected 3 numbers, got {value!r}")
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise GraspInputError(f"{field}: expected 3 numbers, got {value!r}") from None
+def _vector(value: Any, field: str) -> NDArray[np.float64]:
+    """Three finite real numbers (through the package's numeric-input rule)."""
+    v = as_float_array(value, field)
     if v.shape != (3,) or not np.isfinite(v).all():
         raise GraspInputError(f"{field}: expected 3 finite numbers, got {value!r}")
+    return v
+
+
+def _unit_vector(value: Any, field: str) -> NDArray[np.float64]:
+    v = _vector(value, field)
     n = float(np.linalg.norm(v))
     if n == 0:
         raise GraspInputError(f"{field}: must not be the zero vector")
@@ -88,13 +90,7 @@ class SupportPlane:
     normal: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        p = self.point
-        try:
-            pt = np.asarray(p, dtype=float)
-        except (TypeError, ValueError):
-            pt = None
-        if isinstance(p, (str, bytes)) or pt is None or pt.shape != (3,) or not np.isfinite(pt).all():
-            raise GraspInputError(f"support_plane[0]: the point must be 3 finite numbers, got {p!r}")
+        pt = _vector(self.point, "support_plane[0]")
         n = _unit_vector(self.normal, "support_plane[1]")      # normalised, whatever the caller gave
         object.__setattr__(self, "point", (float(pt[0]), float(pt[1]), float(pt[2])))
         object.__setattr__(self, "normal", (float(n[0]), float(n[1]), float(n[2])))
