@@ -44,6 +44,7 @@ from .._numbers import as_float, as_int
 from ..grasp import Grasp
 from ..mesh import MeshUnitsWarning, ObjectMesh, as_object_mesh
 from .constraints import ApproachCone, SupportPlane
+from .diagnostics import SATURATION, STAGES as STAGES, reason as _reason, units_note as _units_note
 from .gripper import Collider, ParallelJawGripper, approach_directions, poses
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_parallel
 
@@ -52,14 +53,6 @@ Stats = dict[str, Any]
 Candidates = tuple[F, ...]          # (p1, p2, n1, n2, width, axis, centre, antipodal angle), one row each
 
 RANKINGS = ("margin", "min_friction", "clearance")
-#: object size / gripper opening outside this range suggests the mesh is not in metres
-SIZE_RATIO = (0.05, 30.0)
-#: stop when this many sampling rounds in a row added no distinct grasp
-SATURATION = 2
-#: stages in the order candidates meet them (keys of ``stats["rejected"]``)
-STAGES = ("no_exit", "width", "antipodal", "duplicate", "approach", "support_plane", "collision",
-          "not_checked", "suppressed", "below_top_k")
-
 
 def _unit(v: F) -> F:
     out: F = v / np.linalg.norm(v, axis=-1, keepdims=True)
@@ -254,43 +247,6 @@ def _ranked(s: _Settings, pool: _Pool, scores: list[tuple[Grasp, float, float]],
     return nms_parallel(pool.column(6), pool.column(5), order, s.nms_distance, s.nms_angle, limit=top_k)
 
 
-def _units_note(obj: ObjectMesh, gripper: ParallelJawGripper) -> str:
-    """A warning text when the object's size and the gripper's opening do not fit (likely units)."""
-    ratio = obj.size / gripper.max_width
-    lo, hi = SIZE_RATIO
-    if lo <= ratio <= hi:
-        return ""
-    rel = f"{ratio:.3g}x" if ratio > 1 else f"1/{1 / ratio:.3g}"
-    return (f"the object is {obj.size:.4g} m across, {rel} the gripper's {gripper.max_width:g} m opening: "
-            "is the mesh in metres? (ObjectMesh.load(path, units='mm') for millimetres)")
-
-
-def _reason(stats: Stats, found: int, top_k: int, max_samples: int, units: str) -> str:
-    if found >= top_k:
-        return ""
-    # the physical stages; duplicates and the ranking cut say nothing about the object
-    rej = {k: v for k, v in stats["rejected"].items() if v and k in STAGES[:3] + STAGES[4:7]}
-    worst = max(rej, key=lambda k: rej[k]) if rej else None
-    what = {"no_exit": "rays found no opposite surface within 1.5 x the gripper opening (max_width): the "
-                       "object is wider than the gripper there",
-            "width": "pairs do not fit the gripper opening [min_width, max_width]",
-            "antipodal": "pairs fail the antipodal test",
-            "duplicate": "pairs duplicate better ones", "approach": "axes allow no approach inside approach_cone",
-            "support_plane": "candidates reach below the support plane with every allowed approach",
-            "collision": "candidates collide with the object for every allowed approach",
-            "not_checked": "candidates were not checked", "suppressed": "grasps duplicate better ones",
-            "below_top_k": "grasps ranked below top_k"}
-    if stats.get("saturated"):
-        why = f"the last {SATURATION} sampling rounds found no new distinct grasp"
-    elif stats["rounds"] * stats["n_samples"] >= max_samples:
-        why = f"the sample budget max_samples={max_samples} is spent"
-    else:
-        why = "every candidate scored"
-    head = f"found {found} of top_k={top_k} distinct grasps after {stats['samples']} surface samples ({why})"
-    tail = f"; most rejections: {rej[worst]} {what[worst]}" if worst else ""
-    return head + tail + (f"; {units}" if units else "")
-
-
 def _validate(obj: Any, gripper: Any, mu: Any, top_k: Any, n_samples: Any, rays_per_sample: Any,
               n_approach: Any, max_samples: Any, rank_by: Any) -> tuple[ObjectMesh, ParallelJawGripper, float]:
     obj = as_object_mesh(obj)
@@ -391,7 +347,7 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
                   cone=None if approach_cone is None else ApproachCone.parse(approach_cone),
                   plane=None if support_plane is None else SupportPlane.parse(support_plane, obj))
     collider = Collider(obj)          # needs python-fcl: fail before any work
-    units = _units_note(obj, gripper)
+    units = _units_note(obj.size, gripper.max_width)
     if units:
         warnings.warn(units, MeshUnitsWarning, stacklevel=3)
     params = dict(mu=mu, top_k=top_k, seed=seed, n_samples=n_samples, rays_per_sample=rays_per_sample,
