@@ -1,8 +1,8 @@
-"""One test per mistake of the seed text (/work/shared/seed/ERRATA.md) that graspopt could repeat.
+"""One test per common mistake of textbook grasp-analysis code that graspopt could repeat.
 
-Where useful, the seed's version is re-implemented here (``seed_*``) and shown
+Where useful, the mistaken version is re-implemented here (``seed_*``) and shown
 to give the wrong answer on the example, while graspopt gives the right one:
-each test would fail if graspopt did what the seed does.
+each test would fail if graspopt made the same mistake.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ reads better (:func:`plot_grasp_analysis`).
 
 matplotlib (``pip install "graspopt[viz]"``) is imported inside the
 functions, with figures on its non-interactive Agg canvas, so importing
-:mod:`graspopt` never touches matplotlib and never switches the session's
+:mod:`graspopt` never touches matplotlib and never switches your program's
 pyplot backend.  All geometry is vectorised; Python loops run only over the
 few grasps and contacts drawn.
 """

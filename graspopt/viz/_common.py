@@ -109,7 +109,7 @@ def agg_figure(figsize: tuple[float, float]) -> Iterator[Figure]:
     """A figure on matplotlib's Agg canvas, with graspopt's style.
 
     The canvas is attached directly instead of calling ``matplotlib.use("Agg")``
-    through pyplot: that would switch the backend of the whole session (a
+    through pyplot: that would switch the backend of the whole program (a
     notebook's inline plots, a GUI's windows) as a side effect.  The figure
     is not registered with pyplot, so nothing needs closing; a notebook
     still shows it when it is returned (its inline display renders any

@@ -152,7 +152,7 @@ def plot_grasp_analysis(grasp: Grasp | SynthesizedGrasp, path: str | os.PathLike
     Returns
     -------
     matplotlib.figure.Figure
-        The picture, on matplotlib's Agg canvas (the session's pyplot
+        The picture, on matplotlib's Agg canvas (your pyplot
         backend is left alone); ``fig.savefig(...)`` writes it again.
 
     Raises

@@ -266,7 +266,7 @@ def plot_grasps(obj: ObjectMesh,
     Returns
     -------
     matplotlib.figure.Figure
-        The picture, on matplotlib's Agg canvas (the session's pyplot
+        The picture, on matplotlib's Agg canvas (your pyplot
         backend is left alone); ``fig.savefig(...)`` writes it again.
 
     Raises
