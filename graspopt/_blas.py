@@ -2,8 +2,8 @@
 
 graspopt's matrices are tiny (6 x 3m wrench bases, kernels and Gram matrices of a few hundred entries).
 Multithreaded BLAS/LAPACK (OpenBLAS by default in numpy and scipy wheels) splits even those across
-threads, and waking the pool costs far more than the arithmetic: a 96 x 96 SVD took 44-88 ms with two
-OpenBLAS threads and 4 ms with one on a 2-core machine.  :func:`single_threaded` pins the BLAS
+threads, and waking the pool costs far more than the arithmetic, most of all on a loaded machine
+(``benchmarks/results/bench_scaling.md`` has the figures).  :func:`single_threaded` pins the BLAS
 libraries loaded in the process to one thread while graspopt works and restores them afterwards.
 
 The limit is process-wide (BLAS libraries have no per-thread setting), so it is reference-counted:
@@ -11,8 +11,8 @@ the first graspopt call to enter sets it, the last one to leave restores the pre
 calls from several threads at once never restore too early.  Other code that runs BLAS in other threads
 meanwhile also runs on one BLAS thread.  Set ``GRASPOPT_BLAS_THREADS=keep`` to leave BLAS alone.
 
-OpenBLAS is driven through its own ``openblas_set_num_threads`` (about 2 us a switch; threadpoolctl's
-context manager costs about 100 us), other libraries (MKL, BLIS) through threadpoolctl.
+OpenBLAS is driven through its own ``openblas_set_num_threads``, which is far cheaper per switch than
+threadpoolctl's context manager; other libraries (MKL, BLIS) go through threadpoolctl.
 """
 
 from __future__ import annotations
