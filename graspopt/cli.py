@@ -13,7 +13,7 @@ import math
 import os
 import sys
 import warnings
-from typing import Any, NoReturn, Sequence
+from typing import Any, NoReturn, Sequence, TextIO
 
 import numpy as np
 
@@ -228,6 +228,102 @@ def synthesize(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------------------------- solve
+
+def _cell(v: Any) -> str:
+    """A value in the ``graspopt solve`` table: booleans lower-case, floats to 10 significant digits."""
+    if v is None:
+        return "-"
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v)).lower()
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    x = float(v)
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.10g}"
+
+
+def _expected_cell(c: Any) -> str:
+    """An expected value and its tolerances, e.g. ``0.5 (rtol 1e-06, atol 1e-09)``."""
+    tol = [f"{name} {t:.0e}" for name, t in (("rtol", c.rtol), ("atol", c.atol)) if t]
+    return _cell(c.expected) + (f" ({', '.join(tol)})" if tol else "")
+
+
+def solve_table(report: Any) -> list[str]:
+    """The lines ``graspopt solve`` prints for a :class:`~graspopt.problemfile.SolveReport`: table, summary."""
+    table = []
+    for r in report.rows:
+        err = r.outcome.error
+        value = "error: " + err.split("\n")[0][:60] if err is not None else _cell(r.value)
+        verdict = "-" if r.passed is None else ("pass" if r.passed else "FAIL")
+        table.append((r.outcome.path or "-", r.analysis, r.quantity or "-", value,
+                      "-" if r.check is None else _expected_cell(r.check), verdict))
+    head = ("file", "analysis", "quantity", "value", "expected", "pass")
+    widths = [min(max([len(h)] + [len(t[k]) for t in table]), 60) for k, h in enumerate(head)]
+
+    def line(cols: Sequence[str]) -> str:
+        return "  ".join(c[:w].ljust(w) for c, w in zip(cols, widths)).rstrip()
+
+    summary = (f"{len(report.files)} file(s), {report.expectations} expectation(s): "
+               f"{report.expectations - report.not_met} met, {report.not_met} not met; {report.errors} analysis "
+               f"error(s); {report.seconds:.2f} s (backend {report.backend})")
+    return [line(head), line(["-" * w for w in widths])] + [line(t) for t in table] + ["", summary]
+
+
+def solve_files(paths: Sequence[str], backend: str | None = None, out: str | None = None,
+                stream: TextIO | None = None) -> int:
+    """Run problem files, print the table to ``stream`` (stdout) and optionally write the JSON results.
+
+    Returns the exit status: 0 when every expectation is met and no analysis
+    failed, 1 otherwise.  Malformed files raise
+    :class:`~graspopt.problemfile.ProblemFileError` before anything runs.
+    """
+    from .problemfile import run_files
+
+    stream = sys.stdout if stream is None else stream
+    report = run_files(paths, backend)
+    for text in solve_table(report):
+        print(text, file=stream)
+    if out:
+        data = report.to_json()
+        atomic_write(check_output_file(out, "out"), lambda fh: json.dump(data, fh, indent=1))
+        print(f"wrote {out}", file=stream)
+    return report.exit_status
+
+
+def solve_command(args: argparse.Namespace) -> int:
+    """``graspopt solve FILE... [--backend NAME] [--out results.json]`` (and ``--format``)."""
+    from .problemfile import format_text
+
+    if args.format:
+        print(format_text())
+        return 0
+    if not args.files:
+        raise GraspInputError("FILE: give one or more problem files or folders (or --format for the format)")
+    if args.out:
+        check_output_file(args.out, "--out")
+    return solve_files(args.files, backend=args.backend, out=args.out)
+
+
+def add_solve_parser(subparsers: Any) -> Any:
+    """Add the ``solve`` sub-command to an ``argparse`` sub-parsers object; returns its parser."""
+    p = subparsers.add_parser(
+        "solve", help="run problem files (TOML; 'graspopt solve --format' prints the format) and check their "
+                      "expected results",
+        description="Run the analyses of graspopt problem files, print a table (file, analysis, value, expected, "
+                    "pass) and exit 1 when any expected result is not met or an analysis fails (2 for a "
+                    "malformed file). 'graspopt solve --format' prints the file format.")
+    p.add_argument("files", nargs="*", metavar="FILE", help="problem files, or directories of *.toml files")
+    p.add_argument("--format", action="store_true", help="print the problem-file format and exit")
+    p.add_argument("--backend", default=None, help="solver backend (default: clarabel)")
+    p.add_argument("--out", default=None, help="also write the results to this JSON file (default: no file)")
+    p.set_defaults(func=solve_command)
+    return p
+
+
 # ---------------------------------------------------------------------------------------------- parser
 
 def _positive_int(text: str) -> int:
@@ -254,7 +350,6 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``graspopt`` command (every option shows its default)."""
     from . import __version__
     from .benchmark import add_bench_parser
-    from .problemfile import add_solve_parser
 
     fmt = _Formatter
     parser = _Parser(prog="graspopt", formatter_class=fmt,
