@@ -13,12 +13,15 @@ import math
 import os
 import sys
 import warnings
-from typing import Any, NoReturn, Sequence, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, Sequence, TextIO
 
 import numpy as np
 
 from ._files import atomic_write, check_output_file, check_output_folder
 from .errors import GraspInputError, MissingDependency, SolverError
+
+if TYPE_CHECKING:
+    from .problemfile import CheckResult, SolveReport
 
 PARALLEL_OBJECTIVES = ("margin", "min_friction", "clearance")
 FINGER_OBJECTIVES = ("margin", "min_friction", "epsilon")
@@ -246,13 +249,13 @@ def _cell(v: Any) -> str:
     return f"{x:.10g}"
 
 
-def _expected_cell(c: Any) -> str:
+def _expected_cell(c: CheckResult) -> str:
     """An expected value and its tolerances, e.g. ``0.5 (rtol 1e-06, atol 1e-09)``."""
     tol = [f"{name} {t:.0e}" for name, t in (("rtol", c.rtol), ("atol", c.atol)) if t]
     return _cell(c.expected) + (f" ({', '.join(tol)})" if tol else "")
 
 
-def solve_table(report: Any) -> list[str]:
+def solve_table(report: SolveReport) -> list[str]:
     """The lines ``graspopt solve`` prints for a :class:`~graspopt.problemfile.SolveReport`: table, summary."""
     table = []
     for r in report.rows:
