@@ -1,8 +1,9 @@
 """Independent numpy checks of solver output (no solver code is trusted here).
 
 Generic checks on a :class:`~graspopt.program.ConicProgram`: cone
-membership, primal feasibility, Farkas infeasibility certificates and the
-duality gap.  Grasp-level checks (witness forces strictly inside cones,
+membership, Farkas infeasibility certificates and the duality gap (through
+:meth:`~graspopt.program.ConicProgram.residuals`, the one residual
+computation).  Grasp-level checks (witness forces strictly inside cones,
 separating wrenches in dual cones) live in :mod:`graspopt.cones`
 (:func:`~graspopt.cones.cone_margins`, :func:`~graspopt.cones.dual_margins`).
 """
@@ -12,56 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .program import ConicProgram
+from .program import ConicProgram, cone_violation
 
-Cones = tuple[tuple[str, int], ...]
-# zero rows, nonneg rows, [(soc dim, row indices (k, dim))]
-_CL = tuple[NDArray[np.intp], NDArray[np.intp], list[tuple[int, NDArray[np.intp]]]]
-_LAYOUTS: dict[Cones, _CL] = {}
-
-
-def _cone_layout(cones: Cones) -> _CL:
-    """(zero rows, nonneg rows, [(soc dim, row indices (k, dim))]) of a cone tuple (cached)."""
-    hit = _LAYOUTS.get(cones)
-    if hit is None:
-        zero: list[int] = []
-        nonneg: list[int] = []
-        soc: dict[int, list[list[int]]] = {}
-        i = 0
-        for kind, dim in cones:
-            rows = list(range(i, i + dim))
-            if kind == "zero":
-                zero += rows
-            elif kind == "nonneg":
-                nonneg += rows
-            elif dim:
-                soc.setdefault(dim, []).append(rows)
-            i += dim
-        hit = (np.array(zero, dtype=np.intp), np.array(nonneg, dtype=np.intp),
-               [(dim, np.array(r, dtype=np.intp)) for dim, r in soc.items()])
-        if len(_LAYOUTS) > 4096:
-            _LAYOUTS.clear()
-        _LAYOUTS[cones] = hit
-    return hit
-
-
-def cone_violation(v: NDArray[np.float64], cones: Cones, *, dual: bool = False) -> float:
-    """Largest violation of ``v in K`` (``K*`` with ``dual=True``); 0 when inside.
-
-    Zero cones need ``v = 0`` (their dual is free), nonnegative cones
-    ``v >= 0``, second-order cones ``v_0 >= ||v_1:||`` (self-dual).
-    Vectorised over the cones (grouped by kind and dimension).
-    """
-    zero, nonneg, soc = _cone_layout(cones)
-    worst = 0.0
-    if not dual and zero.size:
-        worst = max(worst, float(np.abs(v[zero]).max()))
-    if nonneg.size:
-        worst = max(worst, float(-v[nonneg].min()))
-    for _, rows in soc:
-        blk = v[rows]
-        worst = max(worst, float((np.sqrt((blk[:, 1:] ** 2).sum(axis=1)) - blk[:, 0]).max()))
-    return worst
+__all__ = ["cone_violation", "farkas_violation", "duality_gap"]
 
 
 def farkas_violation(program: ConicProgram, z: NDArray[np.float64], *, scale_free: bool = False) -> float:
@@ -92,15 +46,7 @@ def duality_gap(program: ConicProgram, x: NDArray[np.float64], z: NDArray[np.flo
 
     ``primal``: cone violation of ``b - A x``; ``dual``: ``||P x + q + A'z||_inf``
     and dual-cone violation of ``z``; ``gap``: ``|primal obj - dual obj|``
-    relative to ``1 + |primal obj|``.
+    relative to ``1 + |primal obj|`` (see :class:`~graspopt.program.Residuals`).
     """
-    Px = program.P_diag * x if program.P_diag is not None else np.zeros_like(x)
-    primal_obj = 0.5 * float(x @ Px) + float(program.q @ x)
-    dual_obj = -0.5 * float(x @ Px) - float(program.b @ z)
-    return {
-        "primal": cone_violation(program.b - program.matvec(x), program.cones),
-        "dual": max(float(np.abs(Px + program.q + program.rmatvec(z)).max()),
-                    cone_violation(z, program.cones, dual=True)),
-        "gap": abs(primal_obj - dual_obj) / (1.0 + abs(primal_obj)),
-        "objective": primal_obj,
-    }
+    r = program.residuals(x, z)
+    return {"primal": r.primal, "dual": r.dual, "gap": r.gap, "objective": r.primal_objective}

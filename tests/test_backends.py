@@ -26,11 +26,10 @@ from graspopt.cones import build_layout
 from graspopt.errors import GraspInputError
 from graspopt.analysis.common import rank_info
 from graspopt.formulations import force_closure_program
-from graspopt.program import build_program
+from graspopt.program import Status, build_program
 
 BACKENDS = go.available_backends()
 CONIC = go.available_backends(conic_only=True)
-FIRST_ORDER = ("scs", "cvxpy:SCS", "qpsolvers:scs", "qpsolvers:osqp")
 
 
 def fc_program(layout, nu=None):
@@ -40,19 +39,17 @@ def fc_program(layout, nu=None):
 
 def tol_for(name: str) -> float:
     """Agreement tolerance with Clarabel (objective, margins)."""
-    return 1e-3 if name in FIRST_ORDER else 1e-6
-
-
-# ECOS has no quadratic objective: the epigraph cone ``t >= x'Px`` (direct, and the
-# reformulations of cvxpy and qpsolvers) gives x and the duals only to ~sqrt(tolerance)
-SQRT_ACCURATE_ON_QP = ("ecos", "cvxpy:ECOS", "qpsolvers:ecos")
+    return 1e-3 if backends.info(name).first_order else 1e-6
 
 
 def check_tol_for(name: str, program=None) -> float:
     """Tolerance of the numpy feasibility / KKT checks."""
-    if program is not None and program.P_diag is not None and name in SQRT_ACCURATE_ON_QP:
+    info = backends.info(name)
+    # ECOS has no quadratic objective: the epigraph cone ``t >= x'Px`` (direct, and the
+    # reformulations of cvxpy and qpsolvers) gives x and the duals only to ~sqrt(tolerance)
+    if program is not None and program.P_diag is not None and not info.qp_duals_accurate:
         return 1e-3
-    return 1e-4 if name in FIRST_ORDER else 1e-6
+    return 1e-4 if info.first_order else 1e-6
 
 
 # ---------------------------------------------------------------- programs
@@ -272,10 +269,52 @@ def test_accuracy_levels(name, accuracy):
     assert sol.objective == pytest.approx(reference(pname).objective, rel=tol, abs=tol)
 
 
-@pytest.mark.parametrize("name", [n for n in BACKENDS if n != "clarabel"])  # clarabel_: KeyError
-def test_bad_accuracy_is_an_input_error(name):
-    with pytest.raises(GraspInputError, match="accuracy"):
-        backends.solve(PROGRAMS["lp"], name, accuracy="extreme")
+@pytest.mark.parametrize("accuracy", ["extreme", "medium", None])
+@pytest.mark.parametrize("name", BACKENDS)
+def test_bad_accuracy_is_an_input_error(name, accuracy):
+    """Every backend, the default one included, checks ``accuracy`` through its declaration."""
+    with pytest.raises(GraspInputError, match="^accuracy: expected one of"):
+        backends.solve(PROGRAMS["lp"], name, accuracy=accuracy)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_backends_declare_themselves(name):
+    """The registry answers from each module's BackendInfo; statuses are Status members."""
+    info = backends.info(name)
+    assert info.name == name
+    assert info.cones >= {"zero", "nonneg"} and info.cones <= {"zero", "nonneg", "soc"}
+    assert backends.supports_soc(name) == ("soc" in info.cones) == (name in CONIC)
+    assert set(info.tolerances) == set(info.certificate_tolerances) == {"default", "high", "low"}
+    assert info.tolerance("high") < info.tolerance("default") < info.tolerance("low")
+    assert info.first_order == (info.tolerance("default") > 1e-8)
+    for pname in ("lp", "lp_infeasible", "socp"):
+        sol = backends.solve(PROGRAMS[pname], name)
+        assert isinstance(sol.status, Status)
+        assert sol.status == str(sol.status) and f"{sol.status}" == sol.status.value
+
+
+def test_first_order_backends_get_loose_boundary_tolerances():
+    from graspopt.analysis.common import default_tol
+
+    for name in BACKENDS:
+        assert default_tol(name) == (1e-4 if backends.info(name).first_order else 1e-6)
+    assert backends.info("clarabel").first_order is False
+    if "scs" in BACKENDS:
+        assert backends.info("scs").first_order is True
+
+
+def test_clarabel_updates_numbers_changed_in_place():
+    """A cached Clarabel solver is updated by value: ``b`` and ``q`` changed in place are seen."""
+    base = PROGRAMS["lp"]
+    b, q = base.b.copy(), base.q.copy()
+    program = _program("lp_in_place", base.dense_A(), b, q, base.cones)
+    first = clarabel_.solve(program)
+    assert first.objective == pytest.approx(-2.4, abs=1e-7)
+    b *= 2.0          # the same arrays, new numbers: min -x1 - 2x2 - 3x3, sum x = 2, x3 <= 0.8
+    q[2] = -1.0       # now x2 is the best: -4
+    again = clarabel_.solve(program)
+    fresh = backends.solve(_program("lp_in_place_fresh", base.dense_A(), b.copy(), q.copy(), base.cones))
+    assert again.objective == pytest.approx(fresh.objective, abs=1e-9) == pytest.approx(-4.0, abs=1e-7)
 
 
 @pytest.mark.parametrize("name", BACKENDS)

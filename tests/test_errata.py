@@ -472,10 +472,14 @@ def test_erratum9_exact_cones_never_reach_an_lp_solver(monkeypatch):
     def fake_solve(program, **kwargs):
         raise AssertionError("an LP-only backend was handed a second-order-cone program")
 
-    monkeypatch.setitem(backends._LOADED, "highs", fake_solve)
-    g = antipodal_pair("soft")
-    with pytest.raises(go.GraspInputError, match="exact"):
-        go.force_closure(g, backend="highs")
+    real = backends._load("highs")
+    backends._LOADED.put("highs", backends.Backend(real.info, fake_solve))
+    try:
+        g = antipodal_pair("soft")
+        with pytest.raises(go.GraspInputError, match="exact"):
+            go.force_closure(g, backend="highs")
+    finally:
+        backends._LOADED.pop("highs")
     assert backends.supports_soc("clarabel")
 
 

@@ -36,11 +36,12 @@ def test_to_cvxpy_without_cvxpy(monkeypatch):
 
 @pytest.mark.parametrize("name, module, extra", [("ecos", "ecos", "solvers"), ("qoco", "qoco", "solvers"),
                                                  ("highs", "highspy", "solvers")])
-def test_backend_without_its_package(monkeypatch, name, module, extra):
+def test_backend_without_its_package(monkeypatch, request, name, module, extra):
     monkeypatch.setitem(sys.modules, module, None)
     monkeypatch.delitem(sys.modules, f"graspopt.backends.{name}_", raising=False)
-    monkeypatch.setattr(backends, "_LOADED", {})
-    monkeypatch.setattr(backends, "_FAILED", {})
+    for registry in (backends._LOADED, backends._FAILED):   # forget what loaded, now and afterwards
+        registry.clear()
+        request.addfinalizer(registry.clear)
     cones = ("inner", 8) if name == "highs" else "exact"       # HiGHS takes only the pyramids
     with pytest.raises(go.GraspInputError) as err:
         go.force_closure(_grasp(), backend=name, cones=cones)

@@ -26,7 +26,6 @@ from ..program import ConicProgram, ConicSolution
 T = TypeVar("T")
 
 SVD_RANK_RTOL = 1e-9
-LOOSE_BACKENDS = ("scs", "cvxpy:SCS", "qpsolvers:scs", "qpsolvers:osqp")
 
 
 class CheckFailed(Exception):
@@ -35,7 +34,7 @@ class CheckFailed(Exception):
 
 def default_tol(backend: str) -> float:
     """Margin tolerance below which a grasp counts as on the boundary."""
-    return 1e-4 if backend in LOOSE_BACKENDS else 1e-6
+    return 1e-4 if backends.info(backend).first_order else 1e-6
 
 
 _BACKEND_NAMES: dict[str | None, str] = {}

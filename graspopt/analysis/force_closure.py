@@ -9,19 +9,20 @@ from typing import Callable, Optional, TypeVar, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import backends
 from .._blas import pinned
 from ..cones import ConeSpec, Layout, build_layout, cone_margins
 from ..formulations import force_closure_program
 from ..formulations.force_closure import MarginProgram, kernel_form_smaller
 from ..grasp import Grasp
-from ..program import PRIMAL_INFEASIBLE, ConicProgram, ConicSolution
-from .common import (LOOSE_BACKENDS, Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info,
+from ..program import ConicProgram, ConicSolution, Status
+from .common import (Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info,
                      resolve, solve_checked)
 
 T = TypeVar("T")
 
 _SOLVED = ("solved", "almost_solved")
-_INFEASIBLE = (PRIMAL_INFEASIBLE, "almost_primal_infeasible")
+_INFEASIBLE = (Status.PRIMAL_INFEASIBLE, Status.ALMOST_PRIMAL_INFEASIBLE)
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | float |
     kernel-form rows only to their tolerance (1e-6 off in the margin on the
     analytic suite).
     """
-    if backend in LOOSE_BACKENDS or not kernel_form_smaller(layout, ri.kernel.shape[1]):
+    if backends.info(backend).first_order or not kernel_form_smaller(layout, ri.kernel.shape[1]):
         full = force_closure_program(layout, None, nu)
         return solve_checked(full.program, backend, lambda sol: check(sol, full), stats)
     fast = force_closure_program(layout, ri.kernel, nu)

@@ -3,6 +3,11 @@
 
     solve(program, *, accuracy="default"|"high"|"low", max_iter=200, time_limit=1.0) -> ConicSolution
 
+and declares what it is in a :class:`~graspopt.backends.info.BackendInfo` (:func:`info`):
+the cones it takes, first-order or not, whether its duals are accurate on quadratic
+objectives, whether it detects infeasibility, its tolerances.  Each maps its solver's raw
+statuses onto :class:`~graspopt.program.Status`.
+
 Direct backends: ``"clarabel"`` (default), ``"qoco"``, ``"ecos"``, ``"scs"``.
 Modelling path: ``"cvxpy:<SOLVER>"`` for every conic solver cvxpy has installed.
 LP/QP solvers for polyhedral programs only: ``"highs"``, ``"qpsolvers:<name>"``
@@ -13,61 +18,91 @@ imports succeed.
 from __future__ import annotations
 
 import importlib
+from dataclasses import dataclass
 from typing import Any, Callable
 
+from .._caches import BoundedCache
 from .._optional import install_hint
 from ..errors import BackendUnavailable
 from ..program import ConicProgram, ConicSolution
+from .info import BackendInfo
+
+__all__ = ["DEFAULT", "Backend", "BackendInfo", "get", "info", "supports_soc", "available_backends", "solve"]
 
 DEFAULT = "clarabel"
 _DIRECT = {"clarabel": "clarabel_", "qoco": "qoco_", "ecos": "ecos_", "scs": "scs_", "highs": "highs_"}
-_LOADED: dict[str, Callable[..., ConicSolution]] = {}
-_FAILED: dict[str, str] = {}
-# backends that cannot take second-order cones
-LP_ONLY_PREFIXES = ("highs", "qpsolvers:")
 
 
-def _load(name: str) -> Callable[..., ConicSolution]:
-    if name in _LOADED:
-        return _LOADED[name]
-    if name in _FAILED:
-        raise BackendUnavailable(f"backend: {name!r} is not available ({_FAILED[name]})")
-    try:
-        if name in _DIRECT:
-            mod = importlib.import_module(f".{_DIRECT[name]}", __name__)
-            fn: Callable[..., ConicSolution] = mod.solve
-        elif name.startswith("cvxpy:"):
-            from . import cvxpy_
-            fn = cvxpy_.solver_for(name.split(":", 1)[1])
-        elif name.startswith("qpsolvers:"):
-            from . import qpsolvers_
-            fn = qpsolvers_.solver_for(name.split(":", 1)[1])
-        else:
-            raise BackendUnavailable(f"backend: unknown backend {name!r}; available: {available_backends()}")
-    except BackendUnavailable:
-        raise
-    except ImportError as exc:
-        missing = exc.name or str(exc)
-        _FAILED[name] = f"{missing} is not installed: {install_hint(missing)}"
-        raise BackendUnavailable(f"backend: {name!r} is not available ({_FAILED[name]})") from None
-    except Exception as exc:  # solver-specific import failures
-        _FAILED[name] = f"{type(exc).__name__}: {exc}"
-        raise BackendUnavailable(f"backend: {name!r} is not available ({_FAILED[name]})") from None
-    _LOADED[name] = fn
-    return fn
+@dataclass(frozen=True, eq=False)
+class Backend:
+    """A loaded backend: its declaration and its ``solve`` function."""
+
+    info: BackendInfo
+    solve: Callable[..., ConicSolution]
+
+
+# names that imported, and names that did not (with the reason): both bounded, since names come from users
+_LOADED: BoundedCache[Backend] = BoundedCache("loaded backends", 256)
+_FAILED: BoundedCache[str] = BoundedCache("unavailable backends", 256)
+
+
+def _import(name: str) -> Backend:
+    if name in _DIRECT:
+        mod = importlib.import_module(f".{_DIRECT[name]}", __name__)
+        return Backend(mod.INFO, mod.solve)
+    if name.startswith("cvxpy:"):
+        from . import cvxpy_
+        solver = name.split(":", 1)[1]
+        solve = cvxpy_.solver_for(solver)   # ValueError for a solver it does not offer
+        return Backend(cvxpy_.info_for(solver), solve)
+    if name.startswith("qpsolvers:"):
+        from . import qpsolvers_
+        solver = name.split(":", 1)[1]
+        solve = qpsolvers_.solver_for(solver)   # ValueError for a solver qpsolvers does not have
+        return Backend(qpsolvers_.info_for(solver), solve)
+    raise BackendUnavailable(f"backend: unknown backend {name!r}; available: {available_backends()}")
+
+
+def _load(name: str) -> Backend:
+    hit: Backend | None = _LOADED.get(name)
+    if hit is not None:
+        return hit
+    reason: str | None = _FAILED.get(name)
+    if reason is None:
+        try:
+            return _LOADED.put(name, _import(name))
+        except BackendUnavailable:
+            raise
+        except ImportError as exc:
+            missing = exc.name or str(exc)
+            reason = _FAILED.put(name, f"{missing} is not installed: {install_hint(missing)}")
+        except Exception as exc:  # solver-specific import failures
+            reason = _FAILED.put(name, f"{type(exc).__name__}: {exc}")
+    raise BackendUnavailable(f"backend: {name!r} is not available ({reason})") from None
+
+
+def _name(name: str | None) -> str:
+    if name is None:
+        return DEFAULT
+    if not isinstance(name, str):
+        raise BackendUnavailable(f"backend: expected a string, got {type(name).__name__}")
+    return name
 
 
 def get(name: str | None) -> tuple[str, Callable[..., ConicSolution]]:
     """Resolve a backend name (``None`` means the default) to ``(name, solve)``."""
-    if name is None:
-        name = DEFAULT
-    if not isinstance(name, str):
-        raise BackendUnavailable(f"backend: expected a string, got {type(name).__name__}")
-    return name, _load(name)
+    name = _name(name)
+    return name, _load(name).solve
+
+
+def info(name: str | None) -> BackendInfo:
+    """What backend ``name`` (``None``: the default) is; :class:`BackendUnavailable` if it does not load."""
+    return _load(_name(name)).info
 
 
 def supports_soc(name: str) -> bool:
-    return not name.startswith(LP_ONLY_PREFIXES)
+    """Whether backend ``name`` takes second-order cones (exact friction cones)."""
+    return info(name).supports_soc
 
 
 def available_backends(*, conic_only: bool = False) -> list[str]:
@@ -92,10 +127,10 @@ def available_backends(*, conic_only: bool = False) -> list[str]:
     out = []
     for n in names:
         try:
-            _load(n)
+            b = _load(n)
         except BackendUnavailable:
             continue
-        if conic_only and not supports_soc(n):
+        if conic_only and not b.info.supports_soc:
             continue
         out.append(n)
     return out
@@ -103,5 +138,4 @@ def available_backends(*, conic_only: bool = False) -> list[str]:
 
 def solve(program: ConicProgram, backend: str | None = None, **kwargs: Any) -> ConicSolution:
     """Solve ``program`` once with ``backend`` (no retry; see :mod:`graspopt.analysis.common`)."""
-    _, fn = get(backend)
-    return fn(program, **kwargs)
+    return _load(_name(backend)).solve(program, **kwargs)

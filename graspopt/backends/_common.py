@@ -1,7 +1,7 @@
 """Helpers shared by the non-Clarabel backends.
 
-* tolerance tables for ``accuracy=`` and iteration caps for first-order and
-  active-set methods;
+* iteration caps for first-order and active-set methods (the tolerance tables
+  are in :mod:`.info`);
 * :class:`RowSplit`: the zero rows of ``A`` (equalities) apart from the rest
   (``G x <=_K h``), as CSC matrices whose data are fixed slices of
   ``program.A_data`` so that solvers with in-place updates can be fed the
@@ -13,7 +13,8 @@
   (:func:`finish`);
 * :func:`make_solution`, which fills ``s``, ``objective`` and the timing the
   same way for every backend, and :func:`guard`, a coarse numpy KKT check
-  for solvers that are known to report bogus "solved" answers;
+  (:meth:`~graspopt.program.ConicProgram.residuals`) for solvers that are
+  known to report bogus "solved" answers;
 * :func:`matvec` / :func:`rmatvec`: ``A x`` and ``A'z`` from the cached
   row/column indices (cheaper than building a scipy matrix per call).
 
@@ -37,31 +38,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import certificates as _certs
 from .._caches import BoundedCache
-from ..errors import GraspInputError
-from ..program import ConicProgram, ConicSolution, build_program
-
-#: interior-point tolerances per ``accuracy``
-TOL = {"default": 1e-8, "high": 1e-10, "low": 1e-5}
-#: first-order (SCS, OSQP) tolerances per ``accuracy``
-FIRST_ORDER_TOL = {"default": 1e-7, "high": 1e-9, "low": 1e-4}
-#: tolerance on the scale-free certificate violation (see :func:`farkas_violation`)
-CERT_TOL = {"default": 1e-6, "high": 1e-8, "low": 1e-3}
-FIRST_ORDER_CERT_TOL = {"default": 1e-4, "high": 1e-6, "low": 1e-2}
+from ..program import DUAL_INFEASIBLE_LIKE, PRIMAL_INFEASIBLE_LIKE, ConicProgram, ConicSolution, Status, build_program
+from ..program import SOLVED_LIKE as SOLVED_LIKE
+from .info import BackendInfo
 
 #: relative KKT violation (:func:`kkt_violation`) above which a reported solution is rejected as
 #: bogus (stale, or a divergent iterate on an unbounded program reported as optimal)
 GUARD_TOL = {"default": 1e-3, "high": 1e-5, "low": 1e-2}
 
-SOLVED_LIKE = ("solved", "almost_solved")
-PRIMAL_INF = ("primal_infeasible", "almost_primal_infeasible")
-DUAL_INF = ("dual_infeasible", "almost_dual_infeasible")
-UNSUPPORTED = "unsupported"
-
-
-def check_accuracy(accuracy: str) -> None:
-    """Raise :class:`GraspInputError` unless ``accuracy`` is a known level."""
-    if accuracy not in TOL:
-        raise GraspInputError(f"accuracy: expected one of {sorted(TOL)}, got {accuracy!r}")
+PRIMAL_INF = PRIMAL_INFEASIBLE_LIKE
+DUAL_INF = DUAL_INFEASIBLE_LIKE
 
 
 def first_order_iters(max_iter: int) -> int:
@@ -200,7 +186,7 @@ def objective(program: ConicProgram, x: NDArray[np.float64]) -> float:
     return val
 
 
-def make_solution(program: ConicProgram, status: str, x: ArrayLike | None, z: ArrayLike | None, *, t0: float,
+def make_solution(program: ConicProgram, status: Status, x: ArrayLike | None, z: ArrayLike | None, *, t0: float,
                   backend: str, iterations: int = 0, raw_status: str = "",
                   info: Optional[dict[str, Any]] = None) -> ConicSolution:
     """A :class:`ConicSolution` with ``s``, ``objective`` and ``solve_time`` filled in uniformly.
@@ -229,7 +215,7 @@ def make_solution(program: ConicProgram, status: str, x: ArrayLike | None, z: Ar
 
 def unsupported(program: ConicProgram, backend: str, reason: str, t0: float) -> ConicSolution:
     """The ``"unsupported"`` answer of an LP/QP backend given a program it cannot take."""
-    return make_solution(program, UNSUPPORTED, None, None, t0=t0, backend=backend, raw_status=reason)
+    return make_solution(program, Status.UNSUPPORTED, None, None, t0=t0, backend=backend, raw_status=reason)
 
 
 # ---------------------------------------------------------------- cones
@@ -269,26 +255,20 @@ def ray_violation(program: ConicProgram, x: NDArray[np.float64]) -> float:
 def kkt_violation(program: ConicProgram, x: NDArray[np.float64], z: NDArray[np.float64]) -> tuple[float, float]:
     """Relative primal and dual violations of a claimed solution ``(x, z)``.
 
-    Primal: ``dist_inf(b - A x, K) / (1 + ||b||_inf)``; dual:
-    ``max(||P x + q + A'z||_inf / (1 + ||q||_inf), dist_inf(z, K*) / (1 + ||z||_inf))``.
-    Both are ``inf`` for non-finite input.
+    :attr:`~graspopt.program.Residuals.relative_primal` (``dist_inf(b - A x, K) / (1 + ||b||_inf)``) and
+    :attr:`~graspopt.program.Residuals.relative_dual` (``max(||P x + q + A'z||_inf / (1 + ||q||_inf),
+    dist_inf(z, K*) / (1 + ||z||_inf))``).  Both are ``inf`` for non-finite input.
     """
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float)
     if not (np.isfinite(x).all() and np.isfinite(z).all()):
         return np.inf, np.inf
-    primal = cone_violation(program, program.b - matvec(program, x), dual=False) \
-        / (1.0 + float(np.abs(program.b).max(initial=0.0)))
-    r = program.q + rmatvec(program, z)
-    if program.P_diag is not None:
-        r = r + program.P_diag * x
-    dual = max(float(np.abs(r).max(initial=0.0)) / (1.0 + float(np.abs(program.q).max(initial=0.0))),
-               cone_violation(program, z, dual=True) / (1.0 + float(np.abs(z).max(initial=0.0))))
-    return primal, dual
+    r = program.residuals(x, z)
+    return r.relative_primal, r.relative_dual
 
 
-def guard(program: ConicProgram, status: str, x: NDArray[np.float64], z: NDArray[np.float64], accuracy: str,
-          info: dict[str, Any]) -> tuple[str, str]:
+def guard(program: ConicProgram, status: Status, x: NDArray[np.float64], z: NDArray[np.float64], accuracy: str,
+          info: dict[str, Any]) -> tuple[Status, str]:
     """Reject a solved-like answer whose :func:`kkt_violation` exceeds :data:`GUARD_TOL`.
 
     Returns ``(status, note)``: ``("numerical_error", " (rejected: ...)")``
@@ -300,7 +280,7 @@ def guard(program: ConicProgram, status: str, x: NDArray[np.float64], z: NDArray
     pv, dv = kkt_violation(program, x, z)
     info.update(primal_violation=pv, dual_violation=dv)
     if max(pv, dv) > GUARD_TOL[accuracy]:
-        return "numerical_error", f" (rejected: KKT violation {max(pv, dv):.1e} in the numpy check)"
+        return Status.NUMERICAL_ERROR, f" (rejected: KKT violation {max(pv, dv):.1e} in the numpy check)"
     return status, ""
 
 
@@ -364,12 +344,14 @@ def _remaining(t0: float, time_limit: float) -> float:
     return time_limit - (time.perf_counter() - t0)
 
 
-def finish(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, accuracy: str, max_iter: int,
-           time_limit: float, t0: float, search: str, cert_tol: Optional[dict[str, float]] = None) -> ConicSolution:
+def finish(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, info: BackendInfo, accuracy: str,
+           max_iter: int, time_limit: float, t0: float, search: str) -> ConicSolution:
     """Check the certificate in ``sol`` and, depending on ``search``, look for one.
 
     Parameters
     ----------
+    info : BackendInfo
+        The backend's declaration: ``certificate_tolerances[accuracy]`` is the accepted violation.
     search : {"never", "repair", "always"}
         ``"repair"``: a reported infeasibility whose certificate fails
         :func:`farkas_violation` / :func:`ray_violation` (or came without
@@ -379,8 +361,6 @@ def finish(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, accuracy
         ``"always"`` (solvers without infeasibility detection): also any
         status other than solved triggers both auxiliary solves.  All within
         what is left of ``time_limit``.
-    cert_tol : dict, optional
-        Accepted certificate violation per accuracy (default :data:`CERT_TOL`).
 
     Returns
     -------
@@ -388,25 +368,40 @@ def finish(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, accuracy
         ``sol`` or a certified replacement (iterations summed,
         ``info["certificate"]`` saying where the certificate came from).
     """
-    tol = (cert_tol or CERT_TOL)[accuracy]
-    if sol.status in SOLVED_LIKE or sol.status == UNSUPPORTED:
+    tol = info.certificate_tolerances[accuracy]
+    if sol.status in SOLVED_LIKE or sol.status == Status.UNSUPPORTED:
         return sol
-    info = dict(sol.info)
-    if sol.status in PRIMAL_INF:
-        z = normalise_farkas(program, sol.z) if np.isfinite(sol.z).all() else sol.z
-        v = farkas_violation(program, z)
-        info["certificate_violation"] = v
+    notes = dict(sol.info)
+    if sol.status in PRIMAL_INF or sol.status in DUAL_INF:
+        primal = sol.status in PRIMAL_INF
+        z = normalise_farkas(program, sol.z) if primal and np.isfinite(sol.z).all() else sol.z
+        v = farkas_violation(program, z) if primal else ray_violation(program, sol.x)
+        notes["certificate_violation"] = v
         if v <= tol or search == "never":
-            info["certificate"] = "solver" if v <= tol else "unchecked"
-            return replace(sol, z=z, info=info)
-    elif sol.status in DUAL_INF:
-        v = ray_violation(program, sol.x)
-        info["certificate_violation"] = v
-        if v <= tol or search == "never":
-            info["certificate"] = "solver" if v <= tol else "unchecked"
-            return replace(sol, info=info)
+            notes["certificate"] = "solver" if v <= tol else "unchecked"
+            return replace(sol, z=z, info=notes)
     elif search != "always":
         return sol
+    found = _auxiliary_certificate(program, sol, raw, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                                   t0=t0, tol=tol, notes=notes)
+    if isinstance(found, ConicSolution):
+        return found
+    if sol.status in PRIMAL_INF + DUAL_INF:
+        # the solver claimed infeasibility but no certificate could be verified
+        notes["certificate"] = "unverified"
+        unverified = Status.UNVERIFIED_PRIMAL_INFEASIBLE if sol.status in PRIMAL_INF \
+            else Status.UNVERIFIED_DUAL_INFEASIBLE
+        return replace(sol, status=unverified, iterations=found, info=notes, solve_time=time.perf_counter() - t0)
+    return replace(sol, iterations=found, solve_time=time.perf_counter() - t0, info=notes)
+
+
+def _auxiliary_certificate(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, accuracy: str,
+                           max_iter: int, time_limit: float, t0: float, tol: float,
+                           notes: dict[str, Any]) -> ConicSolution | int:
+    """Solve :func:`farkas_program`, then :func:`ray_program`, with ``raw`` until one gives a verified certificate.
+
+    Returns the certified solution (``notes`` updated and attached), or the iterations summed so far.
+    """
     iters = sol.iterations
     for kind in ("farkas", "ray"):
         left = _remaining(t0, time_limit)
@@ -420,20 +415,15 @@ def finish(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, accuracy
         if kind == "farkas":
             v = farkas_violation(program, a.x)
             if v <= tol:
-                info.update(certificate="auxiliary Farkas program", certificate_violation=v)
+                notes.update(certificate="auxiliary Farkas program", certificate_violation=v)
                 z = a.x / -float(program.b @ a.x)
-                return make_solution(program, "primal_infeasible", None, z, t0=t0, backend=sol.backend,
-                                     iterations=iters, raw_status=sol.raw_status, info=info)
+                return make_solution(program, Status.PRIMAL_INFEASIBLE, None, z, t0=t0, backend=sol.backend,
+                                     iterations=iters, raw_status=sol.raw_status, info=notes)
         else:
             v = ray_violation(program, a.x)
             if v <= tol:
-                info.update(certificate="auxiliary ray program", certificate_violation=v)
+                notes.update(certificate="auxiliary ray program", certificate_violation=v)
                 x = a.x / -float(program.q @ a.x)
-                return make_solution(program, "dual_infeasible", x, None, t0=t0, backend=sol.backend,
-                                     iterations=iters, raw_status=sol.raw_status, info=info)
-    if sol.status in PRIMAL_INF + DUAL_INF:
-        # the solver claimed infeasibility but no certificate could be verified
-        info["certificate"] = "unverified"
-        return replace(sol, status=f"unverified_{sol.status}", iterations=iters, info=info,
-                       solve_time=time.perf_counter() - t0)
-    return replace(sol, iterations=iters, solve_time=time.perf_counter() - t0, info=info)
+                return make_solution(program, Status.DUAL_INFEASIBLE, x, None, t0=t0, backend=sol.backend,
+                                     iterations=iters, raw_status=sol.raw_status, info=notes)
+    return iters

@@ -48,54 +48,56 @@ from typing import Any, Callable, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from ..program import ConicProgram, ConicSolution
+from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from .info import BackendInfo, declare
 
 import cvxpy as cp  # noqa: E402  (the registry imports this module inside a try)
 
 
-def _clarabel(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
-    tol = C.TOL[accuracy]
+def _clarabel(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     return dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, tol_infeas_abs=tol, tol_infeas_rel=tol,
                 tol_ktratio=min(1e-6, 100 * tol), max_iter=int(max_iter), time_limit=float(time_limit))
 
 
-def _ecos(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
-    tol = C.TOL[accuracy]
+def _ecos(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     inacc = min(1e3 * tol, 1e-3)
     return dict(abstol=tol, reltol=tol, feastol=tol, abstol_inacc=inacc, reltol_inacc=inacc,
                 feastol_inacc=inacc, max_iters=int(max_iter))
 
 
-def _scs(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
-    eps = C.FIRST_ORDER_TOL[accuracy]
-    return dict(eps_abs=eps, eps_rel=eps, eps_infeas=eps, max_iters=C.first_order_iters(max_iter),
+def _scs(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
+    return dict(eps_abs=tol, eps_rel=tol, eps_infeas=tol, max_iters=C.first_order_iters(max_iter),
                 time_limit_secs=float(max(time_limit, 1e-3)))
 
 
-def _qoco(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
-    tol = C.TOL[accuracy]
+def _qoco(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
     inacc = min(1e3 * tol, 1e-3)
     return dict(abstol=tol, reltol=tol, abstol_inacc=inacc, reltol_inacc=inacc, max_iters=int(max_iter))
 
 
-#: SOC-capable solvers with known settings: name -> (options(accuracy, max_iter, time_limit), first-order)
-_OPTIONS: dict[str, tuple[Callable[[str, int, float], dict[str, Any]], bool]] = {
-    "CLARABEL": (_clarabel, False),
-    "ECOS": (_ecos, False),
-    "SCS": (_scs, True),
-    "QOCO": (_qoco, False),
+#: SOC-capable solvers with known settings: name -> options(tolerance, max_iter, time_limit)
+_OPTIONS: dict[str, Callable[[float, int, float], dict[str, Any]]] = {
+    "CLARABEL": _clarabel, "ECOS": _ecos, "SCS": _scs, "QOCO": _qoco,
+}
+#: what each solver is through cvxpy (certificates are searched for whatever the solver says:
+#: cvxpy passes some solvers' certificates on incompletely)
+_INFO: dict[str, BackendInfo] = {
+    "CLARABEL": declare("cvxpy:CLARABEL"),
+    "ECOS": declare("cvxpy:ECOS", qp_duals_accurate=False),
+    "SCS": declare("cvxpy:SCS", first_order=True),
+    "QOCO": declare("cvxpy:QOCO", detects_infeasibility=False),
 }
 
-_STATUS = {
-    cp.OPTIMAL: "solved",
-    cp.OPTIMAL_INACCURATE: "almost_solved",
-    cp.INFEASIBLE: "primal_infeasible",
-    cp.INFEASIBLE_INACCURATE: "almost_primal_infeasible",
-    cp.UNBOUNDED: "dual_infeasible",
-    cp.UNBOUNDED_INACCURATE: "almost_dual_infeasible",
-    cp.USER_LIMIT: "limit_reached",
-    cp.SOLVER_ERROR: "solver_error",
+STATUS_MAP: dict[str, Status] = {
+    cp.OPTIMAL: Status.SOLVED,
+    cp.OPTIMAL_INACCURATE: Status.ALMOST_SOLVED,
+    cp.INFEASIBLE: Status.PRIMAL_INFEASIBLE,
+    cp.INFEASIBLE_INACCURATE: Status.ALMOST_PRIMAL_INFEASIBLE,
+    cp.UNBOUNDED: Status.DUAL_INFEASIBLE,
+    cp.UNBOUNDED_INACCURATE: Status.ALMOST_DUAL_INFEASIBLE,
+    cp.USER_LIMIT: Status.LIMIT_REACHED,
+    cp.SOLVER_ERROR: Status.SOLVER_ERROR,
 }
 
 
@@ -155,6 +157,11 @@ def _duals(program: ConicProgram, cons: list[Any], rows: _Rows) -> NDArray[np.fl
     return z
 
 
+def info_for(name: str) -> BackendInfo:
+    """The :class:`BackendInfo` of backend ``"cvxpy:<name>"`` (``name`` one of :func:`installed_conic_solvers`)."""
+    return _INFO[name]
+
+
 def solver_for(name: str) -> Callable[..., ConicSolution]:
     """The ``solve`` function of backend ``"cvxpy:<name>"``.
 
@@ -167,7 +174,8 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
         raise ValueError(f"cvxpy solver {name!r} is not an installed conic solver "
                          f"(available: {installed_conic_solvers()})")
     backend = f"cvxpy:{name}"
-    options, first_order = _OPTIONS[name]
+    options = _OPTIONS[name]
+    info = _INFO[name]
 
     def raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
             time_limit: float = 1.0) -> ConicSolution:
@@ -180,36 +188,35 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
                     warnings.simplefilter("ignore")
                     # warm_start=True: a retry reuses cvxpy's cached solver object (Problem.solve is unannotated)
                     prob.solve(solver=name, verbose=False, warm_start=True,  # type: ignore[no-untyped-call]
-                               **options(accuracy, max_iter, time_limit))
+                               **options(info.tolerance(accuracy), max_iter, time_limit))
                 raw_status = str(prob.status)
                 break
             except cp.error.SolverError as exc:
                 raw_status = f"SolverError: {exc}"
-        status = _STATUS.get(prob.status, "solver_error") if not raw_status.startswith("SolverError") \
-            else "solver_error"
+        status = STATUS_MAP.get(prob.status, Status.SOLVER_ERROR) if not raw_status.startswith("SolverError") \
+            else Status.SOLVER_ERROR
         stats = prob.solver_stats
         iters = int(stats.num_iters) if stats is not None and stats.num_iters is not None else 0
         xv = None if x.value is None else np.array(x.value, dtype=float)
         z = _duals(program, cons, rows) if status not in C.DUAL_INF else None
-        info: dict[str, Any] = {}
+        notes: dict[str, Any] = {}
         if status in C.SOLVED_LIKE and (xv is None or z is None):
-            status = "solver_error"
+            status = Status.SOLVER_ERROR
         # e.g. QOCO reports a divergent iterate of an unbounded program as optimal
         # (xv or z is None only with a status that is not solved-like, which guard passes through)
         status, note = C.guard(program, status, cast("NDArray[np.float64]", xv), cast("NDArray[np.float64]", z),
-                               accuracy, info)
+                               accuracy, notes)
         return C.make_solution(program, status, xv if status not in C.PRIMAL_INF else None, z, t0=t0,
-                               backend=backend, iterations=iters, raw_status=raw_status + note, info=info)
+                               backend=backend, iterations=iters, raw_status=raw_status + note, info=notes)
 
     def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
               time_limit: float = 1.0) -> ConicSolution:
         """Solve ``program`` through cvxpy (see :mod:`graspopt.backends.cvxpy_`)."""
-        C.check_accuracy(accuracy)
+        info.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
         t0 = time.perf_counter()
         sol = raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-        return C.finish(program, sol, raw, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit, t0=t0,
-                        search="always",
-                        cert_tol=C.FIRST_ORDER_CERT_TOL if first_order else C.CERT_TOL)
+        return C.finish(program, sol, raw, info=info, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                        t0=t0, search="always")
 
     solve.__name__ = solve.__qualname__ = f"solve_cvxpy_{name}"
     return solve

@@ -37,29 +37,32 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ..program import ConicProgram, ConicSolution
+from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from .info import declare
 
 import ecos  # noqa: E402  (the registry imports this module inside a try)
 
 NAME = "ecos"
-_STATUS = {
-    0: "solved",
-    10: "almost_solved",
-    1: "primal_infeasible",
-    11: "almost_primal_infeasible",
-    2: "dual_infeasible",
-    12: "almost_dual_infeasible",
-    -1: "max_iterations",
-    -2: "numerical_error",
-    -3: "outside_cone",
-    -4: "interrupted",
-    -7: "fatal_error",
+# no quadratic objective: the epigraph cone gives x and the duals of QPs to ~sqrt(tolerance)
+INFO = declare(NAME, qp_duals_accurate=False)
+STATUS_MAP: dict[int, Status] = {
+    0: Status.SOLVED,
+    10: Status.ALMOST_SOLVED,
+    1: Status.PRIMAL_INFEASIBLE,
+    11: Status.ALMOST_PRIMAL_INFEASIBLE,
+    2: Status.DUAL_INFEASIBLE,
+    12: Status.ALMOST_DUAL_INFEASIBLE,
+    -1: Status.MAX_ITERATIONS,
+    -2: Status.NUMERICAL_ERROR,
+    -3: Status.OUTSIDE_CONE,
+    -4: Status.INTERRUPTED,
+    -7: Status.SOLVER_ERROR,   # ECOS_FATAL
 }
 
 
 def _options(accuracy: str, max_iter: int) -> dict[str, Any]:
-    tol = C.TOL[accuracy]
+    tol = INFO.tolerance(accuracy)
     inacc = min(1e3 * tol, 1e-3)
     return dict(verbose=False, feastol=tol, abstol=tol, reltol=tol, feastol_inacc=inacc,
                 abstol_inacc=inacc, reltol_inacc=inacc, max_iters=int(max_iter))
@@ -112,17 +115,17 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
         else:
             res = ecos.solve(c, G, h, dims, A, program.b[:nz], **_options(accuracy, max_iter))
     except Exception as exc:  # ECOS raises ValueError on rank-deficient or malformed data
-        return C.make_solution(program, "solver_error", None, None, t0=t0, backend=NAME,
+        return C.make_solution(program, Status.SOLVER_ERROR, None, None, t0=t0, backend=NAME,
                                raw_status=f"{type(exc).__name__}: {exc}")
     info = res["info"]
     flag = int(info["exitFlag"])
-    status = _STATUS.get(flag, f"ecos_exit_{flag}")
+    status = STATUS_MAP.get(flag, Status.UNKNOWN)
     x = np.asarray(res["x"], dtype=float)[:n]
     y = np.asarray(res["y"], dtype=float).reshape(-1)[:nz] if nz else np.zeros(0)
     zg = np.asarray(res["z"], dtype=float).reshape(-1)[:rs.n_ineq]
     z = np.concatenate((y, zg))
     return C.make_solution(program, status, x, z, t0=t0, backend=NAME, iterations=int(info["iter"]),
-                           raw_status=str(info.get("infostring", flag)),
+                           raw_status=f"{info.get('infostring', '')} (exit flag {flag})".lstrip(),
                            info={"pcost": float(info["pcost"]), "dcost": float(info["dcost"])})
 
 
@@ -144,8 +147,8 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     -------
     ConicSolution
     """
-    C.check_accuracy(accuracy)
+    INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
     t0 = time.perf_counter()
     sol = _raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-    return C.finish(program, sol, _raw, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+    return C.finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
                     t0=t0, search="repair")

@@ -27,25 +27,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._caches import BoundedCache
-from ..program import ConicProgram, ConicSolution
+from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from .info import POLYHEDRAL, declare
 
 import highspy  # noqa: E402  (the registry imports this module inside a try)
 
 NAME = "highs"
+INFO = declare(NAME, cones=POLYHEDRAL)
 _MS = highspy.HighsModelStatus
-_STATUS = {
-    _MS.kOptimal: "solved",
-    _MS.kInfeasible: "primal_infeasible",
-    _MS.kUnbounded: "dual_infeasible",
-    _MS.kUnboundedOrInfeasible: "infeasible_or_unbounded",
-    _MS.kTimeLimit: "time_limit",
-    _MS.kIterationLimit: "max_iterations",
-    _MS.kObjectiveBound: "objective_bound",
-    _MS.kObjectiveTarget: "objective_target",
-    _MS.kSolveError: "solve_error",
-    _MS.kModelError: "model_error",
-    _MS.kUnknown: "unknown",
+STATUS_MAP: dict[highspy.HighsModelStatus, Status] = {
+    _MS.kOptimal: Status.SOLVED,
+    _MS.kInfeasible: Status.PRIMAL_INFEASIBLE,
+    _MS.kUnbounded: Status.DUAL_INFEASIBLE,
+    _MS.kUnboundedOrInfeasible: Status.INFEASIBLE_OR_UNBOUNDED,
+    _MS.kTimeLimit: Status.TIME_LIMIT,
+    _MS.kIterationLimit: Status.MAX_ITERATIONS,
+    _MS.kObjectiveBound: Status.OBJECTIVE_BOUND,
+    _MS.kObjectiveTarget: Status.OBJECTIVE_TARGET,
+    _MS.kSolveError: Status.SOLVER_ERROR,
+    _MS.kModelError: Status.MODEL_ERROR,
+    _MS.kUnknown: Status.UNKNOWN,
 }
 
 with C.quiet_stdout():  # HiGHS prints a banner once, at its first construction
@@ -95,7 +97,7 @@ def _model(program: ConicProgram) -> "highspy.HighsModel":
 
 
 def _set_options(h: highspy.Highs, accuracy: str, max_iter: int, time_limit: float) -> None:
-    tol = C.TOL[accuracy]
+    tol = INFO.tolerance(accuracy)
     h.setOptionValue("output_flag", False)
     h.setOptionValue("primal_feasibility_tolerance", tol)
     h.setOptionValue("dual_feasibility_tolerance", tol)
@@ -137,21 +139,21 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
     info = h.getInfo()
     iters = int(info.simplex_iteration_count) + int(info.ipm_iteration_count) + int(info.qp_iteration_count)
     raw = h.modelStatusToString(ms)
-    status = _STATUS.get(ms, raw.lower().replace(" ", "_"))
+    status = STATUS_MAP.get(ms, Status.UNKNOWN)
     x = z = None
-    if status == "solved":
+    if status == Status.SOLVED:
         sol = h.getSolution()
         x = np.asarray(sol.col_value, dtype=float)
         z = -np.asarray(sol.row_dual, dtype=float)
-    elif status in ("primal_infeasible", "infeasible_or_unbounded"):
+    elif status in (Status.PRIMAL_INFEASIBLE, Status.INFEASIBLE_OR_UNBOUNDED):
         ray = _ray(h, primal=False)
         if ray is not None and C.farkas_violation(program, C.normalise_farkas(program, ray)) < np.inf:
-            status, z = "primal_infeasible", C.normalise_farkas(program, ray)
-        elif status == "infeasible_or_unbounded":
+            status, z = Status.PRIMAL_INFEASIBLE, C.normalise_farkas(program, ray)
+        elif status == Status.INFEASIBLE_OR_UNBOUNDED:
             ray = _ray(h, primal=True)
             if ray is not None:
-                status, x = "dual_infeasible", ray if float(program.q @ ray) < 0 else -ray
-    elif status == "dual_infeasible":
+                status, x = Status.DUAL_INFEASIBLE, ray if float(program.q @ ray) < 0 else -ray
+    elif status == Status.DUAL_INFEASIBLE:
         ray = _ray(h, primal=True)
         if ray is not None:
             x = ray if float(program.q @ ray) < 0 else -ray
@@ -174,8 +176,9 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     -------
     ConicSolution
     """
-    C.check_accuracy(accuracy)
+    INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
     t0 = time.perf_counter()
     sol = _raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-    return C.finish(program, sol, _raw, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+    # HiGHS's QP solver and presolve can end without a ray: look for a certificate whenever it fails
+    return C.finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
                     t0=t0, search="always")

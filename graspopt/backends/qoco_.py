@@ -36,25 +36,27 @@ from typing import Any
 import numpy as np
 
 from .._caches import BoundedCache
-from ..program import ConicProgram, ConicSolution
+from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from .info import declare
 
 import qoco  # noqa: E402  (the registry imports this module inside a try)
 
 NAME = "qoco"
-_STATUS = {
-    "QOCO_SOLVED": "solved",
-    "QOCO_SOLVED_INACCURATE": "almost_solved",
-    "QOCO_MAX_ITER": "max_iterations",
-    "QOCO_NUMERICAL_ERROR": "numerical_error",
-    "QOCO_UNSOLVED": "unsolved",
+INFO = declare(NAME, detects_infeasibility=False)
+STATUS_MAP: dict[str, Status] = {
+    "QOCO_SOLVED": Status.SOLVED,
+    "QOCO_SOLVED_INACCURATE": Status.ALMOST_SOLVED,
+    "QOCO_MAX_ITER": Status.MAX_ITERATIONS,
+    "QOCO_NUMERICAL_ERROR": Status.NUMERICAL_ERROR,
+    "QOCO_UNSOLVED": Status.UNSOLVED,
 }
 # live solvers are updated in place before each solve: one map per thread
 _CACHE: BoundedCache[dict[str, Any]] = BoundedCache("qoco solvers", 64, per_thread=True)
 
 
 def _settings(accuracy: str, max_iter: int) -> dict[str, Any]:
-    tol = C.TOL[accuracy]
+    tol = INFO.tolerance(accuracy)
     inacc = min(1e3 * tol, 1e-3)
     return dict(verbose=0, abstol=tol, reltol=tol, abstol_inacc=inacc, reltol_inacc=inacc,
                 max_iters=int(max_iter))
@@ -106,7 +108,7 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
         res = solver.solve()
         iters += int(res.iters)
         raw = str(res.status)
-        status = _STATUS.get(raw, raw.lower())
+        status = STATUS_MAP.get(raw, Status.UNKNOWN)
         x = np.array(res.x, dtype=float)
         z = np.concatenate((np.array(res.y, dtype=float).reshape(-1)[:rs.n_zero],
                             np.array(res.z, dtype=float).reshape(-1)[:rs.n_ineq]))
@@ -117,9 +119,9 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
         raw += note
         # The first solve of a QOCO object can end in QOCO_NUMERICAL_ERROR on a
         # program that a second solve of the same object solves: retry once.
-        if status != "numerical_error":
+        if status != Status.NUMERICAL_ERROR:
             break
-    if status == "numerical_error":
+    if status == Status.NUMERICAL_ERROR:
         _CACHE.pop(key)
     return C.make_solution(program, status, x, z, t0=t0, backend=NAME, iterations=iters,
                            raw_status=raw, info=info)
@@ -144,8 +146,8 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     -------
     ConicSolution
     """
-    C.check_accuracy(accuracy)
+    INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
     t0 = time.perf_counter()
     sol = _raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-    return C.finish(program, sol, _raw, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+    return C.finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
                     t0=t0, search="always")

@@ -23,29 +23,32 @@ one the status is ``"failed"``.
 
 Every reported solution passes the numpy guard :func:`._common.guard`.
 OSQP runs with polishing and a fixed ``rho`` (adaptive ``rho`` stalls on
-degenerate force-closure LPs).  Limits and tolerances per solver are in
-:data:`_OPTIONS`; solvers without
-an entry are called with their defaults (no iteration cap or time limit
-enforced by graspopt).  qpsolvers' warnings are silenced.
+degenerate force-closure LPs).  What graspopt knows of each solver (its
+settings, whether it is a first-order method, whether its extras carry
+certificates, whether it needs a positive definite ``P``) is in
+:data:`_SOLVERS`; solvers without an entry are called with their defaults
+(no iteration cap or time limit enforced by graspopt).  qpsolvers' warnings
+are silenced.
 """
 
 from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 from typing import Any, Callable, cast, overload
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from ..program import ConicProgram, ConicSolution
+from .._caches import lru
+from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from .info import POLYHEDRAL, BackendInfo, declare
 
 import qpsolvers  # noqa: E402  (the registry imports this module inside a try)
 
-_FIRST_ORDER = ("osqp", "scs")
-_NEEDS_PD = ("ecos", "quadprog", "qpswift")
 _REG = 1e-11
 
 
@@ -85,12 +88,33 @@ def _daqp(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
                 time_limit=float(time_limit))
 
 
-#: settings per solver: (tol, max_iter, time_limit) -> keyword arguments
-_OPTIONS: dict[str, Callable[[float, int, float], dict[str, Any]]] = {
-    "clarabel": _clarabel, "ecos": _ecos, "osqp": _osqp, "scs": _scs, "highs": _highs, "daqp": _daqp,
+def _defaults(tol: float, max_iter: int, time_limit: float) -> dict[str, Any]:
+    return {}
+
+
+@dataclass(frozen=True)
+class _Solver:
+    """What graspopt knows of one qpsolvers solver."""
+
+    #: (tol, max_iter, time_limit) -> keyword arguments
+    options: Callable[[float, int, float], dict[str, Any]] = _defaults
+    first_order: bool = False
+    #: its extras carry infeasibility certificates (see _certificates)
+    certifying: bool = False
+    #: it factors P, so LPs get P + _REG I
+    needs_pd: bool = False
+
+
+_SOLVERS: dict[str, _Solver] = {
+    "clarabel": _Solver(_clarabel, certifying=True),
+    "ecos": _Solver(_ecos, certifying=True, needs_pd=True),
+    "osqp": _Solver(_osqp, first_order=True, certifying=True),
+    "scs": _Solver(_scs, first_order=True, certifying=True),
+    "highs": _Solver(_highs),
+    "daqp": _Solver(_daqp),
+    "quadprog": _Solver(needs_pd=True),
+    "qpswift": _Solver(needs_pd=True),
 }
-#: solvers whose extras carry infeasibility certificates (see _certificates)
-_CERTIFYING = ("clarabel", "ecos", "osqp", "scs")
 
 
 def installed_solvers() -> list[str]:
@@ -98,38 +122,50 @@ def installed_solvers() -> list[str]:
     return list(qpsolvers.available_solvers)
 
 
-def _status_from_extras(name: str, sol: qpsolvers.Solution) -> tuple[str, str]:
-    """(status, raw status) from a qpsolvers Solution that was not found."""
+#: raw statuses (from ``Solution.extras``) of the solvers whose extras report one, for solutions not found
+STATUS_MAPS: dict[str, dict[Any, Status]] = {
+    "clarabel": {"PrimalInfeasible": Status.PRIMAL_INFEASIBLE, "AlmostPrimalInfeasible": Status.ALMOST_PRIMAL_INFEASIBLE,
+                 "DualInfeasible": Status.DUAL_INFEASIBLE, "AlmostDualInfeasible": Status.ALMOST_DUAL_INFEASIBLE,
+                 "AlmostSolved": Status.ALMOST_SOLVED},
+    "ecos": {1: Status.PRIMAL_INFEASIBLE, 11: Status.ALMOST_PRIMAL_INFEASIBLE, 2: Status.DUAL_INFEASIBLE,
+             12: Status.ALMOST_DUAL_INFEASIBLE, 10: Status.ALMOST_SOLVED},
+    "scs": {-2: Status.PRIMAL_INFEASIBLE, -7: Status.ALMOST_PRIMAL_INFEASIBLE, -1: Status.DUAL_INFEASIBLE,
+            -6: Status.ALMOST_DUAL_INFEASIBLE},
+}
+
+
+@lru("osqp status map", 1)
+def _osqp_status_map() -> dict[Any, Status]:
+    """OSQP's raw statuses (osqp is imported only once qpsolvers runs it)."""
+    try:
+        from osqp import SolverStatus as S
+    except Exception:  # older osqp without the enum
+        return {}
+    return {S.OSQP_PRIMAL_INFEASIBLE: Status.PRIMAL_INFEASIBLE,
+            S.OSQP_PRIMAL_INFEASIBLE_INACCURATE: Status.ALMOST_PRIMAL_INFEASIBLE,
+            S.OSQP_DUAL_INFEASIBLE: Status.DUAL_INFEASIBLE,
+            S.OSQP_DUAL_INFEASIBLE_INACCURATE: Status.ALMOST_DUAL_INFEASIBLE,
+            S.OSQP_SOLVED_INACCURATE: Status.ALMOST_SOLVED, S.OSQP_MAX_ITER_REACHED: Status.MAX_ITERATIONS,
+            S.OSQP_TIME_LIMIT_REACHED: Status.TIME_LIMIT}
+
+
+def _status_from_extras(name: str, sol: qpsolvers.Solution) -> tuple[Status, str]:
+    """(status, raw status) from a qpsolvers Solution that was not found (``"failed"`` when unknown)."""
     ex = sol.extras or {}
     if name == "clarabel":
         raw = str(ex.get("status", "not found"))
-        return {"PrimalInfeasible": "primal_infeasible", "AlmostPrimalInfeasible": "almost_primal_infeasible",
-                "DualInfeasible": "dual_infeasible", "AlmostDualInfeasible": "almost_dual_infeasible",
-                "AlmostSolved": "almost_solved"}.get(raw, "failed"), raw
+        return STATUS_MAPS[name].get(raw, Status.FAILED), raw
     if name == "ecos":
         flag = int(ex.get("exitFlag", -99))
-        return {1: "primal_infeasible", 11: "almost_primal_infeasible", 2: "dual_infeasible",
-                12: "almost_dual_infeasible", 10: "almost_solved"}.get(flag, "failed"), str(ex.get("infostring", flag))
+        return STATUS_MAPS[name].get(flag, Status.FAILED), str(ex.get("infostring", flag))
     if name == "osqp":
         info = ex.get("info")
-        raw = str(getattr(info, "status", "not found"))
-        val = getattr(info, "status_val", None)
-        try:
-            from osqp import SolverStatus as S
-            table = {S.OSQP_PRIMAL_INFEASIBLE: "primal_infeasible",
-                     S.OSQP_PRIMAL_INFEASIBLE_INACCURATE: "almost_primal_infeasible",
-                     S.OSQP_DUAL_INFEASIBLE: "dual_infeasible",
-                     S.OSQP_DUAL_INFEASIBLE_INACCURATE: "almost_dual_infeasible",
-                     S.OSQP_SOLVED_INACCURATE: "almost_solved", S.OSQP_MAX_ITER_REACHED: "max_iterations",
-                     S.OSQP_TIME_LIMIT_REACHED: "time_limit"}
-        except Exception:  # older osqp without the enum
-            table = {}
-        return table.get(val, "failed"), raw
+        return _osqp_status_map().get(getattr(info, "status_val", None), Status.FAILED), \
+            str(getattr(info, "status", "not found"))
     if name == "scs":
         val = int(ex.get("status_val", 0))
-        return {-2: "primal_infeasible", -7: "almost_primal_infeasible", -1: "dual_infeasible",
-                -6: "almost_dual_infeasible"}.get(val, "failed"), str(ex.get("status", val))
-    return "failed", "not found"
+        return STATUS_MAPS[name].get(val, Status.FAILED), str(ex.get("status", val))
+    return Status.FAILED, "not found"
 
 
 @overload
@@ -176,6 +212,14 @@ def _iterations(sol: qpsolvers.Solution) -> int:
     return int(getattr(info, "iter", 0) or 0)
 
 
+def info_for(name: str) -> BackendInfo:
+    """The :class:`BackendInfo` of backend ``"qpsolvers:<name>"``."""
+    s = _SOLVERS.get(name, _Solver())
+    # ECOS through qpsolvers sees LPs with P + 1e-11 I and QPs through an epigraph
+    return declare(f"qpsolvers:{name}", cones=POLYHEDRAL, first_order=s.first_order,
+                   qp_duals_accurate=name != "ecos", detects_infeasibility=s.certifying)
+
+
 def solver_for(name: str) -> Callable[..., ConicSolution]:
     """The ``solve`` function of backend ``"qpsolvers:<name>"``.
 
@@ -191,11 +235,10 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
         with C.quiet_stdout():  # HiGHS's one-time banner
             import highspy
             highspy.Highs()  # type: ignore[no-untyped-call]  # highspy leaves Highs.__init__ unannotated
-    options: Callable[[float, int, float], dict[str, Any]] = _OPTIONS.get(name, lambda tol, max_iter, time_limit: {})
-    first_order = name in _FIRST_ORDER
+    spec = _SOLVERS.get(name, _Solver())
+    info = info_for(name)
     # regularised LPs can come back "solved" far away (unbounded LPs): let the ray search run
-    search = "repair" if name in _CERTIFYING and name not in _NEEDS_PD else "always"
-    cert_tol = C.FIRST_ORDER_CERT_TOL if first_order else C.CERT_TOL
+    search = "repair" if spec.certifying and not spec.needs_pd else "always"
 
     def raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
             time_limit: float = 1.0) -> ConicSolution:
@@ -206,38 +249,38 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
         n, nz, nl = program.n, rs.n_zero, rs.n_nonneg
         pdiag = np.zeros(n) if program.P_diag is None else np.asarray(program.P_diag, dtype=float)
         reg = np.zeros(n)
-        if name in _NEEDS_PD:
+        if spec.needs_pd:
             reg = np.where(pdiag > 0, 0.0, _REG)
         P = sp.diags(pdiag + reg, format="csc")
         problem = qpsolvers.Problem(P, np.asarray(program.q, dtype=float),
                                     rs.ineq(program.A_data) if nl else None, program.b[nz:] if nl else None,
                                     rs.eq(program.A_data) if nz else None, program.b[:nz] if nz else None)
-        tol = (C.FIRST_ORDER_TOL if first_order else C.TOL)[accuracy]
+        tol = info.tolerance(accuracy)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 sol = qpsolvers.solve_problem(problem, solver=name, verbose=False,
-                                              **options(tol, max_iter, time_limit))
+                                              **spec.options(tol, max_iter, time_limit))
         except Exception as exc:  # solver-specific errors (bad data, not PD, ...)
-            return C.make_solution(program, "solver_error", None, None, t0=t0, backend=backend,
+            return C.make_solution(program, Status.SOLVER_ERROR, None, None, t0=t0, backend=backend,
                                    raw_status=f"{type(exc).__name__}: {exc}")
         z, x = _certificates(name, sol, nz, nl)
         if sol.found:
-            status, raw_status = "solved", "found"
+            status, raw_status = Status.SOLVED, "found"
         else:
             status, raw_status = _status_from_extras(name, sol)
-        info: dict[str, Any] = {}
+        notes: dict[str, Any] = {}
         if status in C.SOLVED_LIKE:
             if x is None or z is None:
-                status = "failed"
+                status = Status.FAILED
             elif reg.any():
                 pert = 0.5 * float(reg @ (x * x))
-                info["regularisation"] = pert
+                notes["regularisation"] = pert
                 if pert > tol * (1.0 + abs(C.objective(program, x))):
-                    status = "regularisation_too_large"
+                    status = Status.REGULARISATION_TOO_LARGE
             # x or z is None only with status "failed", which guard passes through
             status, note = C.guard(program, status, cast("NDArray[np.float64]", x), cast("NDArray[np.float64]", z),
-                                   accuracy, info)
+                                   accuracy, notes)
             raw_status += note
         if status in C.PRIMAL_INF:
             x = None
@@ -246,16 +289,16 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
         elif status not in C.SOLVED_LIKE:
             x = z = None
         return C.make_solution(program, status, x, z, t0=t0, backend=backend, iterations=_iterations(sol),
-                               raw_status=raw_status, info=info)
+                               raw_status=raw_status, info=notes)
 
     def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
               time_limit: float = 1.0) -> ConicSolution:
         """Solve a polyhedral ``program`` with qpsolvers' solver (see :mod:`graspopt.backends.qpsolvers_`)."""
-        C.check_accuracy(accuracy)
+        info.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
         t0 = time.perf_counter()
         sol = raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-        return C.finish(program, sol, raw, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit, t0=t0,
-                        search=search, cert_tol=cert_tol)
+        return C.finish(program, sol, raw, info=info, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                        t0=t0, search=search)
 
     solve.__name__ = solve.__qualname__ = f"solve_qpsolvers_{name}"
     return solve

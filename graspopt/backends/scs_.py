@@ -29,29 +29,31 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._caches import BoundedCache
-from ..program import ConicProgram, ConicSolution
+from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from .info import declare
 
 import scs  # noqa: E402  (the registry imports this module inside a try)
 
 NAME = "scs"
-_STATUS = {
-    1: "solved",
-    2: "almost_solved",
-    -1: "dual_infeasible",
-    -6: "almost_dual_infeasible",
-    -2: "primal_infeasible",
-    -7: "almost_primal_infeasible",
-    -3: "indeterminate",
-    -4: "interrupted",
-    -5: "failed",
+INFO = declare(NAME, first_order=True)
+STATUS_MAP: dict[int, Status] = {
+    1: Status.SOLVED,
+    2: Status.ALMOST_SOLVED,
+    -1: Status.DUAL_INFEASIBLE,
+    -6: Status.ALMOST_DUAL_INFEASIBLE,
+    -2: Status.PRIMAL_INFEASIBLE,
+    -7: Status.ALMOST_PRIMAL_INFEASIBLE,
+    -3: Status.INDETERMINATE,
+    -4: Status.INTERRUPTED,
+    -5: Status.FAILED,
 }
 # live solvers are updated in place before each solve: one map per thread
 _CACHE: BoundedCache[dict[str, Any]] = BoundedCache("scs solvers", 32, per_thread=True)
 
 
 def _settings(accuracy: str, max_iter: int, time_limit: float) -> dict[str, Any]:
-    eps = C.FIRST_ORDER_TOL[accuracy]
+    eps = INFO.tolerance(accuracy)
     return dict(verbose=False, eps_abs=eps, eps_rel=eps, eps_infeas=eps,
                 max_iters=C.first_order_iters(max_iter), time_limit_secs=float(max(time_limit, 1e-3)))
 
@@ -88,14 +90,14 @@ def _raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 20
     info = res["info"]
     val = int(info["status_val"])
     raw = str(info["status"])
-    status = _STATUS.get(val, f"scs_status_{val}")
-    eps = C.FIRST_ORDER_TOL[accuracy]
+    status = STATUS_MAP.get(val, Status.UNKNOWN)
+    eps = INFO.tolerance(accuracy)
     if val == 2:
         inacc = min(1e3 * eps, 1e-3)
         scale = 1.0 + max(float(np.abs(program.b).max(initial=0.0)), float(np.abs(program.q).max(initial=0.0)))
         worst = max(float(info["res_pri"]), float(info["res_dual"]), float(info["gap"]))
         if not worst <= inacc * scale:
-            status = "time_limit" if "time" in raw else "max_iterations"
+            status = Status.TIME_LIMIT if "time" in raw else Status.MAX_ITERATIONS
     x = np.asarray(res["x"], dtype=float)
     y = np.asarray(res["y"], dtype=float)
     return C.make_solution(program, status, x, y, t0=t0, backend=NAME, iterations=int(info["iter"]),
@@ -120,8 +122,8 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     -------
     ConicSolution
     """
-    C.check_accuracy(accuracy)
+    INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
     t0 = time.perf_counter()
     sol = _raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-    return C.finish(program, sol, _raw, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
-                    t0=t0, search="repair", cert_tol=C.FIRST_ORDER_CERT_TOL)
+    return C.finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                    t0=t0, search="repair")
