@@ -4,8 +4,10 @@ One solver object is kept per structure (:attr:`~graspopt.program.ConicProgram.s
 and settings, per thread; later programs with the same structure update ``A``, ``b``, ``q``
 (and ``P``) in place, with presolve off as Clarabel requires for data updates, and
 equilibration off so that an updated solver gives bit-for-bit the answer of a fresh one.
-Every update passes all the numbers, so the answer never depends on which program the
-cached solver saw before.  At ``accuracy="default"`` (and ``"low"``) iterative refinement
+``A`` (and ``P``) are always passed; ``b`` and ``q`` only when their bytes differ from the
+numbers the solver holds (comparing the bytes costs a small fraction of an update, and many
+programs of one structure share ``b`` and ``q``), so the answer never depends on which
+program the cached solver saw before.  At ``accuracy="default"`` (and ``"low"``) iterative refinement
 is off and the static regularisation is 1e-7 (see :func:`_settings`); ``"high"``, used for
 retries, keeps Clarabel's defaults with tolerances 1e-10.
 """
@@ -13,6 +15,7 @@ retries, keeps Clarabel's defaults with tolerances 1e-10.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -39,8 +42,19 @@ STATUS_MAP: dict[str, Status] = {
     "CallbackTerminated": Status.INTERRUPTED,
     "Unsolved": Status.UNSOLVED,
 }
+
+
+@dataclass(slots=True)
+class _Live:
+    """A cached solver and the bytes of the ``b`` and ``q`` it holds (only its own thread touches it)."""
+
+    solver: Any
+    b: bytes
+    q: bytes
+
+
 # live solvers are updated in place before each solve: one map per thread
-_CACHE: BoundedCache[Any] = BoundedCache("clarabel solvers", 64, per_thread=True)
+_CACHE: BoundedCache[_Live] = BoundedCache("clarabel solvers", 64, per_thread=True)
 
 
 def _settings(accuracy: str, max_iter: int, time_limit: float) -> clarabel.DefaultSettings:
@@ -102,15 +116,22 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
     key = (program.structure_key, accuracy, max_iter, time_limit)
     t0 = time.perf_counter()
-    solver = _CACHE.get(key)
-    if solver is None:
+    live: _Live | None = _CACHE.get(key)
+    if live is None:
         solver = clarabel.DefaultSolver(program.P(), program.q, program.A(), program.b,
                                         _cones(program.cones), _settings(accuracy, max_iter, time_limit))
-        _CACHE.put(key, solver)
-    elif program.P_diag is None:
-        solver.update(A=program.A_data, b=program.b, q=program.q)
+        _CACHE.put(key, _Live(solver, program.b.tobytes(), program.q.tobytes()))
     else:
-        solver.update(A=program.A_data, b=program.b, q=program.q, P=program.P_diag)
+        solver = live.solver
+        upd: dict[str, Any] = {"A": program.A_data}
+        b, q = program.b.tobytes(), program.q.tobytes()
+        if b != live.b:
+            upd["b"], live.b = program.b, b
+        if q != live.q:
+            upd["q"], live.q = program.q, q
+        if program.P_diag is not None:
+            upd["P"] = program.P_diag
+        solver.update(**upd)
     sol = solver.solve()
     elapsed = time.perf_counter() - t0
     raw = str(sol.status)
