@@ -472,14 +472,12 @@ def test_erratum9_exact_cones_never_reach_an_lp_solver(monkeypatch):
     def fake_solve(program, **kwargs):
         raise AssertionError("an LP-only backend was handed a second-order-cone program")
 
-    real = backends._load("highs")
-    backends._LOADED.put("highs", backends.Backend(real.info, fake_solve))
-    try:
-        g = antipodal_pair("soft")
-        with pytest.raises(go.GraspInputError, match="exact"):
-            go.force_closure(g, backend="highs")
-    finally:
-        backends._LOADED.pop("highs")
+    load = backends._load
+    fake = backends.Backend(load("highs").info, fake_solve)
+    monkeypatch.setattr(backends, "_load", lambda name: fake if name == "highs" else load(name))
+    g = antipodal_pair("soft")
+    with pytest.raises(go.GraspInputError, match="exact"):
+        go.force_closure(g, backend="highs")
     assert backends.supports_soc("clarabel")
 
 

@@ -39,9 +39,9 @@ def test_to_cvxpy_without_cvxpy(monkeypatch):
 def test_backend_without_its_package(monkeypatch, request, name, module, extra):
     monkeypatch.setitem(sys.modules, module, None)
     monkeypatch.delitem(sys.modules, f"graspopt.backends.{name}_", raising=False)
-    for registry in (backends._LOADED, backends._FAILED):   # forget what loaded, now and afterwards
-        registry.clear()
-        request.addfinalizer(registry.clear)
+    for forget in (backends._load.cache_clear, backends._FAILED.clear):  # what loaded, now and afterwards
+        forget()
+        request.addfinalizer(forget)
     cones = ("inner", 8) if name == "highs" else "exact"       # HiGHS takes only the pyramids
     with pytest.raises(go.GraspInputError) as err:
         go.force_closure(_grasp(), backend=name, cones=cones)

@@ -21,7 +21,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from .._caches import BoundedCache
+from .._caches import BoundedCache, lru
 from .._optional import install_hint
 from ..errors import BackendUnavailable
 from ..program import ConicProgram, ConicSolution
@@ -41,8 +41,8 @@ class Backend:
     solve: Callable[..., ConicSolution]
 
 
-# names that imported, and names that did not (with the reason): both bounded, since names come from users
-_LOADED: BoundedCache[Backend] = BoundedCache("loaded backends", 256)
+# names that did not import, with the reason (bounded: names come from users); the names that did
+# are remembered by _load's lru cache (a lookup on every solve, so the cheapest thread-safe map)
 _FAILED: BoundedCache[str] = BoundedCache("unavailable backends", 256)
 
 
@@ -63,14 +63,13 @@ def _import(name: str) -> Backend:
     raise BackendUnavailable(f"backend: unknown backend {name!r}; available: {available_backends()}")
 
 
+@lru("loaded backends", 256)
 def _load(name: str) -> Backend:
-    hit: Backend | None = _LOADED.get(name)
-    if hit is not None:
-        return hit
+    """The backend called ``name`` (imported once; a failure raises, and is remembered, every time)."""
     reason: str | None = _FAILED.get(name)
     if reason is None:
         try:
-            return _LOADED.put(name, _import(name))
+            return _import(name)
         except BackendUnavailable:
             raise
         except ImportError as exc:
