@@ -2,8 +2,14 @@
 
 All input problems raise :class:`GraspInputError`, a :class:`ValueError`
 subclass whose message names the offending field (and contact index where
-there is one).  Solver trouble that survives one retry raises
-:class:`SolverError`.
+there is one).  An analysis makes up to three attempts at each conic program
+(:func:`graspopt.analysis.common.solve_checked`): the requested backend at
+default accuracy, the same backend at high accuracy with twice the
+iterations (on an equivalent, more robust program where the analysis has
+one: the full instead of the kernel form of the force-closure program),
+then another installed backend at high accuracy (Clarabel, ECOS or QOCO for
+exact cones; Clarabel or HiGHS for pyramids).  When no attempt gives an
+answer that passes the numpy check, :class:`SolverError` is raised.
 """
 
 from __future__ import annotations
