@@ -20,7 +20,7 @@ numpy.  When it is missing or invalid (ECOS through cvxpy, QOCO which has
 no infeasibility detection), and whenever cvxpy ends in ``SolverError``
 (which carries no information: cvxpy raises it e.g. for Clarabel's
 "insufficient progress" on infeasible programs), the auxiliary Farkas /
-ray programs of :mod:`._common` are solved through cvxpy with the same
+ray programs of :mod:`._certify` are solved through cvxpy with the same
 solver.  The
 problem is rebuilt on every call (no parameter caching): this path is for
 cross-checking, not speed.
@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from ._certify import finish
 from .info import BackendInfo, declare
 
 import cvxpy as cp  # noqa: E402  (the registry imports this module inside a try)
@@ -215,8 +216,8 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
         info.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
         t0 = time.perf_counter()
         sol = raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-        return C.finish(program, sol, raw, info=info, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
-                        t0=t0, search="always")
+        return finish(program, sol, raw, info=info, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                      t0=t0, search="always")
 
     solve.__name__ = solve.__qualname__ = f"solve_cvxpy_{name}"
     return solve

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from ._certify import finish
 from .info import declare
 
 import ecos  # noqa: E402  (the registry imports this module inside a try)
@@ -150,5 +151,5 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
     t0 = time.perf_counter()
     sol = _raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-    return C.finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
-                    t0=t0, search="repair")
+    return finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                  t0=t0, search="repair")

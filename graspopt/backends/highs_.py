@@ -9,7 +9,7 @@ of free columns vanish), so Clarabel's ``z = -y``.  For an infeasible LP the
 dual ray is requested (rerunning once without presolve when presolve hid
 it), its sign normalised so that ``b'z < 0`` and checked in numpy; when no
 usable ray is available (e.g. after the QP solver) the auxiliary Farkas LP
-of :mod:`._common` is solved with HiGHS instead.  Unbounded LPs likewise
+of :mod:`._certify` is solved with HiGHS instead.  Unbounded LPs likewise
 return a primal ray.
 
 Limits: ``time_limit``; ``ipm_iteration_limit = max_iter`` and simplex /
@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from ._certify import finish
 from .info import POLYHEDRAL, declare
 
 import highspy  # noqa: E402  (the registry imports this module inside a try)
@@ -180,5 +181,5 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     t0 = time.perf_counter()
     sol = _raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
     # HiGHS's QP solver and presolve can end without a ray: look for a certificate whenever it fails
-    return C.finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
-                    t0=t0, search="always")
+    return finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                  t0=t0, search="always")

@@ -21,7 +21,7 @@ end in ``QOCO_NUMERICAL_ERROR`` where a second ``solve()`` of the same
 object succeeds, so a numerical error is retried once.
 
 QOCO has no infeasibility detection and no time limit: on anything but
-success the auxiliary Farkas / ray programs of :mod:`._common` are solved
+success the auxiliary Farkas / ray programs of :mod:`._certify` are solved
 with QOCO itself (within what is left of ``time_limit``), so infeasible
 programs still come back as ``"primal_infeasible"`` with a verified
 certificate.  ``time_limit`` is otherwise only enforced through
@@ -38,6 +38,7 @@ import numpy as np
 from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from ._certify import finish
 from .info import declare
 
 import qoco  # noqa: E402  (the registry imports this module inside a try)
@@ -149,5 +150,5 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
     t0 = time.perf_counter()
     sol = _raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-    return C.finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
-                    t0=t0, search="always")
+    return finish(program, sol, _raw, info=INFO, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                  t0=t0, search="always")

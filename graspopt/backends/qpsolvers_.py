@@ -17,7 +17,7 @@ Infeasibility: qpsolvers only reports "not found", so certificates are
 read from ``Solution.extras`` where the solver puts them (Clarabel, ECOS,
 OSQP, SCS) and checked in numpy.  For solvers that expose none (DAQP,
 HiGHS) or when the reported one fails the check, the auxiliary Farkas and
-ray LPs of :mod:`._common` are solved with the same solver, so
+ray LPs of :mod:`._certify` are solved with the same solver, so
 ``"primal_infeasible"`` always comes with a verified certificate; without
 one the status is ``"failed"``.
 
@@ -33,10 +33,11 @@ are silenced.
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from dataclasses import dataclass
-from typing import Any, Callable, cast, overload
+from typing import Any, Callable, overload
 
 import numpy as np
 import scipy.sparse as sp
@@ -45,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._caches import lru
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
+from ._certify import finish
 from .info import POLYHEDRAL, BackendInfo, declare
 
 import qpsolvers  # noqa: E402  (the registry imports this module inside a try)
@@ -220,6 +222,69 @@ def info_for(name: str) -> BackendInfo:
                    qp_duals_accurate=name != "ecos", detects_infeasibility=s.certifying)
 
 
+def _problem(program: ConicProgram, rs: C.RowSplit, reg: NDArray[np.float64]) -> qpsolvers.Problem:
+    """``qpsolvers.Problem(P + diag(reg), q, G, h, A, b)``: ``A, b`` the zero rows, ``G, h`` the nonnegative ones."""
+    nz, nl = rs.n_zero, rs.n_nonneg
+    pdiag = np.zeros(program.n) if program.P_diag is None else np.asarray(program.P_diag, dtype=float)
+    return qpsolvers.Problem(sp.diags(pdiag + reg, format="csc"), np.asarray(program.q, dtype=float),
+                             rs.ineq(program.A_data) if nl else None, program.b[nz:] if nl else None,
+                             rs.eq(program.A_data) if nz else None, program.b[:nz] if nz else None)
+
+
+def _regularisation(program: ConicProgram, spec: _Solver) -> NDArray[np.float64]:
+    """``_REG`` on the zero diagonal entries of ``P`` for solvers that need it positive definite, else 0."""
+    if not spec.needs_pd:
+        return np.zeros(program.n)
+    pdiag = np.zeros(program.n) if program.P_diag is None else np.asarray(program.P_diag, dtype=float)
+    return np.where(pdiag > 0, 0.0, _REG)
+
+
+def _judge(program: ConicProgram, status: Status, x: NDArray[np.float64] | None, z: NDArray[np.float64] | None,
+           reg: NDArray[np.float64], tol: float, accuracy: str, notes: dict[str, Any]) -> tuple[Status, str]:
+    """A solved-like status, checked: both vectors present, regularisation small, numpy guard passed."""
+    if x is None or z is None:
+        return Status.FAILED, ""
+    if reg.any():
+        pert = 0.5 * float(reg @ (x * x))
+        notes["regularisation"] = pert
+        if pert > tol * (1.0 + abs(C.objective(program, x))):
+            return Status.REGULARISATION_TOO_LARGE, ""
+    return C.guard(program, status, x, z, accuracy, notes)
+
+
+def _raw(name: str, spec: _Solver, info: BackendInfo, program: ConicProgram, *, accuracy: str = "default",
+         max_iter: int = 200, time_limit: float = 1.0) -> ConicSolution:
+    """One qpsolvers solve, statuses mapped and solutions guarded, no certificate search."""
+    t0 = time.perf_counter()
+    if C.has_soc(program):
+        return C.unsupported(program, info.name, "an LP/QP solver takes no second-order cones", t0)
+    rs = C.row_split(program)
+    reg = _regularisation(program, spec)
+    tol = info.tolerance(accuracy)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sol = qpsolvers.solve_problem(_problem(program, rs, reg), solver=name, verbose=False,
+                                          **spec.options(tol, max_iter, time_limit))
+    except Exception as exc:  # solver-specific errors (bad data, not PD, ...)
+        return C.make_solution(program, Status.SOLVER_ERROR, None, None, t0=t0, backend=info.name,
+                               raw_status=f"{type(exc).__name__}: {exc}")
+    z, x = _certificates(name, sol, rs.n_zero, rs.n_nonneg)
+    status, raw_status = (Status.SOLVED, "found") if sol.found else _status_from_extras(name, sol)
+    notes: dict[str, Any] = {}
+    if status in C.SOLVED_LIKE:
+        status, note = _judge(program, status, x, z, reg, tol, accuracy, notes)
+        raw_status += note
+    if status in C.PRIMAL_INF:
+        x = None
+    elif status in C.DUAL_INF:
+        z = None
+    elif status not in C.SOLVED_LIKE:
+        x = z = None
+    return C.make_solution(program, status, x, z, t0=t0, backend=info.name, iterations=_iterations(sol),
+                           raw_status=raw_status, info=notes)
+
+
 def solver_for(name: str) -> Callable[..., ConicSolution]:
     """The ``solve`` function of backend ``"qpsolvers:<name>"``.
 
@@ -230,66 +295,15 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
     """
     if name not in qpsolvers.available_solvers:
         raise ValueError(f"qpsolvers has no solver {name!r} installed (available: {qpsolvers.available_solvers})")
-    backend = f"qpsolvers:{name}"
     if name == "highs":
         with C.quiet_stdout():  # HiGHS's one-time banner
             import highspy
             highspy.Highs()  # type: ignore[no-untyped-call]  # highspy leaves Highs.__init__ unannotated
     spec = _SOLVERS.get(name, _Solver())
     info = info_for(name)
+    raw = functools.partial(_raw, name, spec, info)
     # regularised LPs can come back "solved" far away (unbounded LPs): let the ray search run
     search = "repair" if spec.certifying and not spec.needs_pd else "always"
-
-    def raw(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
-            time_limit: float = 1.0) -> ConicSolution:
-        t0 = time.perf_counter()
-        if C.has_soc(program):
-            return C.unsupported(program, backend, "an LP/QP solver takes no second-order cones", t0)
-        rs = C.row_split(program)
-        n, nz, nl = program.n, rs.n_zero, rs.n_nonneg
-        pdiag = np.zeros(n) if program.P_diag is None else np.asarray(program.P_diag, dtype=float)
-        reg = np.zeros(n)
-        if spec.needs_pd:
-            reg = np.where(pdiag > 0, 0.0, _REG)
-        P = sp.diags(pdiag + reg, format="csc")
-        problem = qpsolvers.Problem(P, np.asarray(program.q, dtype=float),
-                                    rs.ineq(program.A_data) if nl else None, program.b[nz:] if nl else None,
-                                    rs.eq(program.A_data) if nz else None, program.b[:nz] if nz else None)
-        tol = info.tolerance(accuracy)
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                sol = qpsolvers.solve_problem(problem, solver=name, verbose=False,
-                                              **spec.options(tol, max_iter, time_limit))
-        except Exception as exc:  # solver-specific errors (bad data, not PD, ...)
-            return C.make_solution(program, Status.SOLVER_ERROR, None, None, t0=t0, backend=backend,
-                                   raw_status=f"{type(exc).__name__}: {exc}")
-        z, x = _certificates(name, sol, nz, nl)
-        if sol.found:
-            status, raw_status = Status.SOLVED, "found"
-        else:
-            status, raw_status = _status_from_extras(name, sol)
-        notes: dict[str, Any] = {}
-        if status in C.SOLVED_LIKE:
-            if x is None or z is None:
-                status = Status.FAILED
-            elif reg.any():
-                pert = 0.5 * float(reg @ (x * x))
-                notes["regularisation"] = pert
-                if pert > tol * (1.0 + abs(C.objective(program, x))):
-                    status = Status.REGULARISATION_TOO_LARGE
-            # x or z is None only with status "failed", which guard passes through
-            status, note = C.guard(program, status, cast("NDArray[np.float64]", x), cast("NDArray[np.float64]", z),
-                                   accuracy, notes)
-            raw_status += note
-        if status in C.PRIMAL_INF:
-            x = None
-        elif status in C.DUAL_INF:
-            z = None
-        elif status not in C.SOLVED_LIKE:
-            x = z = None
-        return C.make_solution(program, status, x, z, t0=t0, backend=backend, iterations=_iterations(sol),
-                               raw_status=raw_status, info=notes)
 
     def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 200,
               time_limit: float = 1.0) -> ConicSolution:
@@ -297,8 +311,8 @@ def solver_for(name: str) -> Callable[..., ConicSolution]:
         info.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
         t0 = time.perf_counter()
         sol = raw(program, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit)
-        return C.finish(program, sol, raw, info=info, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
-                        t0=t0, search=search)
+        return finish(program, sol, raw, info=info, accuracy=accuracy, max_iter=max_iter, time_limit=time_limit,
+                      t0=t0, search=search)
 
     solve.__name__ = solve.__qualname__ = f"solve_qpsolvers_{name}"
     return solve
