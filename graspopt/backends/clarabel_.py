@@ -113,8 +113,10 @@ def solve(program: ConicProgram, *, accuracy: str = "default", max_iter: int = 2
     -------
     ConicSolution
     """
-    INFO.tolerance(accuracy)  # GraspInputError naming accuracy for an unknown level
-    key = (program.structure_key, accuracy, max_iter, time_limit)
+    if accuracy.__class__ is not str or accuracy not in INFO.tolerances:  # (the hot path: no call when valid)
+        INFO.tolerance(accuracy)  # GraspInputError naming accuracy
+    # the structure key, flat: pattern (hashes by value), cones, whether P is there; and the settings
+    key = (program.A_pattern, program.cones, program.P_diag is not None, accuracy, max_iter, time_limit)
     t0 = time.perf_counter()
     live: _Live | None = _CACHE.get(key)
     if live is None:
