@@ -453,9 +453,9 @@ LP_ONLY = ["highs", "qpsolvers:osqp", "qpsolvers:daqp", "qpsolvers:highs"]
 @pytest.mark.parametrize("name", LP_ONLY)
 def test_erratum9_lp_qp_backends_refuse_exact_cones(name):
     """A QP/LP solver cannot take second-order cones: exact cones with it are an input error."""
-    assert not backends.supports_soc(name)
     if name not in go.available_backends():
         pytest.skip(f"{name} not installed")
+    assert not backends.supports_soc(name)   # the backend's declaration (BackendInfo.cones)
     g = go.Grasp.from_arrays([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]],
                              [[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]], mu=0.5)
     with pytest.raises(go.GraspInputError, match="backend"):
