@@ -64,8 +64,16 @@ def _import(name: str) -> Backend:
 
 
 @lru("loaded backends", 256)
-def _load(name: str) -> Backend:
-    """The backend called ``name`` (imported once; a failure raises, and is remembered, every time)."""
+def _load(name: str | None) -> Backend:
+    """The backend called ``name`` (``None``: the default), imported once; a failure raises every time.
+
+    Cached by name, so the public functions below cost one lookup; an unhashable ``name`` makes the
+    cache raise ``TypeError`` (see :func:`_backend`).
+    """
+    if name is None:
+        return _load(DEFAULT)
+    if not isinstance(name, str):
+        raise BackendUnavailable(f"backend: expected a string, got {type(name).__name__}")
     reason: str | None = _FAILED.get(name)
     if reason is None:
         try:
@@ -80,28 +88,27 @@ def _load(name: str) -> Backend:
     raise BackendUnavailable(f"backend: {name!r} is not available ({reason})") from None
 
 
-def _name(name: str | None) -> str:
-    if name is None:
-        return DEFAULT
-    if not isinstance(name, str):
-        raise BackendUnavailable(f"backend: expected a string, got {type(name).__name__}")
-    return name
+def _backend(name: str | None) -> Backend:
+    try:
+        return _load(name)
+    except TypeError:  # an unhashable name (the cache cannot look it up)
+        raise BackendUnavailable(f"backend: expected a string, got {type(name).__name__}") from None
 
 
 def get(name: str | None) -> tuple[str, Callable[..., ConicSolution]]:
     """Resolve a backend name (``None`` means the default) to ``(name, solve)``."""
-    name = _name(name)
-    return name, _load(name).solve
+    b = _backend(name)
+    return b.info.name, b.solve
 
 
 def info(name: str | None) -> BackendInfo:
     """What backend ``name`` (``None``: the default) is; :class:`BackendUnavailable` if it does not load."""
-    return _load(_name(name)).info
+    return _backend(name).info
 
 
 def supports_soc(name: str) -> bool:
     """Whether backend ``name`` takes second-order cones (exact friction cones)."""
-    return info(name).supports_soc
+    return _backend(name).info.supports_soc
 
 
 def available_backends(*, conic_only: bool = False) -> list[str]:
@@ -137,4 +144,4 @@ def available_backends(*, conic_only: bool = False) -> list[str]:
 
 def solve(program: ConicProgram, backend: str | None = None, **kwargs: Any) -> ConicSolution:
     """Solve ``program`` once with ``backend`` (no retry; see :mod:`graspopt.analysis.common`)."""
-    return _load(_name(backend)).solve(program, **kwargs)
+    return _backend(backend).solve(program, **kwargs)

@@ -9,7 +9,7 @@ runs with at each ``accuracy`` level.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
 
@@ -54,6 +54,8 @@ class BackendInfo:
         ``accuracy`` level -> the solver's stopping tolerance.
     certificate_tolerances : mapping
         ``accuracy`` level -> accepted scale-free certificate violation.
+    supports_soc : bool
+        ``"soc" in cones`` (set from ``cones``).
     """
 
     name: str
@@ -63,11 +65,11 @@ class BackendInfo:
     detects_infeasibility: bool
     tolerances: Mapping[str, float]
     certificate_tolerances: Mapping[str, float]
+    #: whether it takes second-order cones (exact friction cones): ``"soc" in cones``
+    supports_soc: bool = field(init=False)
 
-    @property
-    def supports_soc(self) -> bool:
-        """Whether it takes second-order cones (exact friction cones)."""
-        return "soc" in self.cones
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "supports_soc", "soc" in self.cones)
 
     def tolerance(self, accuracy: str) -> float:
         """The stopping tolerance at ``accuracy``; :class:`GraspInputError` for an unknown level."""
