@@ -3,7 +3,7 @@
 
     solve(program, *, accuracy="default"|"high"|"low", max_iter=200, time_limit=1.0) -> ConicSolution
 
-and declares what it is in a :class:`~graspopt.backends.info.BackendInfo` (:func:`info`):
+and declares what it is in a :class:`~graspopt.backends.capabilities.BackendInfo` (:func:`info`):
 the cones it takes, first-order or not, whether its duals are accurate on quadratic
 objectives, whether it detects infeasibility, its tolerances.  Each maps its solver's raw
 statuses onto :class:`~graspopt.program.Status`.
@@ -25,7 +25,7 @@ from .._caches import BoundedCache, lru
 from .._optional import install_hint
 from ..errors import BackendUnavailable
 from ..program import ConicProgram, ConicSolution
-from .info import BackendInfo
+from .capabilities import BackendInfo
 
 __all__ = ["DEFAULT", "Backend", "BackendInfo", "get", "info", "supports_soc", "available_backends", "solve"]
 
@@ -102,7 +102,10 @@ def get(name: str | None) -> tuple[str, Callable[..., ConicSolution]]:
 
 
 def info(name: str | None) -> BackendInfo:
-    """What backend ``name`` (``None``: the default) is; :class:`BackendUnavailable` if it does not load."""
+    """What backend ``name`` (``None``: the default) is.
+
+    Raises :class:`~graspopt.errors.BackendUnavailable` if it does not load.
+    """
     return _backend(name).info
 
 

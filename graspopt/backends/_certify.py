@@ -19,7 +19,7 @@ import numpy as np
 from ..program import ConicProgram, ConicSolution, Status, build_program
 from ._common import (DUAL_INF, PRIMAL_INF, SOLVED_LIKE, farkas_violation, make_solution, normalise_farkas,
                       ray_violation, row_split)
-from .info import BackendInfo
+from .capabilities import BackendInfo
 
 
 def farkas_program(program: ConicProgram) -> ConicProgram:

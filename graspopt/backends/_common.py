@@ -1,7 +1,7 @@
 """Helpers shared by the non-Clarabel backends.
 
 * iteration caps for first-order and active-set methods (the tolerance tables
-  are in :mod:`.info`);
+  are in :mod:`.capabilities`);
 * :class:`RowSplit`: the zero rows of ``A`` (equalities) apart from the rest
   (``G x <=_K h``), as CSC matrices whose data are fixed slices of
   ``program.A_data`` so that solvers with in-place updates can be fed the

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution, Status
-from .info import declare
+from .capabilities import declare
 
 import clarabel  # noqa: E402  (the registry imports this module inside a try)
 

@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
 from ._certify import finish
-from .info import BackendInfo, declare
+from .capabilities import BackendInfo, declare
 
 import cvxpy as cp  # noqa: E402  (the registry imports this module inside a try)
 

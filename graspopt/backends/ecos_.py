@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
 from ._certify import finish
-from .info import declare
+from .capabilities import declare
 
 import ecos  # noqa: E402  (the registry imports this module inside a try)
 

@@ -30,7 +30,7 @@ from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
 from ._certify import finish
-from .info import POLYHEDRAL, declare
+from .capabilities import POLYHEDRAL, declare
 
 import highspy  # noqa: E402  (the registry imports this module inside a try)
 

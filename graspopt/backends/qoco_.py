@@ -39,7 +39,7 @@ from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
 from ._certify import finish
-from .info import declare
+from .capabilities import declare
 
 import qoco  # noqa: E402  (the registry imports this module inside a try)
 

@@ -47,7 +47,7 @@ from .._caches import lru
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
 from ._certify import finish
-from .info import POLYHEDRAL, BackendInfo, declare
+from .capabilities import POLYHEDRAL, BackendInfo, declare
 
 import qpsolvers  # noqa: E402  (the registry imports this module inside a try)
 
@@ -126,7 +126,8 @@ def installed_solvers() -> list[str]:
 
 #: raw statuses (from ``Solution.extras``) of the solvers whose extras report one, for solutions not found
 STATUS_MAPS: dict[str, dict[Any, Status]] = {
-    "clarabel": {"PrimalInfeasible": Status.PRIMAL_INFEASIBLE, "AlmostPrimalInfeasible": Status.ALMOST_PRIMAL_INFEASIBLE,
+    "clarabel": {"PrimalInfeasible": Status.PRIMAL_INFEASIBLE,
+                 "AlmostPrimalInfeasible": Status.ALMOST_PRIMAL_INFEASIBLE,
                  "DualInfeasible": Status.DUAL_INFEASIBLE, "AlmostDualInfeasible": Status.ALMOST_DUAL_INFEASIBLE,
                  "AlmostSolved": Status.ALMOST_SOLVED},
     "ecos": {1: Status.PRIMAL_INFEASIBLE, 11: Status.ALMOST_PRIMAL_INFEASIBLE, 2: Status.DUAL_INFEASIBLE,

@@ -32,7 +32,7 @@ from .._caches import BoundedCache
 from ..program import ConicProgram, ConicSolution, Status
 from . import _common as C
 from ._certify import finish
-from .info import declare
+from .capabilities import declare
 
 import scs  # noqa: E402  (the registry imports this module inside a try)
 

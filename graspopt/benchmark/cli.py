@@ -15,8 +15,8 @@ def add_bench_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``graspopt bench`` to an ``argparse`` subparsers object (handler: :func:`bench`)."""
     p: argparse.ArgumentParser = subparsers.add_parser(
         "bench", help="benchmark every backend on the problem suites (CSV, Markdown, PNG)", description=DESCRIPTION)
-    p.add_argument("--suite", default="sampled", help="'sampled' (problems/sampled of a graspopt checkout), a folder with "
-                   "<class>.jsonl files, or 'random' (seeded random grasps on problems/meshes)")
+    p.add_argument("--suite", default="sampled", help="'sampled' (problems/sampled of a graspopt checkout), a "
+                   "folder with <class>.jsonl files, or 'random' (seeded random grasps on problems/meshes)")
     p.add_argument("--backends", default=None, help="comma list of backends or variants like highs@inner-8 "
                    "(default: every installed backend)")
     p.add_argument("--settings", default=",".join(SETTINGS + (API,)),

@@ -64,9 +64,10 @@ def _program_table(rows: list[Row], key: str, time_limit: float) -> list[str]:
     for (name,), st in sorted(stats.items(), key=lambda kv: (-kv[1]["success"], kv[1]["shgeom"])):
         g = [r for r in groups[(name,)] if r["success"] is not None]
         body.append([f"`{name}`", st["n"], _pct(st["success"]), _us(st["shgeom"]), f"{st['shgeom'] / best:.1f}",
-                     _us(st["median"]), _e(nan_median(column(g, "primal_residual"))), _e(nan_max(column(g, "primal_residual"))),
-                     _e(nan_median(column(g, "cone_violation"))), _e(nan_max(column(g, "cone_violation"))),
-                     _e(nan_median(column(g, "dual_residual"))), _e(nan_median(column(g, "gap"))), _e(nan_max(column(g, "obj_error")))])
+                     _us(st["median"]), _e(nan_median(column(g, "primal_residual"))),
+                     _e(nan_max(column(g, "primal_residual"))), _e(nan_median(column(g, "cone_violation"))),
+                     _e(nan_max(column(g, "cone_violation"))), _e(nan_median(column(g, "dual_residual"))),
+                     _e(nan_median(column(g, "gap"))), _e(nan_max(column(g, "obj_error")))])
     return _table(["backend", "solves", "success", "shgeom [us]", "x best", "median [us]", "primal res. med",
                    "primal res. max", "cone viol. med", "cone viol. max", "dual res. med", "gap med",
                    "obj. err max"], body)

@@ -71,7 +71,8 @@ class _RunState:
 
     def row(self, p: Problem, v: Variant, s: str) -> Row:
         """One row; the first of each variant (and setting) is run once untimed (imports, set-up)."""
-        if p.cls in ("force_distribution", "wrench_resistance") and not {"min_total_normal", "resistance"} <= set(p.ref):
+        if p.cls in ("force_distribution", "wrench_resistance") \
+                and not {"min_total_normal", "resistance"} <= set(p.ref):
             p.ref.update({k: val for k, val in wrench_references(p.grasp, p.wrench).items() if k not in p.ref})
         if s == API:
             if v.label not in self.warmed:

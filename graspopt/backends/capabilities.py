@@ -72,7 +72,7 @@ class BackendInfo:
         object.__setattr__(self, "supports_soc", "soc" in self.cones)
 
     def tolerance(self, accuracy: str) -> float:
-        """The stopping tolerance at ``accuracy``; :class:`GraspInputError` for an unknown level."""
+        """The stopping tolerance at ``accuracy``; :class:`~graspopt.errors.GraspInputError` for an unknown level."""
         tol = self.tolerances.get(accuracy) if isinstance(accuracy, str) else None
         if tol is None:
             raise GraspInputError(f"accuracy: expected one of {sorted(self.tolerances)}, got {accuracy!r}")
