@@ -390,3 +390,51 @@ def test_import_and_first_solves_print_nothing():
                          cwd=Path(__file__).resolve().parents[1])
     assert res.returncode == 0, res.stderr
     assert res.stdout == "" and res.stderr == ""
+
+
+@pytest.mark.parametrize("pname", ["lp", "socp", "qp", "qp_soc", "fc_exact_sphere4_fc", "fc_inner8_soft2"])
+def test_one_residual_computation(pname):
+    """ConicProgram.residuals against dense numpy, and its three users reading the same numbers."""
+    from graspopt.backends._common import kkt_violation
+    from graspopt.benchmark import program_checks
+    from graspopt.certificates import duality_gap
+
+    program = PROGRAMS[pname]
+    sol = reference(pname)
+    assert sol.status == "solved"
+    A, b, q = program.dense_A(), program.b, program.q
+    P = np.zeros(program.n) if program.P_diag is None else program.P_diag
+    x = sol.x + 1e-3 * np.sin(np.arange(program.n))          # off the optimum: residuals are not ~0
+    z = sol.z + 1e-3 * np.cos(np.arange(program.n_rows))
+    s = b - A @ x
+    nz = sum(d for k, d in program.cones if k == "zero")
+    r = program.residuals(x, z)
+    assert r.equality == pytest.approx(np.abs(s[:nz]).max(initial=0.0), rel=1e-12, abs=1e-15)
+    # the cone part alone: s with its zero rows blanked
+    assert r.cone == pytest.approx(cone_gap(program, np.r_[np.zeros(nz), s[nz:]], dual=False), rel=1e-12, abs=1e-15)
+    assert r.stationarity == pytest.approx(np.abs(P * x + q + A.T @ z).max(), rel=1e-12)
+    assert r.dual_cone == pytest.approx(cone_gap(program, z, dual=True), rel=1e-12, abs=1e-15)
+    pobj, dobj = 0.5 * x @ (P * x) + q @ x, -0.5 * x @ (P * x) - b @ z
+    assert r.gap == pytest.approx(abs(pobj - dobj) / (1 + abs(pobj)), rel=1e-9)
+    # the backends' guard, the analyses' certificate check and the benchmark read the same residuals
+    rel_dual = max(r.stationarity / (1 + np.abs(q).max()), r.dual_cone / (1 + np.abs(z).max()))
+    assert kkt_violation(program, x, z) == (r.primal / (1 + np.abs(b).max()), rel_dual)
+    dg = duality_gap(program, x, z)
+    assert (dg["primal"], dg["dual"], dg["gap"]) == (r.primal, r.dual, r.gap)
+    assert dg["objective"] == r.primal_objective == pytest.approx(pobj, rel=1e-12)
+    chk = program_checks(program, type(sol)(sol.status, x, z, s, pobj, 0, 0.0, "test"))
+    assert chk["primal_residual"] == r.equality / (1 + np.abs(b).max())
+    assert chk["cone_violation"] == r.cone / (1 + np.abs(b).max())
+    assert chk["dual_residual"] == r.dual / (1 + np.abs(q).max()) and chk["gap"] == r.gap
+
+
+def test_patterns_are_keyed_by_value():
+    """Two patterns of one structure are the same cache key (no identity-keyed caches)."""
+    from graspopt.program import Pattern
+
+    pat = PROGRAMS["lp"].A_pattern
+    twin = Pattern(key=pat.key, shape=pat.shape, indptr=pat.indptr.copy(), indices=pat.indices.copy(),
+                   perm=pat.perm.copy())
+    assert twin is not pat and twin == pat and hash(twin) == hash(pat) and {pat: 1}[twin] == 1
+    other = Pattern(key=("other",), shape=pat.shape, indptr=pat.indptr, indices=pat.indices, perm=pat.perm)
+    assert other != pat
