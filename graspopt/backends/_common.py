@@ -1,19 +1,17 @@
 """Helpers shared by the non-Clarabel backends.
 
-* tolerance tables for ``accuracy=`` and iteration caps for first-order and
-  active-set methods;
+* iteration caps for first-order and active-set methods (the tolerance tables
+  are in :mod:`.capabilities`);
 * :class:`RowSplit`: the zero rows of ``A`` (equalities) apart from the rest
   (``G x <=_K h``), as CSC matrices whose data are fixed slices of
   ``program.A_data`` so that solvers with in-place updates can be fed the
   new numbers without rebuilding;
 * certificate checks in numpy (:func:`farkas_violation`, :func:`ray_violation`)
-  and, for solvers that cannot detect infeasibility themselves, the two
-  auxiliary programs whose optimal values are 0 or -1
-  (:func:`farkas_program`, :func:`ray_program`), solved by the same solver
-  (:func:`finish`);
+  (the certificate search with auxiliary programs is in :mod:`._certify`);
 * :func:`make_solution`, which fills ``s``, ``objective`` and the timing the
   same way for every backend, and :func:`guard`, a coarse numpy KKT check
-  for solvers that are known to report bogus "solved" answers;
+  (:meth:`~graspopt.program.ConicProgram.residuals`) for solvers that are
+  known to report bogus "solved" answers;
 * :func:`matvec` / :func:`rmatvec`: ``A x`` and ``A'z`` from the cached
   row/column indices (cheaper than building a scipy matrix per call).
 
@@ -28,8 +26,8 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-from dataclasses import dataclass, replace
-from typing import Any, Callable, Iterator, Optional
+from dataclasses import dataclass
+from typing import Any, Iterator, Optional
 
 import numpy as np
 import scipy.sparse as sp
@@ -37,31 +35,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import certificates as _certs
 from .._caches import BoundedCache
-from ..errors import GraspInputError
-from ..program import ConicProgram, ConicSolution, build_program
-
-#: interior-point tolerances per ``accuracy``
-TOL = {"default": 1e-8, "high": 1e-10, "low": 1e-5}
-#: first-order (SCS, OSQP) tolerances per ``accuracy``
-FIRST_ORDER_TOL = {"default": 1e-7, "high": 1e-9, "low": 1e-4}
-#: tolerance on the scale-free certificate violation (see :func:`farkas_violation`)
-CERT_TOL = {"default": 1e-6, "high": 1e-8, "low": 1e-3}
-FIRST_ORDER_CERT_TOL = {"default": 1e-4, "high": 1e-6, "low": 1e-2}
+from ..program import DUAL_INFEASIBLE_LIKE, PRIMAL_INFEASIBLE_LIKE, ConicProgram, ConicSolution, Status
+from ..program import SOLVED_LIKE as SOLVED_LIKE
 
 #: relative KKT violation (:func:`kkt_violation`) above which a reported solution is rejected as
 #: bogus (stale, or a divergent iterate on an unbounded program reported as optimal)
 GUARD_TOL = {"default": 1e-3, "high": 1e-5, "low": 1e-2}
 
-SOLVED_LIKE = ("solved", "almost_solved")
-PRIMAL_INF = ("primal_infeasible", "almost_primal_infeasible")
-DUAL_INF = ("dual_infeasible", "almost_dual_infeasible")
-UNSUPPORTED = "unsupported"
-
-
-def check_accuracy(accuracy: str) -> None:
-    """Raise :class:`GraspInputError` unless ``accuracy`` is a known level."""
-    if accuracy not in TOL:
-        raise GraspInputError(f"accuracy: expected one of {sorted(TOL)}, got {accuracy!r}")
+PRIMAL_INF = PRIMAL_INFEASIBLE_LIKE
+DUAL_INF = DUAL_INFEASIBLE_LIKE
 
 
 def first_order_iters(max_iter: int) -> int:
@@ -200,7 +182,7 @@ def objective(program: ConicProgram, x: NDArray[np.float64]) -> float:
     return val
 
 
-def make_solution(program: ConicProgram, status: str, x: ArrayLike | None, z: ArrayLike | None, *, t0: float,
+def make_solution(program: ConicProgram, status: Status, x: ArrayLike | None, z: ArrayLike | None, *, t0: float,
                   backend: str, iterations: int = 0, raw_status: str = "",
                   info: Optional[dict[str, Any]] = None) -> ConicSolution:
     """A :class:`ConicSolution` with ``s``, ``objective`` and ``solve_time`` filled in uniformly.
@@ -229,7 +211,7 @@ def make_solution(program: ConicProgram, status: str, x: ArrayLike | None, z: Ar
 
 def unsupported(program: ConicProgram, backend: str, reason: str, t0: float) -> ConicSolution:
     """The ``"unsupported"`` answer of an LP/QP backend given a program it cannot take."""
-    return make_solution(program, UNSUPPORTED, None, None, t0=t0, backend=backend, raw_status=reason)
+    return make_solution(program, Status.UNSUPPORTED, None, None, t0=t0, backend=backend, raw_status=reason)
 
 
 # ---------------------------------------------------------------- cones
@@ -269,26 +251,20 @@ def ray_violation(program: ConicProgram, x: NDArray[np.float64]) -> float:
 def kkt_violation(program: ConicProgram, x: NDArray[np.float64], z: NDArray[np.float64]) -> tuple[float, float]:
     """Relative primal and dual violations of a claimed solution ``(x, z)``.
 
-    Primal: ``dist_inf(b - A x, K) / (1 + ||b||_inf)``; dual:
-    ``max(||P x + q + A'z||_inf / (1 + ||q||_inf), dist_inf(z, K*) / (1 + ||z||_inf))``.
-    Both are ``inf`` for non-finite input.
+    :attr:`~graspopt.program.Residuals.relative_primal` (``dist_inf(b - A x, K) / (1 + ||b||_inf)``) and
+    :attr:`~graspopt.program.Residuals.relative_dual` (``max(||P x + q + A'z||_inf / (1 + ||q||_inf),
+    dist_inf(z, K*) / (1 + ||z||_inf))``).  Both are ``inf`` for non-finite input.
     """
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float)
     if not (np.isfinite(x).all() and np.isfinite(z).all()):
         return np.inf, np.inf
-    primal = cone_violation(program, program.b - matvec(program, x), dual=False) \
-        / (1.0 + float(np.abs(program.b).max(initial=0.0)))
-    r = program.q + rmatvec(program, z)
-    if program.P_diag is not None:
-        r = r + program.P_diag * x
-    dual = max(float(np.abs(r).max(initial=0.0)) / (1.0 + float(np.abs(program.q).max(initial=0.0))),
-               cone_violation(program, z, dual=True) / (1.0 + float(np.abs(z).max(initial=0.0))))
-    return primal, dual
+    r = program.residuals(x, z)
+    return r.relative_primal, r.relative_dual
 
 
-def guard(program: ConicProgram, status: str, x: NDArray[np.float64], z: NDArray[np.float64], accuracy: str,
-          info: dict[str, Any]) -> tuple[str, str]:
+def guard(program: ConicProgram, status: Status, x: NDArray[np.float64], z: NDArray[np.float64], accuracy: str,
+          info: dict[str, Any]) -> tuple[Status, str]:
     """Reject a solved-like answer whose :func:`kkt_violation` exceeds :data:`GUARD_TOL`.
 
     Returns ``(status, note)``: ``("numerical_error", " (rejected: ...)")``
@@ -300,7 +276,7 @@ def guard(program: ConicProgram, status: str, x: NDArray[np.float64], z: NDArray
     pv, dv = kkt_violation(program, x, z)
     info.update(primal_violation=pv, dual_violation=dv)
     if max(pv, dv) > GUARD_TOL[accuracy]:
-        return "numerical_error", f" (rejected: KKT violation {max(pv, dv):.1e} in the numpy check)"
+        return Status.NUMERICAL_ERROR, f" (rejected: KKT violation {max(pv, dv):.1e} in the numpy check)"
     return status, ""
 
 
@@ -308,132 +284,3 @@ def normalise_farkas(program: ConicProgram, z: NDArray[np.float64]) -> NDArray[n
     """Flip the sign of a candidate certificate whose sign convention is unknown so that ``b'z <= 0``."""
     z = np.asarray(z, dtype=float)
     return -z if float(program.b @ z) > 0 else z
-
-
-# ---------------------------------------------------------------- auxiliary programs
-
-def farkas_program(program: ConicProgram) -> ConicProgram:
-    """``min b'z  s.t.  A'z = 0,  b'z >= -1,  z in K*``: optimum -1 iff ``program`` is primal infeasible.
-
-    Variables are ``z`` (one per row of ``program``); zero-cone rows give free
-    components.  Uses only the cones of ``program`` (an LP stays an LP).
-    """
-    rs = row_split(program)
-    pat = program.A_pattern
-    n, m, nz = program.n, program.n_rows, rs.n_zero
-    a_cols = np.repeat(np.arange(n), np.diff(pat.indptr))
-    k = m - nz
-    rows = np.concatenate((a_cols, np.full(m, n), n + 1 + np.arange(k)))
-    cols = np.concatenate((pat.indices, np.arange(m), nz + np.arange(k)))
-    vals = np.concatenate((program.A_data, -program.b, -np.ones(k)))
-    b = np.zeros(n + 1 + k)
-    b[n] = 1.0
-    cones = (("zero", n), ("nonneg", 1 + rs.n_nonneg)) + tuple(("soc", d) for d in rs.soc_dims)
-    return build_program(("farkas", pat.key, program.cones), rows.astype(np.int64), cols.astype(np.int64), vals,
-                         (n + 1 + k, m), b, program.b.astype(float), cones, name=f"Farkas program of {program.name}")
-
-
-def ray_program(program: ConicProgram) -> ConicProgram:
-    """``min q'x  s.t.  A x + s = 0, s in K,  P x = 0,  q'x >= -1``: optimum -1 iff dual infeasible."""
-    rs = row_split(program)
-    pat = program.A_pattern
-    n, nz = program.n, rs.n_zero
-    pmask = np.zeros(n, dtype=bool) if program.P_diag is None else np.asarray(program.P_diag) != 0
-    pidx = np.flatnonzero(pmask)
-    npz = len(pidx)
-    a_cols = np.repeat(np.arange(n), np.diff(pat.indptr))
-    a_rows = np.where(pat.indices < nz, pat.indices, pat.indices + npz + 1)
-    q_row = nz + npz
-    rows = np.concatenate((a_rows, nz + np.arange(npz), np.full(n, q_row)))
-    cols = np.concatenate((a_cols, pidx, np.arange(n)))
-    vals = np.concatenate((program.A_data, np.ones(npz), -program.q))
-    n_rows = program.n_rows + npz + 1
-    b = np.zeros(n_rows)
-    b[q_row] = 1.0
-    cones = ((("zero", nz + npz),) if nz + npz else ()) + (("nonneg", 1 + rs.n_nonneg),) \
-        + tuple(("soc", d) for d in rs.soc_dims)
-    return build_program(("ray", pat.key, program.cones, pmask.tobytes()), rows.astype(np.int64),
-                         cols.astype(np.int64), vals, (n_rows, n), b, program.q.astype(float), cones,
-                         name=f"ray program of {program.name}")
-
-
-RawSolve = Callable[..., ConicSolution]
-
-
-def _remaining(t0: float, time_limit: float) -> float:
-    return time_limit - (time.perf_counter() - t0)
-
-
-def finish(program: ConicProgram, sol: ConicSolution, raw: RawSolve, *, accuracy: str, max_iter: int,
-           time_limit: float, t0: float, search: str, cert_tol: Optional[dict[str, float]] = None) -> ConicSolution:
-    """Check the certificate in ``sol`` and, depending on ``search``, look for one.
-
-    Parameters
-    ----------
-    search : {"never", "repair", "always"}
-        ``"repair"``: a reported infeasibility whose certificate fails
-        :func:`farkas_violation` / :func:`ray_violation` (or came without
-        one) is re-examined by solving :func:`farkas_program` and
-        :func:`ray_program` with ``raw``; if neither yields a verified
-        certificate the status becomes ``"unverified_<status>"``.
-        ``"always"`` (solvers without infeasibility detection): also any
-        status other than solved triggers both auxiliary solves.  All within
-        what is left of ``time_limit``.
-    cert_tol : dict, optional
-        Accepted certificate violation per accuracy (default :data:`CERT_TOL`).
-
-    Returns
-    -------
-    ConicSolution
-        ``sol`` or a certified replacement (iterations summed,
-        ``info["certificate"]`` saying where the certificate came from).
-    """
-    tol = (cert_tol or CERT_TOL)[accuracy]
-    if sol.status in SOLVED_LIKE or sol.status == UNSUPPORTED:
-        return sol
-    info = dict(sol.info)
-    if sol.status in PRIMAL_INF:
-        z = normalise_farkas(program, sol.z) if np.isfinite(sol.z).all() else sol.z
-        v = farkas_violation(program, z)
-        info["certificate_violation"] = v
-        if v <= tol or search == "never":
-            info["certificate"] = "solver" if v <= tol else "unchecked"
-            return replace(sol, z=z, info=info)
-    elif sol.status in DUAL_INF:
-        v = ray_violation(program, sol.x)
-        info["certificate_violation"] = v
-        if v <= tol or search == "never":
-            info["certificate"] = "solver" if v <= tol else "unchecked"
-            return replace(sol, info=info)
-    elif search != "always":
-        return sol
-    iters = sol.iterations
-    for kind in ("farkas", "ray"):
-        left = _remaining(t0, time_limit)
-        if left <= 0:
-            break
-        aux = farkas_program(program) if kind == "farkas" else ray_program(program)
-        a = raw(aux, accuracy=accuracy, max_iter=max_iter, time_limit=left)
-        iters += a.iterations
-        if a.status not in SOLVED_LIKE or not a.objective < -0.5:
-            continue
-        if kind == "farkas":
-            v = farkas_violation(program, a.x)
-            if v <= tol:
-                info.update(certificate="auxiliary Farkas program", certificate_violation=v)
-                z = a.x / -float(program.b @ a.x)
-                return make_solution(program, "primal_infeasible", None, z, t0=t0, backend=sol.backend,
-                                     iterations=iters, raw_status=sol.raw_status, info=info)
-        else:
-            v = ray_violation(program, a.x)
-            if v <= tol:
-                info.update(certificate="auxiliary ray program", certificate_violation=v)
-                x = a.x / -float(program.q @ a.x)
-                return make_solution(program, "dual_infeasible", x, None, t0=t0, backend=sol.backend,
-                                     iterations=iters, raw_status=sol.raw_status, info=info)
-    if sol.status in PRIMAL_INF + DUAL_INF:
-        # the solver claimed infeasibility but no certificate could be verified
-        info["certificate"] = "unverified"
-        return replace(sol, status=f"unverified_{sol.status}", iterations=iters, info=info,
-                       solve_time=time.perf_counter() - t0)
-    return replace(sol, iterations=iters, solve_time=time.perf_counter() - t0, info=info)
