@@ -186,3 +186,147 @@ def test_cached_structure_takes_each_grasps_own_numbers():
                           list(mdl.constraints) + [mdl.normal_forces <= 50.0])
         prob.solve(solver="CLARABEL")
         assert r.objective_value == pytest.approx(prob.value, rel=1e-5, abs=1e-9)
+
+
+# --- every call returns a certified answer (regressions from a seeded random sweep) ---------------------------
+
+OBJECTIVES = ("min_total_normal", "min_max_normal", "min_norm", "max_margin")
+
+
+def _sweep_case(rng):
+    """2-6 contacts on a sphere (radial normals) or a box (face normals), point / soft / mixed models."""
+    m = int(rng.integers(2, 7))
+    if rng.random() < 0.5:
+        p = rng.normal(size=(m, 3))
+        p /= np.linalg.norm(p, axis=1, keepdims=True)
+        points, normals = 0.05 * p, p
+    else:
+        half = np.array([0.04, 0.03, 0.02])
+        face, sign = rng.integers(0, 3, size=m), rng.choice([-1.0, 1.0], size=m)
+        points = rng.uniform(-1, 1, size=(m, 3)) * half
+        points[np.arange(m), face] = sign * half[face]
+        normals = np.zeros((m, 3))
+        normals[np.arange(m), face] = sign
+    kind = rng.choice(["point", "soft", "mixed"])
+    model = kind if kind != "mixed" else list(rng.choice(["point", "soft", "frictionless"], size=m))
+    if kind == "mixed" and all(k == "frictionless" for k in model):
+        model[0] = "point"
+    g = go.Grasp.from_arrays(points, normals, mu=float(rng.uniform(0.1, 1.0)), model=model, torsion=0.005)
+    w = rng.normal(size=6) * np.array([1, 1, 1, 0.05, 0.05, 0.05]) * rng.uniform(0.1, 10)
+    fmax = float(rng.uniform(1, 50)) if rng.random() < 0.5 else None
+    return g, w, fmax
+
+
+def _admissible_samples(rng, g, fmax, k=400):
+    """Random admissible contact forces (m, 3) and soft torsional moments (m,), normal forces <= fmax,
+    many on the cone boundary (where a wrong certificate shows first)."""
+    models = np.broadcast_to(np.asarray(g.models), (g.m,))
+    fn = rng.uniform(0, 1, size=(k, g.m)) * (fmax if fmax is not None else 100.0)
+    t = rng.normal(size=(k, g.m, 3))
+    t -= (t * g.normals).sum(axis=2, keepdims=True) * g.normals
+    t /= np.linalg.norm(t, axis=2, keepdims=True)
+    edge = rng.uniform(0, 1, size=(k, g.m)) ** 0.2                      # how far out to the boundary
+    split = rng.uniform(0, 1, size=(k, g.m))                          # soft: friction vs torsion share
+    split = np.where(models == "soft", split, 1.0)
+    fric = np.where(models == "frictionless", 0.0, g.mu * fn * edge * np.sqrt(split))
+    tau = np.where(models == "soft", g.torsion * fn * edge * np.sqrt(1 - split), 0.0)
+    tau *= rng.choice([-1.0, 1.0], size=tau.shape)
+    f = -fn[..., None] * g.normals + fric[..., None] * t
+    return f, tau
+
+
+def _net_wrench(g, f, tau):
+    """Net wrench of contact forces and soft torsional moments (about grasp.reference)."""
+    r = g.points - g.reference
+    force = f.sum(axis=-2)
+    torque = np.cross(r, f).sum(axis=-2) - (tau[..., None] * g.normals).sum(axis=-2)
+    return np.concatenate([force, torque], axis=-1)
+
+
+def _assert_certified(rng, g, w, fmax, r):
+    """A feasible answer balances w with forces in their cones (and limits); an infeasible one has a
+    certificate c with c . (G f + w) > 0 for sampled admissible forces (so G f = -w is impossible)."""
+    if r.feasible:
+        fn = r.normal_forces
+        assert np.allclose(_net_wrench(g, r.forces, r.torsion_moments if r.torsion_moments is not None
+                                       else np.zeros(g.m)), -w, atol=1e-7 * max(1.0, fn.sum()))
+        models = np.broadcast_to(np.asarray(g.models), (g.m,))
+        ft = np.linalg.norm(r.forces + fn[:, None] * g.normals, axis=1)
+        tau = r.torsion_moments if r.torsion_moments is not None else np.zeros(g.m)
+        reach = np.where(models == "frictionless", 0.0, ft / g.mu)
+        reach = np.where(models == "soft", np.hypot(reach, tau / np.where(g.torsion > 0, g.torsion, 1.0)), reach)
+        assert np.all(fn >= -1e-8 * (1 + fn.sum())) and np.all(reach <= fn + 1e-7 * (1 + fn.sum()))
+        if fmax is not None:
+            assert np.all(fn <= fmax * (1 + 1e-8))
+        return
+    c = r.certificate
+    assert c is not None and np.isfinite(c).all()
+    f, tau = _admissible_samples(rng, g, fmax)
+    assert np.all(_net_wrench(g, f, tau) @ c + c @ w > 0)
+
+
+def test_random_sweep_every_call_certified():
+    """200 seeded random grasps x 4 objectives: every call returns a certified answer, and the verdict
+    does not depend on the objective.  max_margin used to raise SolverError ("a force leaves its cone")
+    whenever the wrench could not be balanced (the program is then feasible with a negative margin),
+    and min_norm on some infeasible two-contact grasps ("Farkas certificate does not check")."""
+    rng = np.random.default_rng(20261221)
+    infeasible = 0
+    for _ in range(200):
+        g, w, fmax = _sweep_case(rng)
+        limit = fmax if fmax is not None else float(rng.uniform(1, 50))
+        verdicts = set()
+        for objective in OBJECTIVES:
+            fm = limit if objective == "max_margin" else fmax
+            r = go.distribute_forces(g, w, objective=objective, max_normal_force=fm)
+            _assert_certified(rng, g, w, fm, r)
+            if fm == fmax:
+                verdicts.add(r.feasible)
+        assert len(verdicts) == 1
+        infeasible += not verdicts.pop()
+    assert 50 < infeasible < 150   # both verdicts well represented
+
+
+def test_max_margin_ring_closed_form_both_sides():
+    """Three point fingers on the equator hold a weight W by friction alone: sum of vertical friction
+    <= mu sum f_n <= 3 mu f_max.  So the weight is held iff f_max > W / (3 mu), and then the best margin
+    is f_max - W / (3 mu) (every finger at its limit).  Below, max_margin used to raise SolverError."""
+    g = _ring(3, mu=0.5)
+    W = 9.81 * 0.2
+    for fmax in (1.4, 2.0):
+        r = go.distribute_forces(g, GRAVITY, objective="max_margin", max_normal_force=fmax)
+        assert r.feasible and r.objective_value == pytest.approx(fmax - W / 1.5, rel=1e-6)
+    rng = np.random.default_rng(1)
+    for fmax in (0.1, 1.3):
+        for objective in OBJECTIVES:
+            r = go.distribute_forces(g, GRAVITY, objective=objective, max_normal_force=fmax)
+            assert not r.feasible
+            _assert_certified(rng, g, GRAVITY, fmax, r)
+
+
+def test_max_margin_infeasible_without_reach():
+    """Two hard fingers cannot resist a torque about their common axis, whatever the force limits."""
+    g = go.Grasp.from_arrays([[0.05, 0, 0], [-0.05, 0, 0]], [[1, 0, 0], [-1, 0, 0]], mu=0.5)
+    w = np.array([0, 0, 0, 0.1, 0, 0])
+    r = go.distribute_forces(g, w, objective="max_margin", max_normal_force=10.0)
+    assert not r.feasible
+    _assert_certified(np.random.default_rng(2), g, w, 10.0, r)
+
+
+def test_min_norm_infeasible_frictionless_and_soft_pair():
+    """A frictionless and a soft contact on a box (rank 5 wrench basis): the wrench is out of reach.
+    The QP solvers' Farkas rays for min_norm left A'z at 1e-6; the certificate is now judged from its
+    wrench part c alone (W'c in the dual cones, c . w > 0), in numpy."""
+    points = np.array([[0.03862136619205765, 0.004108163505065134, 0.02],
+                       [-0.04, -0.01952854452922623, 0.016739474744636045]])
+    normals = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]])
+    g = go.Grasp.from_arrays(points, normals, mu=0.794003625504293, model=["frictionless", "soft"],
+                             torsion=0.005, reference=[-0.0006893169039711745, -0.0077101905120805485,
+                                                       0.01836973737231802])
+    w = np.array([1.5718593181064553, -8.08154041896905, -3.0288323415753258, 0.2653364184791353,
+                  -0.4491929741062567, 0.06781014610175687])
+    rng = np.random.default_rng(3)
+    for objective in ("min_norm", "min_total_normal", "min_max_normal"):
+        r = go.distribute_forces(g, w, objective=objective)
+        assert not r.feasible
+        _assert_certified(rng, g, w, None, r)
