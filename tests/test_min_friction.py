@@ -226,3 +226,107 @@ def test_wrench_search_settles_zero_friction_with_clarabel_alone(monkeypatch, ti
     assert r.mu == mu_star and r.lower == 0.0
     if r.forces is not None:   # the witness balances the weight (SI forces at the contacts)
         assert np.allclose(r.forces.sum(axis=0), -w[:3], atol=1e-6)
+
+
+# --- a certified bracket every time (regressions: the search used to raise SolverError) ----------------------
+
+def _assert_bracket_certified(g, r):
+    """Both ends checked here, independently of graspopt's own checks.
+
+    Witness at ``r.mu``: internal forces (zero net wrench) strictly inside every cone of friction
+    ``r.mu``.  Certificate at ``r.lower``: a wrench ``c`` with ``c . w >= 0`` for every wrench ``w`` the
+    contacts can apply with friction ``r.lower`` (per contact: ``g = c_f + c_t x r`` and the torsion
+    part ``-c_t . n`` lie in the dual cone), so the external wrench ``c`` cannot be resisted there."""
+    assert 0 < r.lower <= r.mu < np.inf
+    models = np.broadcast_to(np.asarray(g.models), (g.m,))
+    soft = models == "soft"
+    f = r.forces
+    tau = r.torsion_moments if r.torsion_moments is not None else np.zeros(g.m)
+    torque = np.cross(g.points - g.reference, f).sum(axis=0) - (tau[:, None] * g.normals).sum(axis=0)
+    assert np.allclose(f.sum(axis=0), 0, atol=1e-9) and np.allclose(torque, 0, atol=1e-10)
+    fn = -(f * g.normals).sum(axis=1)
+    ft = np.linalg.norm(f + fn[:, None] * g.normals, axis=1)
+    twist = np.where(soft, tau / np.where(soft, g.torsion, 1.0), 0.0)
+
+    def used(mu):   # how much of each cone the witness takes at friction mu (<= f_n: inside)
+        return np.hypot(np.where(models == "frictionless", 0.0, ft / mu), twist)
+
+    # on the boundary at mu itself (mu is the witness's own root), strictly inside above it
+    assert np.all(fn > 0) and np.all(used(r.mu) <= fn * (1 + 1e-12)) and np.all(used(r.mu * (1 + 1e-6)) < fn)
+    assert np.all(ft[models == "frictionless"] <= 1e-12)
+    c = r.certificate
+    gf = c[:3] + np.cross(c[3:], g.points - g.reference)
+    gn = -(gf @ g.normals.T).diagonal()
+    gt = np.linalg.norm(gf + gn[:, None] * g.normals, axis=1)
+    gtau = -(g.normals @ c[3:])
+    reach = np.hypot(np.where(models == "frictionless", 0.0, r.lower * gt), np.where(soft, g.torsion * gtau, 0.0))
+    assert np.all(gn - reach >= -1e-9 * np.abs(c).max())
+
+
+@pytest.mark.parametrize("cls, index, max_gap", [("mixed", 112, 2.1), ("mixed", 716, 1e-6), ("mixed", 718, 2e-4),
+                                                 ("point8", 399, 1e-5)])
+def test_sampled_plateaus_return_certified_brackets(cls, index, max_gap):
+    """The four sampled problems where the search stopped narrowing and raised SolverError: plateaus of
+    s*(1/mu) = 0 where a contact idles, and (mixed-0112) a point and a frictionless contact squeezing each
+    other almost exactly, where the separating wrenches form a family that no solver resolves.  A certified
+    bracket comes back (bisected with certified probes where Newton's search stalled) and holds the stored
+    reference value."""
+    from graspopt.problemfile import load_sampled
+
+    p = load_sampled(cls)[index]
+    g = p.grasp()
+    r = go.min_friction(g)
+    _assert_bracket_certified(g, r)
+    assert r.gap == pytest.approx(r.mu / r.lower - 1) and r.gap <= max_gap
+    ref = p.reference_values["mu_star"]
+    assert r.lower * (1 - 1e-6) <= ref <= r.mu * (1 + 1e-6)
+
+
+_BOX_GRASPS = {
+    # random contacts on the faces of a 8 x 6 x 4 cm box (seeded sweep of 3000 grasps, 3 raised before)
+    "mixed5": (["point", "point", "point", "soft", "frictionless"],
+               [[0.012755025406941912, 0.00020383031412542606, 0.02],
+                [-0.011544886376991395, -0.010456700250198667, 0.02],
+                [-0.010210705477196314, -0.012740214780924655, -0.02],
+                [0.04, 0.023285644896282383, 0.005417277906552873],
+                [0.019831482912618492, -0.03, 0.002383133078306163]],
+               [[0, 0, 1], [0, 0, 1], [0, 0, -1], [1, 0, 0], [0, -1, 0]]),
+    "soft6": (["soft"] * 6,
+              [[0.028892837122726, -0.03, -0.002721077911114067],
+               [0.032120446395968866, -0.028945541583852933, 0.02],
+               [-0.034099228010295635, -0.021941397670403755, 0.02],
+               [-0.02090819513264016, -0.03, 0.00541683676591647],
+               [0.004967472142920775, -0.03, 0.013979275050585134],
+               [0.0012584835499921622, 0.03, 0.013011828650204315]],
+              [[0, -1, 0], [0, 0, 1], [0, 0, 1], [0, -1, 0], [0, -1, 0], [0, 1, 0]]),
+}
+_SPHERE_POINT5 = (
+    [[0.04348202523746765, 0.000692096327957984, -0.024674571605623752],
+     [-0.04264142634622536, -0.0007356279584362457, 0.026099187931163795],
+     [-0.01816357045480235, -0.019383900456568348, -0.04235975816058539],
+     [0.012836142138435862, -0.02139186003224393, -0.04333153331423614],
+     [0.026078038076481288, -0.03947103937507841, -0.01618557940676212]],
+    [[0.869640504749353, 0.01384192655915968, -0.493491432112475],
+     [-0.8528285269245071, -0.014712559168724914, 0.5219837586232758],
+     [-0.36327140909604694, -0.38767800913136696, -0.8471951632117077],
+     [0.2567228427687172, -0.4278372006448785, -0.8666306662847227],
+     [0.5215607615296257, -0.7894207875015682, -0.32371158813524237]])
+
+
+@pytest.mark.parametrize("name", ["mixed5", "soft6", "point5-sphere"])
+def test_random_stalls_return_certified_brackets(name):
+    """Three of 3000 random grasps (contacts on a box or a sphere, exact surface normals) where Newton's
+    search stalled (mu* 0.066, 0.0041, 0.0068: nearly antipodal pairs) and raised SolverError.  Now the
+    certified bisection closes the bracket to the solvers' resolution (gap below 1e-5), and independent
+    force-closure verdicts agree just outside it."""
+    if name == "point5-sphere":
+        points, normals = _SPHERE_POINT5
+        g = go.Grasp.from_arrays(points, normals, mu=0.5)
+    else:
+        models, points, normals = _BOX_GRASPS[name]
+        g = go.Grasp.from_arrays(points, normals, mu=0.5, model=models, torsion=0.005)
+    r = go.min_friction(g)
+    _assert_bracket_certified(g, r)
+    assert r.gap < 1e-5
+    assert go.force_closure(g.with_mu(r.mu * (1 + 1e-3)), tol=1e-9).is_force_closure
+    assert not go.force_closure(g.with_mu(r.lower * (1 - 1e-3)), tol=1e-9).is_force_closure
