@@ -51,9 +51,13 @@ class DistributionResult:
         ``J' f`` when a hand Jacobian was given.
     certificate : ndarray (D,) or None
         When infeasible: the wrench part ``c`` of a checked Farkas
-        certificate.  Without limits, ``c . (G f) >= 0`` for all admissible
-        contact forces while ``c . w_ext > 0``, so no admissible forces balance
-        ``w_ext``.
+        certificate (SI, unit norm).  Without limits, ``c . (G f) >= 0`` for
+        all admissible contact forces while ``c . w_ext > 0``, so no admissible
+        forces balance ``w_ext``.  With normal-force limits,
+        ``c . (G f) >= -sum_i f_max,i max(0, -dm_i)`` (``dm_i`` how far
+        ``G_i' c`` lies inside contact ``i``'s dual cone) for admissible forces
+        within the limits, and ``c . w_ext`` exceeds that sum.  The verdict
+        does not depend on the objective.
     """
 
     feasible: bool
@@ -90,7 +94,9 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
     wrench : array_like (6,) or (3,) planar
     objective : {"min_total_normal", "min_max_normal", "min_norm", "max_margin"}
         ``max_margin`` maximises the smallest distance ``f_n - ||f_t||/mu``
-        to the cone boundary and needs ``max_normal_force``.
+        to the cone boundary and needs ``max_normal_force``; a negative best
+        margin means the wrench cannot be balanced (``feasible=False``, with
+        the program's dual as the certificate).
     max_normal_force : float or array_like (m,), optional
         Upper limits on the normal forces (N).
     hand_jacobian : array_like (d*m, n_joints), optional
