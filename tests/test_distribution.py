@@ -330,3 +330,25 @@ def test_min_norm_infeasible_frictionless_and_soft_pair():
         r = go.distribute_forces(g, w, objective=objective)
         assert not r.feasible
         _assert_certified(rng, g, w, None, r)
+
+
+def test_wrench_certificate_rejects_what_does_not_prove():
+    """The numpy judge of Farkas certificates: the ring's certificate against a weight it cannot hold
+    (f_max = 1.3 < W / (3 mu)) passes; the same wrench negated, tilted or judged against a limit that
+    does hold the weight (f_max = 1.4) does not."""
+    from graspopt.analysis.distribution import wrench_certificate
+    from graspopt.cones import build_layout
+
+    g = _ring(3, mu=0.5)
+    lay = build_layout(g, "exact")
+    w_s = lay.scale_wrench(GRAVITY)
+    r = go.distribute_forces(g, GRAVITY, max_normal_force=1.3)
+    c = r.certificate.copy()
+    c[3:] *= lay.length   # back to the scaled basis (dual to torques divided by the torque scale)
+    assert wrench_certificate(lay, c, w_s, np.full(3, 1.3))
+    assert not wrench_certificate(lay, -c, w_s, np.full(3, 1.3))
+    assert not wrench_certificate(lay, c, w_s, np.full(3, 1.4))
+    tilt = c + 0.3 * np.array([1.0, 0, 0, 0, 0, 0])
+    assert not wrench_certificate(lay, tilt, w_s, np.full(3, 1.3))
+    # without limits the weight is held (friction alone, any f_n): nothing certifies infeasibility
+    assert not wrench_certificate(lay, c, w_s, None)

@@ -330,3 +330,34 @@ def test_random_stalls_return_certified_brackets(name):
     assert r.gap < 1e-5
     assert go.force_closure(g.with_mu(r.mu * (1 + 1e-3)), tol=1e-9).is_force_closure
     assert not go.force_closure(g.with_mu(r.lower * (1 - 1e-3)), tol=1e-9).is_force_closure
+
+
+def test_random_box_and_sphere_grasps_always_certified():
+    """Seeded sweep: 3-6 contacts on a box or a sphere (exact surface normals), point / soft / mixed
+    models.  Every call returns (no SolverError), and every finite bracket passes the independent checks."""
+    rng = np.random.default_rng(3)
+    finite = 0
+    for _ in range(60):
+        m = int(rng.integers(3, 7))
+        if rng.random() < 0.5:
+            p = rng.normal(size=(m, 3))
+            p /= np.linalg.norm(p, axis=1, keepdims=True)
+            points, normals = 0.05 * p, p
+        else:
+            half = np.array([0.04, 0.03, 0.02])
+            face, sign = rng.integers(0, 3, size=m), rng.choice([-1.0, 1.0], size=m)
+            points = rng.uniform(-1, 1, size=(m, 3)) * half
+            points[np.arange(m), face] = sign * half[face]
+            normals = np.zeros((m, 3))
+            normals[np.arange(m), face] = sign
+        kind = rng.choice(["point", "soft", "mixed"])
+        model = kind if kind != "mixed" else list(rng.choice(["point", "soft", "frictionless"], size=m))
+        if kind == "mixed" and all(k == "frictionless" for k in model):
+            model[0] = "point"
+        g = go.Grasp.from_arrays(points, normals, mu=0.5, model=model, torsion=0.005)
+        r = go.min_friction(g)
+        if 0 < r.lower and np.isfinite(r.mu):
+            finite += 1
+            _assert_bracket_certified(g, r)
+            assert r.gap < 1e-4
+    assert finite >= 20
