@@ -125,8 +125,8 @@ def certified_probe(layout: Layout, ri: RankInfo, nu: float, backend: str,
     """A decided verdict at ``nu``: a witness with root ``>= nu`` or a certificate with root near ``nu``.
 
     The solve is retried (high accuracy, another backend) until one of the
-    two bounds passes ``nu``, so every decided probe halves what it must;
-    ``None`` when no solver decides (a degenerate optimum the solvers cannot
+    two bounds reaches ``nu``, so every decided probe moves an end of the
+    bracket to it; ``None`` when no solver decides (a degenerate optimum the solvers cannot
     resolve at ``nu``).
     """
     def check(sol: ConicSolution, mp: MarginProgram) -> tuple[Bound | None, Bound | None]:
