@@ -257,6 +257,8 @@ class Grasp:
 
         if reference is None:
             ref = pts.mean(axis=0)
+            if not np.isfinite(ref).all():   # the sum overflowed (coordinates near the float limit)
+                ref = (pts * 0.5).mean(axis=0) * 2.0
         else:
             ref = as_float_array(reference, "reference")
             if ref.shape != (d,):
@@ -265,10 +267,13 @@ class Grasp:
                 raise GraspInputError("reference: contains NaN or inf")
 
         if m > 1:
-            diff = pts[:, None, :] - pts[None, :, :]
-            dist = np.linalg.norm(diff, axis=2)
+            # in units of the extent, so that neither squares (1e-300 m apart) nor differences (1e308) leave
+            # the float range: points closer than 1e-9 of max(spread, extent) coincide
             extent = float(np.abs(pts).max())
-            scale = max(float(np.ptp(pts, axis=0).max()), extent, 1e-300)
+            u = pts / extent if extent > 0 else pts
+            diff = u[:, None, :] - u[None, :, :]
+            dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
+            scale = max(float(np.ptp(u, axis=0).max()), 1.0)
             close = dist <= _COINCIDENT_RTOL * scale
             close[np.diag_indices(m)] = False
             if close.any():

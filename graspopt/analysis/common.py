@@ -142,7 +142,8 @@ class RankInfo:
     Vt: NDArray[np.float64]
     kernel: NDArray[np.float64]
 
-    def __init__(self, basis: NDArray[np.float64]) -> None:
+    def __init__(self, basis: NDArray[np.float64], rank: int | None = None) -> None:
+        """SVD of ``basis``; ``rank`` imposes a rank known from an equivalent matrix (a column scaling)."""
         d, n = basis.shape
         U, sv, Vt, info = _dgesdd(basis)   # LAPACK directly: a third of np.linalg.svd's time here
         if info != 0:
@@ -150,7 +151,7 @@ class RankInfo:
         S = np.zeros(d)
         S[:len(sv)] = sv
         self.basis, self.S, self.U, self.Vt = basis, S, U, Vt
-        self.rank = int((S > SVD_RANK_RTOL * max(S[0], 1e-300)).sum())
+        self.rank = int((S > SVD_RANK_RTOL * max(S[0], 1e-300)).sum()) if rank is None else rank
         self.kernel = Vt[self.rank:].T
 
     @property

@@ -15,6 +15,8 @@ from ..formulations import force_closure_program
 from ..formulations.force_closure import MarginProgram, kernel_form_smaller
 from ..grasp import Grasp
 from ..program import PRIMAL_INFEASIBLE, ConicProgram, ConicSolution
+from .frame import normalise
+from .scaling import scaled_program
 from .common import (LOOSE_BACKENDS, Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info,
                      resolve, solve_checked)
 
@@ -111,35 +113,43 @@ def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None
     so a witness balances to machine precision by construction; it is
     re-measured inside the cones here.  A "no" answer's wrench ``c`` is
     recovered from the cone multipliers and checked against every dual cone.
+    Extreme friction coefficients and torsion lengths are solved in scaled
+    variables (:mod:`graspopt.analysis.scaling`); both answers are checked
+    in the original ones, the witness at the given ``nu``.
     """
     m = layout.m
+    sp = scaled_program(layout, ri, nu)
+    prog, pri, prog_nu, check_nu, cols = ((layout, ri, nu, nu, None) if sp is None else
+                                          (sp.layout, sp.rank_info, sp.nu, sp.check_nu, sp.columns))
     if ri.kernel.shape[1] == 0:
         # no internal force but 0: W' is onto, so the normals (inside every dual cone) are W' c exactly
         stats.status, stats.backend = "no internal force", backend
         g = np.zeros(layout.n)
         g[layout.normal_idx] = 1.0
-        c = dual_certificate(layout, ri.transpose_solve(g), 10 * tol, nu)
+        c = dual_certificate(layout, ri.transpose_solve(g), 10 * tol, check_nu)
         return MarginEval(-np.inf, None, c)
 
     def check(sol: ConicSolution, mp: MarginProgram) -> MarginEval:
         if sol.status in _SOLVED:
             s = mp.margin(sol.x)
-            x_raw = witness_forces(mp, ri, sol)
+            x_raw = witness_forces(mp, pri, sol)
+            if cols is not None:
+                x_raw = cols * x_raw
             if m * s > tol:
                 total = float(x_raw[layout.structure.normal_rows].sum())
                 s_chk = float(cone_margins(layout, x_raw, nu).min()) / total if total > 0 else -np.inf
                 if m * s_chk > tol:
-                    return MarginEval(s_chk, x_raw / total, None, x_raw, sol.z, mp, ri)
+                    return MarginEval(s_chk, x_raw / total, None, x_raw, sol.z, mp, pri)
                 raise CheckFailed(f"witness margin {m * s_chk:.3e} not above tol {tol:.1e}")
-            z_w = ri.transpose_solve(mp.wrench_residual(sol.z))
-            c = dual_certificate(layout, z_w, 10 * tol, nu)
+            z_w = pri.transpose_solve(mp.wrench_residual(sol.z))
+            c = dual_certificate(layout, z_w, 10 * tol, check_nu)
             return MarginEval(s, None, c, x_raw, dual=z_w)
         if sol.status in _INFEASIBLE:
-            c = dual_certificate(layout, ri.transpose_solve(mp.wrench_residual(sol.z)), 10 * tol, nu)
+            c = dual_certificate(layout, pri.transpose_solve(mp.wrench_residual(sol.z)), 10 * tol, check_nu)
             return MarginEval(-np.inf, None, c)
         raise CheckFailed("solver did not finish")
 
-    return solve_margin(layout, ri, nu, backend, check, stats)
+    return solve_margin(prog, pri, prog_nu, backend, check, stats, kernel_form=True if cols is not None else None)
 
 
 def witness_forces(mp: MarginProgram, ri: RankInfo, sol: ConicSolution) -> NDArray[np.float64]:
@@ -157,7 +167,8 @@ def witness_forces(mp: MarginProgram, ri: RankInfo, sol: ConicSolution) -> NDArr
 
 
 def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | float | None, backend: str,
-                 check: Callable[[ConicSolution, MarginProgram], T], stats: Attempts) -> T:
+                 check: Callable[[ConicSolution, MarginProgram], T], stats: Attempts, *,
+                 kernel_form: bool | None = None) -> T:
     """Solve the margin program until ``check(sol, mp)`` accepts (retries as :func:`solve_checked`).
 
     The kernel form is used where it is the smaller program
@@ -166,9 +177,15 @@ def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | float |
     First-order backends (SCS, OSQP) always get the full form: their
     witnesses meet its diagonal cone rows to rounding but the dense
     kernel-form rows only to their tolerance (1e-6 off in the margin on the
-    analytic suite).
+    analytic suite).  ``kernel_form=True`` asks for the kernel form (first
+    attempt) whatever its size: scaled programs
+    (:mod:`graspopt.analysis.scaling`) can have a basis with singular values
+    of order ``mu``, and the full form's equilibrium residual, projected out,
+    would come back divided by them.
     """
-    if backend in LOOSE_BACKENDS or not kernel_form_smaller(layout, ri.kernel.shape[1]):
+    if kernel_form is None:
+        kernel_form = kernel_form_smaller(layout, ri.kernel.shape[1])
+    if backend in LOOSE_BACKENDS or not kernel_form:
         full = force_closure_program(layout, None, nu)
         return solve_checked(full.program, backend, lambda sol: check(sol, full), stats)
     fast = force_closure_program(layout, ri.kernel, nu)
@@ -197,9 +214,12 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     boundary of the hull are not force closure (``on_boundary``).
 
     Conventions: outward normals, pushing forces, SI units; the verdict and
-    ``margin`` do not depend on the torque reference point or on the scale
-    of the object.  The certificate's torque part is about
-    ``grasp.reference``.
+    ``margin`` do not depend on the torque reference point, on rigid
+    motions or on the scale of the grasp (torsion lengths scaling with it):
+    the program is built in the grasp's normalised frame
+    (:func:`graspopt.analysis.frame.normalise`), over the whole float range.
+    ``margin`` is dimensionless (forces per unit total normal force).  The
+    certificate's torque part is about ``grasp.reference``.
 
     Parameters
     ----------
@@ -219,7 +239,8 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     """
     t0 = time.perf_counter()
     name, spec, tol = resolve(grasp, backend, cones, tol)
-    layout = build_layout(grasp, spec)
+    frame = normalise(grasp)
+    layout = build_layout(frame.grasp, spec)
     ri = rank_info(layout)
     stats = Attempts()
     ev = evaluate_margin(layout, ri, None, name, tol, stats)
@@ -229,13 +250,13 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     if ev.x is not None and full_rank:
         margin = m * ev.s
         forces = layout.world_forces(ev.x)
-        moments = layout.torsion_moments(ev.x) if "soft" in grasp.models else None
+        moments = frame.torsion_to_world(layout.torsion_moments(ev.x)) if "soft" in grasp.models else None
     elif ev.x is not None:
         margin = 0.0
-        cert = layout.unscale_wrench(cast("NDArray[np.float64]", ri.null_vector))   # rank < D: not None
+        cert = frame.dual_to_world(layout.unscale_wrench(cast("NDArray[np.float64]", ri.null_vector)))  # rank < D
     else:
         margin = min(m * ev.s, 0.0) if not full_rank else m * ev.s
-        cert = layout.unscale_wrench(cast("NDArray[np.float64]", ev.c))   # no witness: a certificate
+        cert = frame.dual_to_world(layout.unscale_wrench(cast("NDArray[np.float64]", ev.c)))  # no witness
     is_fc = bool(margin > tol)
     return ForceClosureResult(
         is_force_closure=is_fc, margin=float(margin), on_boundary=bool(abs(margin) <= tol),
