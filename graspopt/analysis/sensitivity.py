@@ -12,6 +12,7 @@ from ..cones import build_layout
 from ..grasp import Grasp
 from .common import Attempts, rank_info, resolve
 from .force_closure import evaluate_margin
+from .frame import normalise
 
 
 @dataclass(frozen=True)
@@ -39,10 +40,12 @@ def margin_gradient(grasp: Grasp, *, backend: str | None = None, tol: float | No
     """The force-closure margin of ``grasp`` and its gradient w.r.t. the contact points.
 
     Conventions as :func:`graspopt.force_closure` (outward normals, SI); the
-    margin is scale-free, so the gradient has units 1/m.
+    margin is scale-free, so the gradient has units 1/m.  Computed in the
+    grasp's normalised frame (:func:`graspopt.analysis.frame.normalise`).
     """
     name, _, tol = resolve(grasp, backend or "clarabel", "exact", tol)
-    layout = build_layout(grasp)
+    frame = normalise(grasp)
+    layout = build_layout(frame.grasp)
     ri = rank_info(layout)
     ev = evaluate_margin(layout, ri, None, name, tol, Attempts())
     m = layout.m
@@ -61,4 +64,6 @@ def margin_gradient(grasp: Grasp, *, backend: str | None = None, tol: float | No
             y_tau = ev.dual[2]
             # d/dr (r x f) . y for planar r x f = r_x f_y - r_y f_x
             grad = -m * y_tau * np.stack([f[:, 1], -f[:, 0]], axis=1) / layout.length
+    if grad is not None:
+        grad = frame.gradient_to_world(grad)
     return MarginGradient(float(margin), bool(full and margin > tol), grad)

@@ -29,7 +29,7 @@ is infeasible) ``W' c in K*``: the external wrench ``c`` cannot be resisted.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Hashable, Optional, cast
+from typing import Hashable, Optional, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -109,8 +109,8 @@ class MarginProgram:
 
 
 _CACHE: BoundedCache[ConicProgram] = BoundedCache("dense margin programs", 1024)
-# (kernel, structure template, A0, A1) of the friction search: all None, or all arrays
-_LAST_KERNEL: tuple[Any, Any, Any, Any] = (None, None, None, None)
+# (A0, A1) of the kernel form at one common nu (A = A0 + nu A1), keyed by the numbers they are built from
+_AFFINE: BoundedCache[tuple[NDArray[np.float64], NDArray[np.float64]]] = BoundedCache("kernel-form affine rows", 64)
 
 
 def kernel_form_smaller(layout: Layout, k: int) -> bool:
@@ -181,20 +181,11 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
         template[k, 1:] = layout.h
         hit = st.cache[("fc-kernel", k)] = (prog0, template)
     hit, template = hit
-    global _LAST_KERNEL
-    last = _LAST_KERNEL   # one consistent tuple (rebound, never mutated: safe across threads)
     if st.diagonal and isinstance(nu, float):
         # one common nu (the friction search): A is affine in nu, A = A0 + nu A1, kept for this kernel
-        if not (last[0] is kernel and last[1] is template):
-            A0 = template.copy()
-            A0[:k, 0] = np.add.reduce(kernel[st.normal_rows], axis=0)
-            A1 = np.zeros_like(A0)
-            np.multiply(kernel.T, -layout.m_const, out=A0[:k, 1:])
-            np.multiply(kernel.T, -st.m_nu, out=A1[:k, 1:])
-            # holds the kernel, so its identity stays unique
-            last = _LAST_KERNEL = (kernel, template, A0.ravel(), A1.ravel())
-        A_data = last[3] * nu
-        A_data += last[2]
+        A0_data, A1_data = _affine_rows(layout, kernel, template)
+        A_data = A1_data * nu
+        A_data += A0_data
         M = layout.cone_values(nu)
     else:
         A = template.copy()
@@ -209,6 +200,30 @@ def force_closure_program(layout: Layout, kernel: NDArray[np.float64] | None,
     prog = ConicProgram(A_pattern=hit.A_pattern, A_data=A_data, b=hit.b, q=hit.q, cones=hit.cones,
                         name=hit.name)
     return MarginProgram(program=prog, kernel=kernel, cone_matrix=M, layout=layout)
+
+
+def _affine_rows(layout: Layout, kernel: NDArray[np.float64],
+                 template: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(A0, A1)`` (flat, read-only) with ``A = A0 + nu A1`` the kernel form at a common ``nu`` (cached).
+
+    Keyed by the structure and the bytes of the kernel and of ``M0``: a friction
+    search re-solves one grasp at many ``nu`` and builds them once.
+    """
+    key = (layout.key, kernel.shape, kernel.tobytes(), layout.m_const.tobytes())
+    hit: tuple[NDArray[np.float64], NDArray[np.float64]] | None = _AFFINE.get(key)
+    if hit is None:
+        st = layout.structure
+        k = kernel.shape[1]
+        A0 = template.copy()
+        A0[:k, 0] = np.add.reduce(kernel[st.normal_rows], axis=0)
+        A1 = np.zeros_like(A0)
+        np.multiply(kernel.T, -layout.m_const, out=A0[:k, 1:])
+        np.multiply(kernel.T, -st.m_nu, out=A1[:k, 1:])
+        A0_data, A1_data = A0.ravel(), A1.ravel()
+        A0_data.setflags(write=False)
+        A1_data.setflags(write=False)
+        hit = _AFFINE.put(key, (A0_data, A1_data))
+    return hit
 
 
 def _full_program(layout: Layout, nu: NDArray[np.float64] | float | None) -> MarginProgram:
