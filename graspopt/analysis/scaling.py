@@ -80,7 +80,7 @@ def scaled_program(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None)
             return None
     fr = st.frictional
     finite = np.isfinite(nu_c)
-    infinite = fr & (nu_c < NU_INFINITE)
+    infinite = fr & (nu_c < NU_INFINITE) & (nu_c > 0)   # nu = 0 is infinite friction already
     small = fr & finite & (nu_c > 1.0 / MU_SCALE)
     gamma = layout.gamma
     tiny = (gamma < GAMMA_SCALE * layout.length) if st.has_gamma else np.zeros(layout.m, dtype=bool)
