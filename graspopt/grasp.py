@@ -171,6 +171,9 @@ class Grasp:
                               mu=[c.mu for c in contacts], model=[c.model for c in contacts],
                               torsion=[c.torsion for c in contacts], reference=reference)
         self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference)
+        for name in ("_extent", "_span", "_reach"):   # scales measured by the validation
+            if name in g.__dict__:
+                object.__setattr__(self, name, g.__dict__[name])
 
     def _set(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
              models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64]) -> None:
@@ -273,8 +276,8 @@ class Grasp:
             u = pts / extent if extent > 0 else pts
             diff = u[:, None, :] - u[None, :, :]
             dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
-            scale = max(float(np.ptp(u, axis=0).max()), 1.0)
-            close = dist <= _COINCIDENT_RTOL * scale
+            span = float(np.ptp(u, axis=0).max())
+            close = dist <= _COINCIDENT_RTOL * max(span, 1.0)
             close[np.diag_indices(m)] = False
             if close.any():
                 i, j = np.argwhere(close)[0]
@@ -284,6 +287,11 @@ class Grasp:
         g._set(pts, nrm, mus, models, tors, ref.copy())
         if m > 1:
             object.__setattr__(g, "_extent", extent)   # computed for the coincidence check anyway
+            # for the normalised frame (graspopt.analysis.frame): the largest coordinate range, and a bound
+            # on max |p_ij - reference_j| (the range itself for the default reference, the centroid)
+            object.__setattr__(g, "_span", span * extent)
+            reach = span * extent if reference is None else float(np.abs(pts - ref).max())
+            object.__setattr__(g, "_reach", reach)
         return g
 
     # ------------------------------------------------------------------ views

@@ -20,9 +20,9 @@ wrench ``c'`` with ``c' . w' >= 0`` for all contact wrenches maps back to
 ``c = (c'_f + (c'_t / L) x (reference - centre), c'_t / L)`` with
 ``c . w = c' . w'`` (:meth:`NormalFrame.dual_to_world`).
 
-A grasp whose contact spread ``max |p - centre|`` is already within
-``[1/256, 256]`` m and whose reference lies within four spreads of
-``centre`` is its own normalised grasp (``NormalFrame.grasp_is_world``): the
+A grasp whose largest coordinate range is already within ``[1/128, 512]``
+m and whose reference lies within four such ranges of every contact is
+its own normalised grasp (``NormalFrame.grasp_is_world``): the
 programs take torques about the reference divided by the largest lever
 arm, which is as well conditioned, and nothing needs mapping back.
 
@@ -34,9 +34,6 @@ moments and position gradients out with the ``*_to_world`` methods.
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -46,31 +43,35 @@ from ..grasp import Grasp
 _MIN_TORSION = 1e-300   # a normalised torsion length below this cannot be told from 0
 
 
-@dataclass(frozen=True, eq=False)
 class NormalFrame:
     """A grasp in its normalised frame (see the module docstring) and the maps back to the world.
 
     Attributes
     ----------
     grasp : Grasp
-        The normalised grasp (reference at its origin).
+        The normalised grasp (reference at its origin unless ``grasp_is_world``).
     centre : ndarray (d,)
         World point at the origin of the normalised frame, metres.
     exponent : int
         ``L = 2**exponent`` metres is one normalised unit of length.
     offset : ndarray (d,)
         ``world.reference - centre``, metres.
+    grasp_is_world : bool
+        The normalised grasp is the world grasp itself (no map at all).
     """
 
+    __slots__ = ("grasp", "centre", "exponent", "offset", "grasp_is_world", "_dual")
     grasp: Grasp
     centre: NDArray[np.float64]
     exponent: int
     offset: NDArray[np.float64]
+    grasp_is_world: bool
+    _dual: tuple[float, NDArray[np.float64], int] | None
 
-    @functools.cached_property
-    def grasp_is_world(self) -> bool:
-        """The normalised grasp is the world grasp itself (a moderate grasp: no map at all)."""
-        return self.exponent == 0 and not self.offset.any()
+    def __init__(self, grasp: Grasp, centre: NDArray[np.float64], exponent: int, offset: NDArray[np.float64],
+                 grasp_is_world: bool = False) -> None:
+        self.grasp, self.centre, self.exponent, self.offset = grasp, centre, exponent, offset
+        self.grasp_is_world, self._dual = grasp_is_world, None
 
     @property
     def length(self) -> float:
@@ -86,7 +87,9 @@ class NormalFrame:
         """
         if self.grasp_is_world:
             return c
-        lam, off, e = self._dual_map
+        if self._dual is None:
+            self._dual = self._dual_map()
+        lam, off, e = self._dual
         d = len(off)
         out = np.empty(len(c))
         if d == 3:
@@ -104,7 +107,6 @@ class NormalFrame:
         unit: NDArray[np.float64] = out / np.sqrt(out @ out)
         return unit
 
-    @functools.cached_property
     def _dual_map(self) -> tuple[float, NDArray[np.float64], int]:
         """``(L / s, offset / s, log2 s)`` for :meth:`dual_to_world`."""
         big = float(np.maximum.reduce(np.abs(self.offset)))
@@ -146,19 +148,23 @@ def normalise(grasp: Grasp) -> NormalFrame:
     return hit
 
 
-_MODERATE = 2.0 ** 8   # contact spreads within [1/_MODERATE, _MODERATE] m need no rescaling
+_MODERATE = 2.0 ** 8   # coordinate ranges within [2/_MODERATE, 2 _MODERATE] m need no rescaling
+_ZERO = tuple(np.zeros(d) for d in range(4))   # constant offsets of the identity frame, by dimension
+for _z in _ZERO:
+    _z.setflags(write=False)
 
 
 def _normalise(grasp: Grasp) -> NormalFrame:
+    # recorded by the grasp's own validation (m > 1): largest coordinate range, bound on max |p - reference|
+    span, reach = grasp.__dict__.get("_span"), grasp.__dict__.get("_reach")
+    if span is not None and reach is not None and 2.0 / _MODERATE <= span <= 2.0 * _MODERATE and reach <= 4.0 * span:
+        # well scaled, torques about a point near the contacts: the grasp itself (exactly)
+        return NormalFrame(grasp, grasp.reference, 0, _ZERO[grasp.dim], grasp_is_world=True)
     pts = grasp.points
     lo, hi = np.minimum.reduce(pts, axis=0), np.maximum.reduce(pts, axis=0)
     centre = lo * 0.5 + hi * 0.5                # no overflow, unlike (lo + hi) / 2
     rel = pts - centre                          # |rel| <= (hi - lo) / 2: finite
     spread = float(np.maximum.reduce(np.abs(rel), axis=None))
-    offset = grasp.reference - centre
-    if 1.0 / _MODERATE <= spread <= _MODERATE and float(np.maximum.reduce(np.abs(offset))) <= 4.0 * spread:
-        # already well scaled, torques about a point near the contacts: the grasp itself (exactly)
-        return NormalFrame(grasp=grasp, centre=grasp.reference, exponent=0, offset=np.zeros(grasp.dim))
     exponent = int(np.frexp(spread)[1]) if spread > 0 else 0
     points = np.ldexp(rel, -exponent)
     torsion = np.ldexp(grasp.torsion, -exponent)
@@ -170,4 +176,4 @@ def _normalise(grasp: Grasp) -> NormalFrame:
                               f"{spread:.3g} m to be represented")
     g = object.__new__(Grasp)
     g._set(points, grasp.normals, grasp.mu, grasp.models, torsion, np.zeros(grasp.dim))
-    return NormalFrame(grasp=g, centre=centre, exponent=exponent, offset=offset)
+    return NormalFrame(g, centre, exponent, grasp.reference - centre)
