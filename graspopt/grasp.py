@@ -9,7 +9,9 @@ Conventions (used by every analysis in graspopt)
 * A finger **pushes**: the normal force acts along ``-normal``.  A contact
   force in world coordinates is ``f = f_n (-n) + f_t1 t1 + f_t2 t2`` with
   ``f_n >= 0``; ``(t1, t2)`` is a tangent basis built from ``n``.
-* ``mu`` below 1e-9 is treated as 0 (frictionless behaviour for that contact).
+* ``mu`` below 1e-9 is treated as 0 (frictionless behaviour for that contact);
+  :func:`~graspopt.force_closure` treats ``mu`` above 1e9 as infinite friction
+  (see :mod:`graspopt.analysis.scaling`).
 * Units are SI: positions in metres, forces in newtons, torques in N m.
   ``torsion`` (soft fingers) is a length in metres.
 * Numbers are real numbers: Python ints and floats, numpy numeric scalars and

@@ -125,6 +125,33 @@ def test_small_common_mu_on_box_grasps_agrees_across_backends():
             check_relative(g, res, rng)
 
 
+def near_collinear(rng: np.random.Generator) -> go.Grasp:
+    """3-4 contacts within ``eps`` (1e-7..1e-1) of a line, normals roughly along it, some mu tiny."""
+    m = int(rng.integers(3, 5))
+    t = rng.uniform(-1, 1, m)
+    eps = 10 ** rng.uniform(-7, -1)
+    pts = np.stack([t, eps * rng.normal(size=m), eps * rng.normal(size=m)], 1)
+    nrm = np.stack([np.sign(t), 0.5 * rng.normal(size=m), 0.5 * rng.normal(size=m)], 1)
+    mu = rng.uniform(0.3, 1.0, m)
+    if rng.uniform() < 0.5:
+        mu[rng.integers(m)] = 10 ** rng.uniform(-6, -2)
+    return go.Grasp.from_arrays(pts, nrm, mu=mu)
+
+
+def test_near_collinear_grasps_agree_across_backends():
+    """Torque about the contact line is resisted through lever arms of 1e-7..1e-4: the basis is
+    ill-conditioned and the full form's projected witnesses lost up to 0.06 of margin."""
+    rng = np.random.default_rng(11)
+    grasps = [near_collinear(rng) for _ in range(95)]
+    for k in (27, 67, 76, 94):
+        g = grasps[k]
+        res = go.force_closure(g)
+        others = [go.force_closure(g, backend=b).margin for b in ("ecos", "qoco")]
+        assert res.is_force_closure
+        assert res.margin >= max(others) - 1e-6, (k, res.margin, others)
+        check_relative(g, res, rng)
+
+
 # =========================================================================== huge friction
 @pytest.mark.parametrize("d, model", [(3, "point"), (3, "soft"), (2, "point")])
 def test_one_contact_with_huge_mu_is_not_force_closure(d, model):

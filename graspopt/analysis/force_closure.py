@@ -23,6 +23,7 @@ from .common import (LOOSE_BACKENDS, Attempts, CheckFailed, RankInfo, dual_certi
 T = TypeVar("T")
 
 _SOLVED = ("solved", "almost_solved")
+ILL_CONDITIONED = 1e-3   # smallest / largest singular value of the basis below which the kernel form is used
 _INFEASIBLE = (PRIMAL_INFEASIBLE, "almost_primal_infeasible")
 
 
@@ -149,7 +150,11 @@ def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None
             return MarginEval(-np.inf, None, c)
         raise CheckFailed("solver did not finish")
 
-    return solve_margin(prog, pri, prog_nu, backend, check, stats, kernel_form=True if cols is not None else None)
+    # an ill-conditioned (or scaled) basis: the full form's equilibrium residual, projected out, would
+    # come back divided by the small singular values; the kernel form balances exactly
+    r = pri.rank
+    ill = cols is not None or (r > 0 and pri.S[r - 1] < ILL_CONDITIONED * pri.S[0])
+    return solve_margin(prog, pri, prog_nu, backend, check, stats, kernel_form=True if ill else None)
 
 
 def witness_forces(mp: MarginProgram, ri: RankInfo, sol: ConicSolution) -> NDArray[np.float64]:
@@ -178,10 +183,10 @@ def solve_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | float |
     witnesses meet its diagonal cone rows to rounding but the dense
     kernel-form rows only to their tolerance (1e-6 off in the margin on the
     analytic suite).  ``kernel_form=True`` asks for the kernel form (first
-    attempt) whatever its size: scaled programs
-    (:mod:`graspopt.analysis.scaling`) can have a basis with singular values
-    of order ``mu``, and the full form's equilibrium residual, projected out,
-    would come back divided by them.
+    attempt) whatever its size: for a basis with small singular values (near-collinear
+    contacts, or scaled programs (:mod:`graspopt.analysis.scaling`), where they are of
+    order ``mu``) the full form's equilibrium residual, projected out, would come back
+    divided by them.
     """
     if kernel_form is None:
         kernel_form = kernel_form_smaller(layout, ri.kernel.shape[1])
@@ -219,7 +224,11 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     the program is built in the grasp's normalised frame
     (:func:`graspopt.analysis.frame.normalise`), over the whole float range.
     ``margin`` is dimensionless (forces per unit total normal force).  The
-    certificate's torque part is about ``grasp.reference``.
+    certificate's torque part is about ``grasp.reference``.  Friction
+    coefficients below 0.1 and torsion lengths below a tenth of the grasp
+    size are solved in scaled variables, and ``mu > 1e9`` counts as infinite
+    friction (:mod:`graspopt.analysis.scaling`); witnesses are measured at
+    the given ``mu``.
 
     Parameters
     ----------
