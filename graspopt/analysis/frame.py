@@ -4,7 +4,9 @@ Floating point represents a grasp at any scale and position, but the
 programs do not: a wrench basis built from contacts 5e-13 m apart, or
 1e158 m apart (whose squared distances overflow), or with torques taken
 about a point 1e9 m away, is numerically rank-deficient or not finite.
-Every analysis therefore builds its program for :func:`normalise`'s grasp:
+:func:`graspopt.force_closure` and
+:func:`graspopt.analysis.sensitivity.margin_gradient` therefore build their
+programs for :func:`normalise`'s grasp:
 
 * positions ``p' = (p - centre) / L`` with ``centre`` the midpoint of the
   contacts' bounding box and ``L`` the power of two with
@@ -26,8 +28,8 @@ its own normalised grasp (``NormalFrame.grasp_is_world``): the
 programs take torques about the reference divided by the largest lever
 arm, which is as well conditioned, and nothing needs mapping back.
 
-Other analyses use it as :func:`graspopt.analysis.force_closure.force_closure`
-does: build the layout of ``frame.grasp``, map external wrenches in with
+An analysis uses it as :func:`graspopt.force_closure` does: build the
+layout of ``frame.grasp``, map external wrenches in with
 :meth:`NormalFrame.wrench_to_frame`, and separating wrenches, torsional
 moments and position gradients out with the ``*_to_world`` methods.
 """
@@ -75,7 +77,7 @@ class NormalFrame:
 
     @property
     def length(self) -> float:
-        """``L`` in metres (may be ``inf`` beyond the float range only for ``2**1024``)."""
+        """``L`` in metres."""
         return float(np.ldexp(1.0, self.exponent))
 
     def dual_to_world(self, c: NDArray[np.float64]) -> NDArray[np.float64]:
