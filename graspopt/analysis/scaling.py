@@ -83,8 +83,10 @@ def scaled_program(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None)
     infinite = fr & (nu_c < NU_INFINITE) & (nu_c > 0)   # nu = 0 is infinite friction already
     small = fr & finite & (nu_c > 1.0 / MU_SCALE)
     gamma = layout.gamma
-    tiny = (gamma < GAMMA_SCALE * layout.length) if st.has_gamma else np.zeros(layout.m, dtype=bool)
-    tiny &= np.isin(st.kinds, (SOFT, TORSION_ONLY))
+    if st.has_gamma:   # soft contacts: gamma is 1 on the others
+        tiny = (gamma < GAMMA_SCALE * layout.length) & ((st.kinds == SOFT) | (st.kinds == TORSION_ONLY))
+    else:
+        tiny = np.zeros(layout.m, dtype=bool)
     if not (infinite.any() or small.any() or tiny.any()):
         return None
     check_nu = np.where(infinite, 0.0, nu_c)
