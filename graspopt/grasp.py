@@ -9,7 +9,9 @@ Conventions (used by every analysis in graspopt)
 * A finger **pushes**: the normal force acts along ``-normal``.  A contact
   force in world coordinates is ``f = f_n (-n) + f_t1 t1 + f_t2 t2`` with
   ``f_n >= 0``; ``(t1, t2)`` is a tangent basis built from ``n``.
-* ``mu`` below 1e-9 is treated as 0 (frictionless behaviour for that contact).
+* ``mu`` below 1e-9 is treated as 0 (frictionless behaviour for that contact);
+  :func:`~graspopt.force_closure` treats ``mu`` above 1e9 as infinite friction
+  (see :mod:`graspopt.analysis.scaling`).
 * Units are SI: positions in metres, forces in newtons, torques in N m.
   ``torsion`` (soft fingers) is a length in metres.
 * Numbers are real numbers: Python ints and floats, numpy numeric scalars and
@@ -171,6 +173,9 @@ class Grasp:
                               mu=[c.mu for c in contacts], model=[c.model for c in contacts],
                               torsion=[c.torsion for c in contacts], reference=reference)
         self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference)
+        for name in ("_extent", "_span", "_reach"):   # scales measured by the validation
+            if name in g.__dict__:
+                object.__setattr__(self, name, g.__dict__[name])
 
     def _set(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
              models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64]) -> None:
@@ -257,6 +262,8 @@ class Grasp:
 
         if reference is None:
             ref = pts.mean(axis=0)
+            if not np.isfinite(ref).all():   # the sum overflowed (coordinates near the float limit)
+                ref = (pts * 0.5).mean(axis=0) * 2.0
         else:
             ref = as_float_array(reference, "reference")
             if ref.shape != (d,):
@@ -265,11 +272,14 @@ class Grasp:
                 raise GraspInputError("reference: contains NaN or inf")
 
         if m > 1:
-            diff = pts[:, None, :] - pts[None, :, :]
-            dist = np.linalg.norm(diff, axis=2)
+            # in units of the extent, so that neither squares (1e-300 m apart) nor differences (1e308) leave
+            # the float range: points closer than 1e-9 of max(spread, extent) coincide
             extent = float(np.abs(pts).max())
-            scale = max(float(np.ptp(pts, axis=0).max()), extent, 1e-300)
-            close = dist <= _COINCIDENT_RTOL * scale
+            u = pts / extent if extent > 0 else pts
+            diff = u[:, None, :] - u[None, :, :]
+            dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
+            span = float(np.ptp(u, axis=0).max())
+            close = dist <= _COINCIDENT_RTOL * max(span, 1.0)
             close[np.diag_indices(m)] = False
             if close.any():
                 i, j = np.argwhere(close)[0]
@@ -279,6 +289,11 @@ class Grasp:
         g._set(pts, nrm, mus, models, tors, ref.copy())
         if m > 1:
             object.__setattr__(g, "_extent", extent)   # computed for the coincidence check anyway
+            # for the normalised frame (graspopt.analysis.frame): the largest coordinate range, and a bound
+            # on max |p_ij - reference_j| (the range itself for the default reference, the centroid)
+            object.__setattr__(g, "_span", span * extent)
+            reach = span * extent if reference is None else float(np.abs(pts - ref).max())
+            object.__setattr__(g, "_reach", reach)
         return g
 
     # ------------------------------------------------------------------ views
