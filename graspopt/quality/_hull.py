@@ -33,6 +33,7 @@ never turned into a quality of 0.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -95,9 +96,37 @@ def hull(points: NDArray[np.float64], *, shrink_first: bool = True,
                       problem=what)
 
 
-def hull_facets(points: NDArray[np.float64], **kw: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], float, int]:
-    """Unit outward facet normals (F, D), offsets (F,) (distance of each facet plane from the origin,
-    negative when the origin is outside), the shrink used and the number of hull vertices."""
+@dataclass(frozen=True)
+class Facets:
+    """The facets of a checked hull (:func:`hull_facets`).
+
+    Attributes
+    ----------
+    normals : ndarray (F, D)
+        Unit outward normals.
+    offsets : ndarray (F,)
+        Distance of each facet plane from the origin (negative when the origin is outside).
+    simplices : ndarray (F, D)
+        Indices of each facet's vertices into the points given.
+    neighbors : ndarray (F, D)
+        Index of the facet across the ridge opposite each vertex.
+    shrink : float
+        The largest relative move of the points (see :func:`hull`).
+    vertices : int
+        Number of hull vertices.
+    """
+
+    normals: NDArray[np.float64]
+    offsets: NDArray[np.float64]
+    simplices: NDArray[np.intp]
+    neighbors: NDArray[np.intp]
+    shrink: float
+    vertices: int
+
+
+def hull_facets(points: NDArray[np.float64], **kw: Any) -> Facets:
+    """The facets of the checked hull of ``points`` (keywords as :func:`hull`)."""
     h, shrink = hull(points, **kw)
     eq = h.equations
-    return eq[:, :-1], -eq[:, -1], shrink, len(h.vertices)
+    return Facets(normals=eq[:, :-1], offsets=-eq[:, -1], simplices=h.simplices, neighbors=h.neighbors,
+                  shrink=shrink, vertices=len(h.vertices))

@@ -1,0 +1,243 @@
+"""The expanding polytope of :func:`graspopt.quality.epsilon` (as in EPA, with a local accelerator).
+
+Keep a finite set ``P`` of points of the grasp wrench space ``K`` -- sample
+points of the contact wrench sets ``S_i`` (L1) or sums of one point of each
+``conv({0} u S_i)`` (L-infinity).
+
+* **Lower bound.**  ``conv(P)`` lies inside ``K``, so the smallest facet
+  offset of ``conv(P)`` (qhull) is at most epsilon (0 while the origin is
+  not inside ``conv(P)``).
+* **Upper bound.**  ``h(u) >= epsilon`` for every unit ``u``, so the smallest
+  support value found is an upper bound; ``h`` is evaluated in closed form,
+  for many directions at once.
+* **Refinement.**  Query ``h`` at the normals of the facets whose offset is
+  below ``(1 - rtol) * upper`` (all at once, vectorised) and add the support
+  points there -- the maximisers, on the boundary of ``K`` -- of every
+  contact that lies beyond the facet plane.  A new point is skipped when a
+  point of the same contact lies within an angle whose arc sagitta is a
+  quarter of the remaining gap (coarse far from the minimum, fine near it).
+  Stop when ``lower >= (1 - rtol) * upper``.
+* **Start.**  L1: 3 points on each contact's circle (the 6 octahedron
+  vertices of a soft finger's ellipsoid, both ends of a planar or
+  torsion-only contact, the normal wrench of a frictionless one);
+  L-infinity: support points in the ``2 D`` axis directions and ``2 D``
+  fixed random ones.
+* **Accelerator.**  A local minimiser of ``h`` on the sphere is found with a
+  few radial programs (largest wrench along ``c`` inside ``K``, one SOCP
+  each through the graspopt backends): their duals give the normal ``u`` of
+  ``K`` where the ray along ``c`` leaves it, and ``c <- u`` is iterated (the
+  radial value decreases monotonically).  The solver output is only used as
+  a search direction: bounds come from numpy and qhull alone, so a failed or
+  inaccurate solve cannot make an answer wrong.  If the local minimum is not
+  the global one, the hull shows it (a low facet elsewhere) and the
+  refinement continues there.  It is started from every facet within 5% of
+  ``upper`` that is more than 0.2 rad from the minima already known (at most
+  8 per round); around each minimum found, the touching points of the active
+  contacts and their neighbours at the angle ``3 sqrt(rtol)`` are added.
+
+Both bounds hold after any number of rounds; every hull is checked in numpy
+before its offsets are used (:mod:`graspopt.quality._hull`).  The facets of
+one hull of sample points of ``m`` contact sets number about the product of
+the samples per contact, so grasps with many equally weak directions (the
+symmetric ones) build hulls of 10^5 facets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import backends
+from ..errors import SolverError
+from ..formulations.resistance import resistance_program
+from ..formulations.task import linf_radial_program
+from ._hull import Facets, hull_facets
+from ._model import WrenchModel, initial_z
+from ._points import Points
+
+MAX_POINTS = 800          # refinement stops (converged=False) beyond this many hull points
+MAX_QUERY = 400           # support queries per round (lowest facets first)
+TAU_START = 0.05          # accelerator starts: facets within this fraction of the upper bound
+MAX_STARTS = 8            # accelerator starts per round
+COARSE = 0.3              # first round: angle tolerance (rad) for the far facets' support points
+TAU_FAR = 0.05            # first round: "far" facets have h above (1 + TAU_FAR) * upper
+
+
+@dataclass(frozen=True)
+class EpaOutcome:
+    """Bounds and counters of one run (see :func:`expanding_polytope`)."""
+
+    lower: float
+    upper: float
+    direction: NDArray[np.float64]
+    rounds: int
+    points: int
+    socp_solves: int
+    converged: bool
+    hull_builds: int
+    facets: int
+
+
+@dataclass(eq=False)
+class _Search:
+    """The state of one run (local to the call)."""
+
+    model: WrenchModel
+    norm: str
+    rtol: float
+    backend: str
+    spread: float
+    upper: float = np.inf
+    u_best: NDArray[np.float64] | None = None
+    known: list[NDArray[np.float64]] = field(default_factory=list)
+    nsoc: int = 0
+    builds: int = 0
+    facets: int = 0
+
+    @property
+    def target(self) -> float:
+        return (1.0 - self.rtol) * self.upper
+
+    def offer(self, val: NDArray[np.float64], U: NDArray[np.float64]) -> None:
+        """Support values ``val`` at unit directions ``U``: keep the smallest as the upper bound."""
+        if len(val):
+            j = int(np.argmin(val))
+            if val[j] < self.upper:
+                self.upper, self.u_best = float(val[j]), U[j].copy()
+
+
+def expanding_polytope(model: WrenchModel, norm: str, rtol: float, max_iter: int, backend: str) -> EpaOutcome:
+    """Certified bounds on epsilon by the method of the module docstring (at most ``max_iter`` hulls)."""
+    spread = float(np.clip(3.0 * np.sqrt(rtol), 0.05, 0.3))
+    s = _Search(model, norm, rtol, backend, spread)
+    pts = _initial_points(model, norm)
+    lower, converged = 0.0, False
+    for it in range(max_iter):
+        f = hull_facets(pts.P)
+        s.builds += 1
+        s.facets += len(f.offsets)
+        lower = max(float(f.offsets.min()), 0.0)
+        # a hull of shrunk points cannot certify better than the shrink
+        if np.isfinite(s.upper) and lower >= (1.0 - max(rtol, 20.0 * f.shrink)) * s.upper:
+            converged = True
+            break
+        if len(pts.P) > MAX_POINTS:
+            break
+        _refine(s, pts, f, first=it == 0)
+    if s.u_best is None:  # only when no round produced a query (cannot happen for max_iter >= 1)
+        raise SolverError("epsilon: no support direction was evaluated", status="internal", backend="qhull")
+    return EpaOutcome(lower=lower, upper=s.upper, direction=s.u_best, rounds=s.builds, points=len(pts.P),
+                      socp_solves=s.nsoc, converged=converged, hull_builds=s.builds, facets=s.facets)
+
+
+def _initial_points(model: WrenchModel, norm: str) -> Points:
+    """L1: 3 points on each contact's circle (see :func:`initial_z`); L-infinity: the support points in
+    the ``2 D`` axis directions and ``2 D`` fixed random ones."""
+    pts = Points(model, norm)
+    if norm == "L1":
+        c, Z = initial_z(model, 3)
+        pts.add_z(c, Z, 1e-9)
+        return pts
+    D = model.D
+    U0 = np.random.default_rng(1).normal(size=(2 * D, D))
+    U0 = np.vstack([np.eye(D), -np.eye(D), U0 / np.linalg.norm(U0, axis=1, keepdims=True)])
+    _, hc, Z = model.support(U0, norm)
+    pts.add_support(U0, hc, Z, 0.0)
+    return pts
+
+
+def _refine(s: _Search, pts: Points, f: Facets, first: bool) -> None:
+    """Query ``h`` at the low facets, run the accelerator, add the support points."""
+    sel = np.argsort(f.offsets)[:MAX_QUERY]
+    if np.isfinite(s.upper):
+        sel = sel[f.offsets[sel] < s.target]
+    N, off = f.normals[sel], f.offsets[sel]
+    val, hc, Z = s.model.support(N, s.norm)
+    s.offer(val, N)
+    _accelerate(s, pts, N, val)
+    keep = off < s.target
+    if first:  # the coarse hull's far facets get their support point, coarsely
+        far = keep & (val > (1.0 + TAU_FAR) * s.upper)
+        pts.add_support(N[far], hc[far], Z[far], COARSE, dist=0.5 * (val[far] - off[far]))
+    elif keep.any():
+        _add_support_points(s, pts, N[keep], hc[keep], Z[keep], val[keep], off[keep])
+
+
+def _accelerate(s: _Search, pts: Points, N: NDArray[np.float64], val: NDArray[np.float64]) -> None:
+    """Local minima of ``h`` from the critical facets not near a known minimum, and the points there."""
+    crit = np.flatnonzero(val <= (1.0 + TAU_START) * s.upper)
+    crit = crit[np.argsort(val[crit], kind="stable")]
+    starts = 0
+    for k in crit:       # at most MAX_STARTS radial searches
+        if starts >= MAX_STARTS:
+            break
+        if s.known and float(np.max(np.asarray(s.known) @ N[k])) > np.cos(0.2):
+            continue
+        starts += 1
+        rad = _radial(s.model, s.norm, N[k], s.backend, 4, s.rtol)
+        s.nsoc += len(rad)
+        for hu, uu, _ in rad:
+            s.offer(np.array([hu]), uu[None])
+        s.known.append(rad[-1][1] if rad else N[k])
+        pts.add_local(s.known[-1], s.spread, x=rad[-1][2] if rad else None)
+
+
+def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDArray[np.float64],
+                        Z: NDArray[np.float64], val: NDArray[np.float64], off: NDArray[np.float64]) -> None:
+    """The support points of the low facets ``N`` (offsets ``off``, values ``val``), lowest facets first.
+
+    L1: every contact whose support point lies beyond the facet plane, unless a point of the same
+    contact lies within ``sqrt(max(rtol U, h_c - U) / (2 R))`` (``U`` the upper bound, ``R`` the
+    contact's tangential support ``||s g_t||``): the sagitta ``R angle^2 / 2`` of an arc of that angle,
+    a quarter of the allowed gap, is what the hull may lose there.  At most ``max(8 m, points / 2)``
+    new points.  L-infinity: sums closer than half their facet's gap to an earlier one are dropped.
+    """
+    before = len(pts.P)
+    max_new = max(8 * s.model.m, before // 2)   # grow geometrically when many facets are low
+    upper = s.upper
+    if s.norm != "L1":
+        P_new = s.model.sum_points(Z[:max_new], (hc[:max_new] > 0).astype(float))
+        pts.add_points(P_new, 0.5 * (val[:max_new] - off[:max_new]))
+        if len(pts.P) == before:
+            pts.add_points(P_new[:4])
+        return
+    fi, c = np.nonzero(hc > off[:, None] + 1e-12 * upper)
+    order = np.lexsort((-hc[fi, c], off[fi]))[:max_new * 4]
+    fi, c = fi[order], c[order]
+    R = hc[fi, c] - np.einsum("qd,qd->q", N[fi], s.model.Bn[c])
+    R = np.maximum(R, 1e-12 * max(upper, 1e-300))
+    tol = np.clip(np.sqrt(0.5 * np.maximum(s.rtol * upper, hc[fi, c] - upper) / R), 1e-3, COARSE)
+    pts.add_z(c, Z[fi, c], tol)
+    if len(pts.P) - before > max_new:   # keep the lowest facets' points only
+        pts.truncate(before + max_new)
+    if len(pts.P) == before:  # never stall: the lowest facets' support points, undeduplicated
+        pts.add_z(c[:4], Z[fi[:4], c[:4]], 1e-9)
+
+
+def _radial(model: WrenchModel, norm: str, c: NDArray[np.float64], backend: str, iters: int,
+            rtol: float) -> list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]:
+    """Fixed-point iteration ``c <- u(c)`` on the radial programs; returns ``[(h(u), u, x), ...]``."""
+    out = []
+    best = np.inf
+    lay = model.layout
+    for _ in range(iters):
+        prog = resistance_program(lay, -c) if norm == "L1" else linf_radial_program(lay, -c)
+        try:
+            sol = backends.solve(prog, backend)
+        except Exception:  # the accelerator is optional: any solver trouble just ends it
+            break
+        if sol.status not in ("solved", "almost_solved"):
+            break
+        u = -np.asarray(sol.z[:model.D], dtype=float)
+        nu = float(np.linalg.norm(u))
+        if not (np.isfinite(nu) and nu > 0) or u @ c <= 0:
+            break
+        u = u / nu
+        hu = float(model.support(u[None], norm)[0][0])
+        out.append((hu, u, np.asarray(sol.x[:lay.n], dtype=float)))
+        if hu > best * (1.0 - 0.1 * rtol):
+            break
+        best, c = hu, u
+    return out
