@@ -45,7 +45,8 @@ from ..grasp import Grasp
 from ..mesh import MeshUnitsWarning, ObjectMesh, as_object_mesh
 from .constraints import ApproachCone, SupportPlane
 from .diagnostics import SATURATION, STAGES as STAGES, reason as _reason, units_note as _units_note
-from .gripper import Collider, ParallelJawGripper, approach_directions, poses
+from .collision import Collider, collider as mesh_collider
+from .gripper import ParallelJawGripper, approach_directions, poses
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_parallel
 
 F = NDArray[np.float64]
@@ -346,7 +347,7 @@ def synthesize_antipodal(obj: ObjectMesh | Any, gripper: ParallelJawGripper | No
                   min_normal_angle=None if min_normal_angle is None else as_float(min_normal_angle, "min_normal_angle"),
                   cone=None if approach_cone is None else ApproachCone.parse(approach_cone),
                   plane=None if support_plane is None else SupportPlane.parse(support_plane, obj))
-    collider = Collider(obj)          # needs python-fcl: fail before any work
+    collider = mesh_collider(obj)     # needs python-fcl: fail before any work
     units = _units_note(obj.size, gripper.max_width)
     if units:
         warnings.warn(units, MeshUnitsWarning, stacklevel=3)

@@ -1,4 +1,4 @@
-"""Parallel-jaw gripper geometry and vectorised collision / clearance checks.
+"""Parallel-jaw gripper geometry (the collision checks are in :mod:`graspopt.synthesis.collision`).
 
 Gripper frame (``pose`` maps it to the object frame):
 
@@ -17,17 +17,12 @@ both fingers, ``palm_depth`` deep, behind the jaws.  All lengths in metres.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .._optional import require
 from ..errors import GraspInputError
 from .._numbers import as_float
-
-if TYPE_CHECKING:
-    from ..mesh import ObjectMesh
 
 
 @dataclass(frozen=True)
@@ -95,13 +90,6 @@ class ParallelJawGripper:
         out[:, 2, 1] = [half, r, z_base]
         return out
 
-    @property
-    def reach(self) -> float:
-        """Radius of a ball about the grasp centre that contains the whole gripper."""
-        half = self.max_width / 2 + self.pad_compliance + self.finger_thickness
-        depth = self.jaw_depth + self.palm_depth
-        return float(np.sqrt(half ** 2 + self.pad_radius ** 2 + depth ** 2))
-
 
 def frames_from_axes(axis: NDArray[np.float64], approach: NDArray[np.float64]) -> NDArray[np.float64]:
     """Rotation matrices (P, 3, 3) with columns ``(x, y, z) = (axis, approach x axis, approach)``."""
@@ -128,73 +116,3 @@ def approach_directions(axis: NDArray[np.float64], count: int, offset: float = 0
     phi = offset + 2 * np.pi * np.arange(count) / count
     out: NDArray[np.float64] = np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * v[:, None, :]
     return out
-
-
-class Collider:
-    """Exact box-versus-mesh tests for gripper poses (python-fcl BVH over the mesh).
-
-    A box collides when it intersects a surface triangle or lies wholly
-    inside the object (its centre is inside).  Built once per mesh.
-    """
-
-    def __init__(self, obj: ObjectMesh) -> None:
-        fcl = require("fcl", "parallel-jaw synthesis (exact gripper collision checks)", verb="needs")
-
-        m = obj.mesh
-        bvh = fcl.BVHModel()
-        bvh.beginModel(len(m.vertices), len(m.faces))
-        bvh.addSubModel(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int32))
-        bvh.endModel()
-        self._fcl = fcl
-        self._obj = fcl.CollisionObject(bvh, fcl.Transform())
-        self._mesh = obj
-
-    def _centres(self, boxes: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Box centres in the object frame, (P, B, 3)."""
-        local = 0.5 * (boxes[:, :, 0] + boxes[:, :, 1])                       # (P, B, 3)
-        out: NDArray[np.float64] = np.einsum("pij,pbj->pbi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
-        return out
-
-    def _objects(self, boxes: NDArray[np.float64]) -> list[Any]:
-        """One fcl box object per box of the first pose (every pose has the same box sizes)."""
-        fcl = self._fcl
-        ext = boxes[0, :, 1] - boxes[0, :, 0]
-        return [fcl.CollisionObject(fcl.Box(*e), fcl.Transform()) for e in ext]
-
-    def collides(self, gripper: ParallelJawGripper, pose: NDArray[np.float64],
-                 width: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """Whether the jaws or the palm intersect the object, per pose (P,)."""
-        fcl = self._fcl
-        P = len(pose)
-        if P == 0:
-            return np.zeros(0, dtype=bool)
-        boxes = gripper.boxes(width)
-        centres = self._centres(boxes, pose)
-        # a box wholly inside the object touches no triangle: its centre is inside
-        hit = cast(NDArray[np.bool_], self._mesh.contains(centres.reshape(-1, 3)).reshape(P, -1).any(axis=1))
-        objs = self._objects(boxes)
-        req = fcl.CollisionRequest()
-        for p in np.flatnonzero(~hit).tolist():  # one native BVH query per box; the mesh is never looped over
-            R = pose[p, :3, :3]
-            for b, o in enumerate(objs):
-                o.setTransform(fcl.Transform(R, centres[p, b]))
-                if fcl.collide(self._obj, o, req, fcl.CollisionResult()):
-                    hit[p] = True
-                    break
-        return hit
-
-    def palm_clearance(self, gripper: ParallelJawGripper, pose: NDArray[np.float64],
-                       width: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Distance (metres) between the palm box and the object, per pose (0 if touching)."""
-        fcl = self._fcl
-        out = np.empty(len(pose))
-        if len(pose) == 0:
-            return out
-        boxes = gripper.boxes(width)
-        centres = self._centres(boxes, pose)
-        palm = self._objects(boxes)[2]
-        req = fcl.DistanceRequest()
-        for p in range(len(pose)):
-            palm.setTransform(fcl.Transform(pose[p, :3, :3], centres[p, 2]))
-            out[p] = max(0.0, float(fcl.distance(self._obj, palm, req, fcl.DistanceResult())))
-        return out

@@ -1,0 +1,160 @@
+"""Exact box-versus-mesh tests for parallel-jaw gripper poses (python-fcl, with exact numpy shortcuts).
+
+The gripper's jaws and palm are boxes (:meth:`ParallelJawGripper.boxes`).  A
+box collides with the object when it intersects a surface triangle or lies
+wholly inside the object; the palm's clearance is its distance to the object.
+Both are exact.  Before any fcl query, two exact tests run in numpy on the
+corners of the object's oriented bounding box (which contains the object),
+in each box's frame, for all poses at once:
+
+* a box with every corner beyond the plane of one of its faces is separated
+  from the object: it touches no triangle and contains no part of it: free;
+* when every corner lies in the region of one face of the palm (beyond its
+  plane and within its rectangle), so does the whole object, and the distance
+  to the box is the distance to that plane there, a linear function: its
+  smallest value over the object is its smallest value over the vertices of
+  the object's convex hull.
+
+The fcl BVH of a mesh is built once and kept in the bounded cache
+``"mesh colliders"`` (:mod:`graspopt._caches`), keyed by the hash of the
+mesh's vertex and face arrays.  fcl queries only read the mesh object; the box
+objects, which are moved for every pose, are made per call.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Any, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._caches import BoundedCache
+from .._optional import require
+from ..mesh import ObjectMesh
+from .gripper import ParallelJawGripper
+
+_COLLIDERS: "BoundedCache[Collider]" = BoundedCache("mesh colliders", 8)
+
+
+def mesh_key(obj: ObjectMesh) -> str:
+    """SHA-256 of the mesh's vertex (float64) and face (int64) arrays: equal meshes share a collider."""
+    m = obj.mesh
+    h = hashlib.sha256(np.ascontiguousarray(m.vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
+    return h.hexdigest()
+
+
+def collider(obj: ObjectMesh) -> "Collider":
+    """The collider of ``obj`` (built on first use, then taken from the cache).
+
+    Raises MissingDependency when python-fcl is not installed.
+    """
+    require("fcl", "parallel-jaw synthesis (exact gripper collision checks)", verb="needs")
+    return _COLLIDERS.get_or_build(mesh_key(obj), lambda: Collider(obj))
+
+
+class Collider:
+    """Exact box-versus-mesh tests for gripper poses (see the module docstring); built once per mesh."""
+
+    def __init__(self, obj: ObjectMesh) -> None:
+        fcl = require("fcl", "parallel-jaw synthesis (exact gripper collision checks)", verb="needs")
+        m = obj.mesh
+        bvh = fcl.BVHModel()
+        bvh.beginModel(len(m.vertices), len(m.faces))
+        bvh.addSubModel(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int32))
+        bvh.endModel()
+        self._fcl = fcl
+        self._obj = fcl.CollisionObject(bvh, fcl.Transform())
+        self._mesh = obj
+        self.hull_vertices = np.asarray(m.convex_hull.vertices, dtype=float)
+        self.corners = np.asarray(m.bounding_box_oriented.vertices, dtype=float)
+
+    def _centres(self, boxes: NDArray[np.float64], pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Box centres in the object frame, (P, B, 3)."""
+        local = 0.5 * (boxes[:, :, 0] + boxes[:, :, 1])                       # (P, B, 3)
+        out: NDArray[np.float64] = np.einsum("pij,pbj->pbi", pose[:, :3, :3], local) + pose[:, None, :3, 3]
+        return out
+
+    def _objects(self, boxes: NDArray[np.float64]) -> list[Any]:
+        """One fcl box object per box of the first pose (every pose has the same box sizes)."""
+        fcl = self._fcl
+        ext = boxes[0, :, 1] - boxes[0, :, 0]
+        return [fcl.CollisionObject(fcl.Box(*e), fcl.Transform()) for e in ext]
+
+    def _in_box_frame(self, X: NDArray[np.float64], pose: NDArray[np.float64],
+                      centres: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Points ``X`` (h, 3) in each box's frame (centre at the origin, gripper axes), (P, B, h, 3)."""
+        rel = X[None, None, :, :] - centres[:, :, None, :]
+        out: NDArray[np.float64] = np.matmul(rel, pose[:, None, :3, :3])
+        return out
+
+    def separated(self, boxes: NDArray[np.float64], pose: NDArray[np.float64],
+                  centres: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(P, B) whether every bounding-box corner lies beyond one face plane of the box (no contact)."""
+        half = 0.5 * (boxes[:, :, 1] - boxes[:, :, 0])[:, :, None, :]          # (P, B, 1, 3)
+        loc = self._in_box_frame(self.corners, pose, centres)                   # (P, B, 8, 3)
+        beyond = np.logical_or(np.all(loc > half, axis=2), np.all(loc < -half, axis=2))   # (P, B, 3)
+        out: NDArray[np.bool_] = np.any(beyond, axis=2)
+        return out
+
+    def collides(self, gripper: ParallelJawGripper, pose: NDArray[np.float64],
+                 width: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether the jaws or the palm intersect the object, per pose (P,)."""
+        fcl = self._fcl
+        P = len(pose)
+        if P == 0:
+            return np.zeros(0, dtype=bool)
+        boxes = gripper.boxes(width)
+        centres = self._centres(boxes, pose)
+        unsure = ~self.separated(boxes, pose, centres)                         # (P, B)
+        hit = np.zeros(P, dtype=bool)
+        ask = np.flatnonzero(unsure.any(axis=1))
+        if len(ask) == 0:
+            return hit
+        # a box wholly inside the object touches no triangle: its centre is inside
+        inside = self._mesh.contains(centres[ask].reshape(-1, 3)).reshape(len(ask), -1)
+        hit[ask] = cast(NDArray[np.bool_], (inside & unsure[ask]).any(axis=1))
+        objs = self._objects(boxes)
+        req = fcl.CollisionRequest()
+        for p in ask[~hit[ask]].tolist():  # one native BVH query per unsure box; the mesh is never looped over
+            R = pose[p, :3, :3]
+            for b in np.flatnonzero(unsure[p]).tolist():
+                objs[b].setTransform(fcl.Transform(R, centres[p, b]))
+                if fcl.collide(self._obj, objs[b], req, fcl.CollisionResult()):
+                    hit[p] = True
+                    break
+        return hit
+
+    def face_region_distance(self, boxes: NDArray[np.float64], pose: NDArray[np.float64],
+                             centres: NDArray[np.float64], b: int) -> NDArray[np.float64]:
+        """(P,) exact distance from box ``b`` to the object when the whole object lies in the region of
+        one of its faces, else NaN."""
+        half = 0.5 * (boxes[:, b, 1] - boxes[:, b, 0])[:, None, :]              # (P, 1, 3)
+        loc = self._in_box_frame(self.corners, pose, centres[:, b:b + 1])[:, 0]  # (P, 8, 3)
+        within = np.abs(loc) <= half
+        out = np.full(len(pose), np.nan)
+        for k in range(3):             # the 3 face axes, both signs
+            others = np.delete(within, k, axis=2).all(axis=(1, 2))
+            for sgn in (1.0, -1.0):
+                for p in np.flatnonzero(others & (sgn * loc[:, :, k] > half[:, :, k]).all(axis=1)).tolist():
+                    # the gap is linear in the region: its minimum is at a hull vertex
+                    v = (self.hull_vertices - centres[p, b]) @ pose[p, :3, k]
+                    out[p] = float((sgn * v).min() - half[p, 0, k])
+        return out
+
+    def palm_clearance(self, gripper: ParallelJawGripper, pose: NDArray[np.float64],
+                       width: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Distance (metres) between the palm box and the object, per pose (0 if touching)."""
+        fcl = self._fcl
+        if len(pose) == 0:
+            return np.empty(0)
+        boxes = gripper.boxes(width)
+        centres = self._centres(boxes, pose)
+        out = self.face_region_distance(boxes, pose, centres, 2)
+        palm = self._objects(boxes)[2]
+        req = fcl.DistanceRequest()
+        for p in np.flatnonzero(np.isnan(out)).tolist():   # the rest: one native BVH distance each
+            palm.setTransform(fcl.Transform(pose[p, :3, :3], centres[p, 2]))
+            out[p] = max(0.0, float(fcl.distance(self._obj, palm, req, fcl.DistanceResult())))
+        return out
