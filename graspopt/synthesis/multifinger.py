@@ -1,8 +1,9 @@
 """Multi-finger grasp synthesis on a mesh: sampling, then dual-guided local search.
 
 1. **Sampling.** Fingertip sets are drawn from evenly spread surface points,
-   filtered by ``min_spacing``/``max_span``, and scored with the exact
-   force-closure margin; the best ``n_starts`` seed the local search.
+   filtered by ``min_spacing``/``max_span`` and the edge clearance, and scored
+   with the exact force-closure margin; the best ``n_starts`` seed the local
+   search.
 2. **Local search** (all starts in lockstep).  Each contact moves along the
    tangent-plane projection of ``d margin / d p_i``, which the conic duals
    give (:func:`graspopt.analysis.sensitivity.margin_gradient`), and is
@@ -12,6 +13,16 @@
    step grows by 1.3 after an accepted move and halves after a rejected one.
 3. **Output.** Distinct grasps (Hausdorff distance between fingertip sets at
    least ``min_distance``), best first, re-scored with fresh exact programs.
+
+**Sharp edges.**  A fingertip on an edge whose faces' normals differ by more
+than ``sharp_angle`` has no single normal: the closest-point query gives the
+normal of one arbitrary side, so the margin would depend on that choice.  No
+fingertip is placed within ``edge_clearance`` of such an edge: surface samples
+that close are rejected, and a local-search move that would bring a fingertip
+that close (a move pushed across an edge is projected onto the edge itself)
+leaves that fingertip where it was.  Every
+returned fingertip is therefore at least ``edge_clearance`` from every sharp
+edge, on a face whose normal is its own.
 
 Objectives: ``"margin"`` (maximise the force-closure margin at ``mu``),
 ``"min_friction"`` (minimise ``mu*``; moves follow the margin gradient, acceptance uses ``mu*``) or
@@ -23,6 +34,7 @@ sets that are not force closure score their margin, <= 0).
 from __future__ import annotations
 
 import time
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,13 +49,134 @@ from .._numbers import as_float, as_int
 from ..grasp import Grasp
 from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
+from .edges import SHARP_ANGLE, SharpEdges, sharp_edges
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
 
 OBJECTIVES = ("margin", "min_friction", "epsilon")
 MODELS = ("point", "soft")
+F = NDArray[np.float64]
 
 
-def _pairwise_ok(points: NDArray[np.float64], min_spacing: float, max_span: float) -> NDArray[np.bool_]:
+@dataclass(frozen=True)
+class _Settings:
+    """The checked parameters of one run (lengths in metres)."""
+
+    n_fingers: int
+    mu: float
+    model: str
+    torsion: float
+    objective: str
+    top_k: int
+    n_starts: int
+    n_iters: int
+    n_candidates: int
+    min_spacing: float
+    max_span: float
+    min_distance: float
+    edge_clearance: float
+    sharp_angle: float
+    seed: int
+    local_search: bool
+    size: float
+
+    def parameters(self) -> dict[str, Any]:
+        out = asdict(self)
+        out.pop("size")
+        out["max_span"] = None if not np.isfinite(self.max_span) else self.max_span
+        return out
+
+
+def _positive_length(value: Any, name: str, default: float) -> float:
+    v = default if value is None else as_float(value, name)
+    if not (np.isfinite(v) and v >= 0):
+        raise GraspInputError(f"{name}: must be >= 0 and finite, got {v}")
+    return v
+
+
+def _settings(obj: ObjectMesh, n_fingers: Any, mu: Any, model: Any, torsion: Any, objective: Any, top_k: Any,
+              n_starts: Any, n_iters: Any, n_candidates: Any, min_spacing: Any, max_span: Any,
+              min_distance: Any, edge_clearance: Any, sharp_angle: Any, seed: Any,
+              local_search: Any) -> _Settings:
+    """Every argument checked (GraspInputError naming the bad one), defaults filled in."""
+    m = as_int(n_fingers, "n_fingers", 2, 12)
+    mu = _positive_length(mu, "mu", 0.0)
+    if model not in MODELS:
+        raise GraspInputError(f"model: use one of {MODELS}, got {model!r}")
+    if objective not in OBJECTIVES:
+        raise GraspInputError(f"objective: use one of {OBJECTIVES}, got {objective!r}")
+    top_k, n_starts = as_int(top_k, "top_k", 1), as_int(n_starts, "n_starts", 1)
+    n_iters = as_int(n_iters, "n_iters", 0)
+    n_candidates = 8 * n_starts if n_candidates is None else as_int(n_candidates, "n_candidates", 1)
+    size = obj.size
+    min_spacing = 0.1 * size if min_spacing is None else as_float(min_spacing, "min_spacing")
+    max_span = np.inf if max_span is None else as_float(max_span, "max_span")
+    if min_spacing < 0 or max_span <= min_spacing:
+        raise GraspInputError("max_span: must exceed min_spacing")
+    min_distance = 0.05 * size if min_distance is None else as_float(min_distance, "min_distance")
+    edge_clearance = _positive_length(edge_clearance, "edge_clearance", 0.02 * size)
+    sharp_angle = as_float(sharp_angle, "sharp_angle")
+    if not (0 < sharp_angle < np.pi):
+        raise GraspInputError(f"sharp_angle: must be in (0, pi) radians, got {sharp_angle}")
+    torsion = _positive_length(torsion, "torsion", 0.01 * size if model == "soft" else 0.0)
+    return _Settings(n_fingers=m, mu=mu, model=model, torsion=torsion, objective=objective, top_k=top_k,
+                     n_starts=n_starts, n_iters=n_iters, n_candidates=int(n_candidates), min_spacing=min_spacing,
+                     max_span=max_span, min_distance=min_distance, edge_clearance=edge_clearance,
+                     sharp_angle=sharp_angle, seed=seed, local_search=bool(local_search), size=size)
+
+
+class _Evaluator:
+    """Objective values with a budget counter (every call is one exact evaluation)."""
+
+    def __init__(self, s: _Settings, reference: F) -> None:
+        self.s, self.reference = s, reference
+        self.torque_scale = 0.5 * s.size  # objective "epsilon": one fixed length for every candidate
+        self.calls = 0
+
+    def grasp(self, p: F, n: F) -> Grasp:
+        return Grasp.from_arrays(p, n, mu=self.s.mu, model=self.s.model, torsion=self.s.torsion,
+                                 reference=self.reference)
+
+    def __call__(self, p: F, n: F) -> tuple[float, F | None]:
+        """(value to maximise, margin gradient or None); ``-inf`` for an unusable set."""
+        self.calls += 1
+        try:
+            g = self.grasp(p, n)
+            mg = margin_gradient(g)
+            if self.s.objective == "margin" or (self.s.objective == "epsilon" and not mg.is_force_closure):
+                return mg.margin, mg.gradient
+            if self.s.objective == "epsilon":
+                return epsilon(g, norm="L1", rtol=1e-2, torque_scale=self.torque_scale).value, mg.gradient
+            value = -min_friction(g).mu if mg.margin > -np.inf else -np.inf
+            return value, mg.gradient
+        except (GraspInputError, SolverError):
+            return -np.inf, None
+
+    def scores(self, p: F, n: F) -> dict[str, float | bool]:
+        """Fresh exact scores of one set (SolverError when a program fails)."""
+        g = self.grasp(p, n)
+        fc = force_closure(g)
+        out: dict[str, float | bool] = {"margin": float(fc.margin), "mu_star": float(min_friction(g).mu),
+                                        "force_closure": bool(fc.is_force_closure)}
+        if self.s.objective == "epsilon":
+            out["epsilon"] = float(epsilon(g, norm="L1", rtol=1e-2, torque_scale=self.torque_scale).value)
+        return out
+
+
+@dataclass
+class _Archive:
+    """Every fingertip set scored (sampled or accepted by the local search) with its value."""
+
+    p: list[F] = field(default_factory=list)
+    n: list[F] = field(default_factory=list)
+    v: list[float] = field(default_factory=list)
+
+    def add(self, p: F, n: F, v: float) -> None:
+        self.p.append(p.copy())
+        self.n.append(n.copy())
+        self.v.append(float(v))
+
+
+def _pairwise_ok(points: F, min_spacing: float, max_span: float) -> NDArray[np.bool_]:
     """(k,) whether every pair of contacts in each set (k, m, 3) is within [min_spacing, max_span]."""
     d = np.linalg.norm(points[:, :, None, :] - points[:, None, :, :], axis=3)
     iu = np.triu_indices(points.shape[1], 1)
@@ -52,35 +185,173 @@ def _pairwise_ok(points: NDArray[np.float64], min_spacing: float, max_span: floa
     return ok
 
 
-class _Evaluator:
-    """Objective values with a budget counter (every call is one exact evaluation)."""
+def _off_edges(s: _Settings, edges: SharpEdges, points: F) -> NDArray[np.bool_]:
+    """(...,) for points (..., 3): at least ``edge_clearance`` from every sharp edge."""
+    if s.edge_clearance <= 0:
+        return np.ones(points.shape[:-1], dtype=bool)
+    ok: NDArray[np.bool_] = (edges.distance(points.reshape(-1, 3)) >= s.edge_clearance).reshape(points.shape[:-1])
+    return ok
 
-    def __init__(self, mu: float, model: str, torsion: float, reference: NDArray[np.float64], objective: str,
-                 torque_scale: float | None = None) -> None:
-        self.mu, self.model, self.torsion, self.reference, self.objective = mu, model, torsion, reference, objective
-        self.torque_scale = torque_scale  # objective "epsilon": one fixed length for every candidate
-        self.calls = 0
 
-    def grasp(self, p: NDArray[np.float64], n: NDArray[np.float64]) -> Grasp:
-        return Grasp.from_arrays(p, n, mu=self.mu, model=self.model, torsion=self.torsion, reference=self.reference)
+def _candidates(s: _Settings, obj: ObjectMesh, edges: SharpEdges, rng: np.random.Generator,
+                stats: dict[str, Any]) -> tuple[F, F, NDArray[np.int64]]:
+    """Phase 1a: the surface pool (points off the sharp edges) and the fingertip sets drawn from it."""
+    m = s.n_fingers
+    budget = s.n_candidates + s.n_starts * s.n_iters  # same evaluation budget with or without local search
+    pool_p, pool_n, _ = obj.sample_surface(max(400, 40 * m), seed=s.seed)
+    off = _off_edges(s, edges, pool_p)
+    stats["rejected"]["edge"] = int((~off).sum())
+    pool_p, pool_n = pool_p[off], pool_n[off]
+    if len(pool_p) < m:
+        return pool_p, pool_n, np.zeros((0, m), dtype=np.int64)
+    draws = rng.integers(0, len(pool_p), size=(8 * budget, m))
+    ok = _pairwise_ok(pool_p[draws], s.min_spacing, s.max_span)
+    srt = np.sort(draws, axis=1)
+    ok &= (srt[:, 1:] != srt[:, :-1]).all(axis=1)           # m distinct surface points
+    want = budget if not s.local_search else s.n_candidates
+    stats["candidates"] = int(min(len(draws), np.searchsorted(np.cumsum(ok), want) + 1))
+    stats["rejected"]["spacing"] = stats["candidates"] - int(min(ok.sum(), want))
+    return pool_p, pool_n, draws[ok][:want]
 
-    def __call__(self, p: NDArray[np.float64], n: NDArray[np.float64],
-                 with_gradient: bool = False) -> tuple[float, NDArray[np.float64] | None]:
-        """(value to maximise, margin gradient or None); ``-inf`` for an unusable set."""
-        self.calls += 1
+
+def _sample(ev: _Evaluator, pool_p: F, pool_n: F, draws: NDArray[np.int64], bar: Any,
+            archive: _Archive) -> tuple[F, list[F | None]]:
+    """Phase 1b: one exact evaluation per drawn set (values and margin gradients)."""
+    vals = np.empty(len(draws))
+    grads: list[F | None] = [None] * len(draws)
+    for k, d in enumerate(draws):  # one exact SOCP per candidate set
+        vals[k], grads[k] = ev(pool_p[d], pool_n[d])
+        archive.add(pool_p[d], pool_n[d], vals[k])
+        if bar is not None:
+            bar.update(1)
+    return vals, grads
+
+
+def _moves(rng: np.random.Generator, cur_p: F, cur_n: F, cur_g: list[F | None], step: F) -> F:
+    """Tangential moves along the margin gradients with a jitter, the largest of each set of length ``step``."""
+    move = np.empty_like(cur_p)
+    for s in range(len(cur_p)):  # per start: one gradient (already computed) -> one move
+        g = cur_g[s]
+        if g is None or not np.all(np.isfinite(g)):
+            g = rng.normal(size=cur_p[s].shape)
+        gt = g - (g * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
+        scale = np.linalg.norm(gt, axis=1).max()
+        jitter = 0.3 * rng.normal(size=gt.shape) * (scale if scale > 0 else 1.0)
+        gt = gt + jitter - (jitter * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
+        move[s] = step[s] * gt / max(np.linalg.norm(gt, axis=1).max(), 1e-300)
+    return move
+
+
+def _accept(rng: np.random.Generator, v: float, cur: float, temp: float) -> bool:
+    """Improvement, or the Metropolis test while the temperature is positive; an unusable set never."""
+    if not np.isfinite(v):
+        return False
+    if not np.isfinite(cur) or v > cur:
+        return True
+    return temp > 0 and rng.uniform() < np.exp((v - cur) / temp)
+
+
+def _local_search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
+                  start: tuple[F, F, F, list[F | None]], archive: _Archive, bar: Any, temp0: float) -> int:
+    """Phase 2: the lockstep local search from the ``start`` sets; returns the accepted moves."""
+    cur_p, cur_n, cur_v, cur_g = start
+    step = np.full(len(cur_p), 0.05 * s.size)
+    accepted = 0
+    for it in range(s.n_iters):
+        temp = temp0 * (1.0 - it / max(1, s.n_iters))
+        move = _moves(rng, cur_p, cur_n, cur_g, step)
+        new_p, new_n, _, _ = obj.project((cur_p + move).reshape(-1, 3))   # one vectorised projection
+        new_p, new_n = new_p.reshape(cur_p.shape), new_n.reshape(cur_n.shape)
+        # a fingertip that would land near a sharp edge stays where it is (the others still move)
+        stay = ~_off_edges(s, edges, new_p)
+        new_p[stay], new_n[stay] = cur_p[stay], cur_n[stay]
+        feasible = _pairwise_ok(new_p, s.min_spacing, s.max_span) & ~stay.all(axis=1)
+        for k in range(len(cur_p)):   # one exact evaluation per feasible move
+            if not feasible[k]:
+                step[k] *= 0.5
+                continue
+            v, g = ev(new_p[k], new_n[k])
+            if _accept(rng, v, cur_v[k], temp):
+                cur_p[k], cur_n[k], cur_v[k], cur_g[k] = new_p[k], new_n[k], v, g
+                step[k] = min(step[k] * 1.3, 0.2 * s.size)
+                accepted += 1
+                archive.add(new_p[k], new_n[k], v)
+            else:
+                step[k] *= 0.5
+        if bar is not None:
+            bar.update(1)
+    return accepted
+
+
+def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
+            stats: dict[str, Any], progress: bool) -> tuple[_Archive, str]:
+    """Phases 1 and 2: every set scored, in an archive; the reason when nothing could be drawn."""
+    t0 = time.perf_counter()
+    archive = _Archive()
+    pool_p, pool_n, draws = _candidates(s, obj, edges, rng, stats)
+    if len(draws) == 0:
+        where = f" at least edge_clearance={s.edge_clearance:.3g} m from the sharp edges" if stats["rejected"][
+            "edge"] else ""
+        return archive, f"no fingertip set satisfies min_spacing/max_span{where} on this mesh"
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(draws) + (s.n_iters if s.local_search else 0), desc="multi-finger", leave=False)
+    try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included
+        vals, grads = _sample(ev, pool_p, pool_n, draws, bar, archive)
+        stats["sampled"] = len(draws)
+        stats["time_sampling"] = time.perf_counter() - t0
+        if s.local_search:
+            t1 = time.perf_counter()
+            first = np.argsort(-vals, kind="stable")[:s.n_starts]
+            finite = vals[np.isfinite(vals)]
+            temp0 = 0.05 * max(1e-3, float(np.nanstd(finite)) if len(finite) else 1.0)
+            start = (pool_p[draws[first]].copy(), pool_n[draws[first]].copy(), vals[first].copy(),
+                     [grads[i] for i in first])
+            stats["accepted_moves"] = _local_search(s, obj, edges, ev, rng, start, archive, bar, temp0)
+            stats["time_local_search"] = time.perf_counter() - t1
+    finally:
+        if bar is not None:
+            bar.close()
+    return archive, ""
+
+
+def _select(s: _Settings, ev: _Evaluator, archive: _Archive, stats: dict[str, Any]) -> tuple[list[SynthesizedGrasp], str]:
+    """Phase 3: distinct sets best first, re-scored exactly; sets whose re-scoring fails are dropped."""
+    av = np.asarray(archive.v)
+    good = np.flatnonzero(np.isfinite(av))
+    stats["rejected"]["unusable"] = int(len(av) - len(good))
+    if len(good) == 0:
+        return [], "no sampled fingertip set gives a usable grasp program"
+    order = good[np.argsort(-av[good], kind="stable")]
+    keep = nms_sets(np.stack(archive.p), order, s.min_distance, limit=s.top_k)
+    seen = examined(order, keep, s.top_k)
+    stats["rejected"]["suppressed"] = seen - len(keep)          # duplicates of better sets
+    stats["rejected"]["below_top_k"] = len(order) - seen        # ranked below the top_k-th distinct set
+    out, failures = [], []
+    for i in keep:   # top_k sets: fresh programs each
         try:
-            g = self.grasp(p, n)
-            mg = margin_gradient(g)
-            if self.objective == "margin":
-                return mg.margin, mg.gradient
-            if self.objective == "epsilon":
-                if not mg.is_force_closure:
-                    return mg.margin, mg.gradient
-                return epsilon(g, norm="L1", rtol=1e-2, torque_scale=self.torque_scale).value, mg.gradient
-            value = -min_friction(g).mu if mg.margin > -np.inf else -np.inf
-            return value, mg.gradient
-        except (GraspInputError, SolverError):
-            return -np.inf, None
+            scores = ev.scores(archive.p[i], archive.n[i])
+        except (GraspInputError, SolverError) as exc:
+            failures.append(str(exc).splitlines()[0][:160])
+            continue
+        out.append(SynthesizedGrasp(grasp=ev.grasp(archive.p[i], archive.n[i]), points=archive.p[i].copy(),
+                                    normals=archive.n[i].copy(), scores=scores))
+    stats["rejected"]["unusable"] += len(failures)
+    if failures and not out:
+        return [], f"the exact re-scoring failed for every selected fingertip set ({failures[0]})"
+    return out, ""
+
+
+def _reason(s: _Settings, out: list[SynthesizedGrasp], stats: dict[str, Any]) -> str:
+    reasons = []
+    if len(out) < s.top_k:
+        reasons.append(f"found {len(out)} of top_k={s.top_k} distinct fingertip sets "
+                       f"({stats['rejected']['suppressed']} duplicates of better ones)")
+    if not any(o.scores["force_closure"] for o in out):
+        reasons.append(f"no force-closure grasp found at mu={s.mu}")
+    return "; ".join(reasons)
 
 
 @pinned(0)
@@ -88,7 +359,8 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
                            torsion: float | None = None, objective: str = "margin", top_k: int = 5,
                            n_starts: int = 24, n_iters: int = 25, n_candidates: int | None = None,
                            min_spacing: float | None = None, max_span: float | None = None,
-                           min_distance: float | None = None, seed: int = 0, local_search: bool = True,
+                           min_distance: float | None = None, edge_clearance: float | None = None,
+                           sharp_angle: float = SHARP_ANGLE, seed: int = 0, local_search: bool = True,
                            progress: bool = False) -> SynthesisResult:
     """Multi-finger grasps on ``obj`` by sampling plus local search (see module docstring).
 
@@ -118,6 +390,11 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         the object size; no bound).
     min_distance : float, optional
         Minimum Hausdorff distance between returned grasps (default 5% of the size).
+    edge_clearance : float, optional
+        Smallest distance (metres) of a fingertip from a sharp edge (default
+        2% of the object size; 0 allows fingertips on edges).
+    sharp_angle : float
+        An edge is sharp when its two faces' normals differ by more than this (radians, default 30 deg).
     seed : int
     local_search : bool
         False gives pure sampling with the same budget (for comparisons).
@@ -126,157 +403,29 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
     Returns
     -------
     SynthesisResult
-        Best first; ``stats["rejected"]`` counts fingertip sets dropped by the spacing bounds
-        (``spacing``), sets whose program was unusable (``unusable``), duplicates of better sets
-        (``suppressed``) and distinct sets ranked below ``top_k`` (``below_top_k``); ``reason``
-        says why fewer than ``top_k`` were found.
+        Best first; ``stats["rejected"]`` counts surface samples too close to a sharp edge (``edge``),
+        fingertip sets dropped by the spacing bounds (``spacing``), sets whose program was unusable
+        (``unusable``, re-scoring failures included), duplicates of better sets (``suppressed``) and
+        distinct sets ranked below ``top_k`` (``below_top_k``); ``reason`` says why fewer than
+        ``top_k`` were found.  A solver failure on a degenerate object gives an empty result with
+        its reason, not an exception.
     """
     obj = as_object_mesh(obj)
-    n_fingers = as_int(n_fingers, "n_fingers", 2, 12)
-    mu = as_float(mu, "mu")
-    if not (np.isfinite(mu) and mu >= 0):
-        raise GraspInputError(f"mu: must be >= 0 and finite, got {mu}")
-    if model not in MODELS:
-        raise GraspInputError(f"model: use one of {MODELS}, got {model!r}")
-    if objective not in OBJECTIVES:
-        raise GraspInputError(f"objective: use one of {OBJECTIVES}, got {objective!r}")
-    top_k, n_starts = as_int(top_k, "top_k", 1), as_int(n_starts, "n_starts", 1)
-    n_iters = as_int(n_iters, "n_iters", 0)
-    n_candidates = None if n_candidates is None else as_int(n_candidates, "n_candidates", 1)
-    size = obj.size
-    min_spacing = 0.1 * size if min_spacing is None else as_float(min_spacing, "min_spacing")
-    max_span = np.inf if max_span is None else as_float(max_span, "max_span")
-    if min_spacing < 0 or max_span <= min_spacing:
-        raise GraspInputError("max_span: must exceed min_spacing")
-    min_distance = 0.05 * size if min_distance is None else as_float(min_distance, "min_distance")
-    if torsion is not None:
-        torsion = as_float(torsion, "torsion")
-        if not (np.isfinite(torsion) and torsion >= 0):
-            raise GraspInputError(f"torsion: must be >= 0 and finite, got {torsion}")
-    torsion = 0.01 * size if (torsion is None and model == "soft") else (torsion or 0.0)
-    n_candidates = int(n_candidates or 8 * n_starts)
-    m = int(n_fingers)
-    params = dict(n_fingers=m, mu=mu, model=model, torsion=torsion, objective=objective, top_k=top_k,
-                  n_starts=n_starts, n_iters=n_iters, n_candidates=n_candidates, min_spacing=min_spacing,
-                  max_span=None if not np.isfinite(max_span) else max_span, min_distance=min_distance, seed=seed,
-                  local_search=local_search)
-    stats: dict[str, Any] = {"rejected": {"spacing": 0, "unusable": 0, "suppressed": 0, "below_top_k": 0}}
-    rng = np.random.default_rng(seed)
-    ev = _Evaluator(mu, model, torsion, obj.center_mass, objective, torque_scale=0.5 * size)
-
-    def done(grasps: list[SynthesizedGrasp], reason: str = "") -> SynthesisResult:
-        stats["evaluations"] = ev.calls
-        stats["returned"] = len(grasps)
-        return SynthesisResult(grasps=tuple(grasps), reason=reason, stats=stats, parameters=params,
-                               mesh_source=obj.source, mesh_sha256=obj.sha256, pipeline="multifinger",
-                               mesh_scale=obj.scale, mesh_notes=obj.notes, object_mesh=obj)
-
+    s = _settings(obj, n_fingers, mu, model, torsion, objective, top_k, n_starts, n_iters, n_candidates,
+                  min_spacing, max_span, min_distance, edge_clearance, sharp_angle, seed, local_search)
+    stats: dict[str, Any] = {"rejected": {"edge": 0, "spacing": 0, "unusable": 0, "suppressed": 0,
+                                          "below_top_k": 0}}
+    ev = _Evaluator(s, obj.center_mass)
+    edges = sharp_edges(obj, s.sharp_angle)
     t0 = time.perf_counter()
-    budget = n_candidates + n_starts * n_iters  # same evaluation budget with or without local search
-    pool_p, pool_n, _ = obj.sample_surface(max(400, 40 * m), seed=seed)
-    draws = rng.integers(0, len(pool_p), size=(8 * budget, m))
-    ok = _pairwise_ok(pool_p[draws], min_spacing, max_span)
-    srt = np.sort(draws, axis=1)
-    ok &= (srt[:, 1:] != srt[:, :-1]).all(axis=1)           # m distinct surface points
-    want = budget if not local_search else n_candidates
-    stats["candidates"] = int(min(len(draws), np.searchsorted(np.cumsum(ok), want) + 1))
-    stats["rejected"]["spacing"] = stats["candidates"] - int(min(ok.sum(), want))
-    draws = draws[ok][:want]
-    if len(draws) == 0:
-        return done([], "no fingertip set satisfies min_spacing/max_span on this mesh")
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(draws) + (n_iters if local_search else 0), desc="multi-finger", leave=False)
-    try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included
-        vals = np.empty(len(draws))
-        grads: list[NDArray[np.float64] | None] = [None] * len(draws)
-        for k, d in enumerate(draws):  # one exact SOCP per candidate set
-            vals[k], grads[k] = ev(pool_p[d], pool_n[d])
-            if bar is not None:
-                bar.update(1)
-        stats["sampled"] = len(draws)
-        stats["time_sampling"] = time.perf_counter() - t0
-        archive_p = [pool_p[d] for d in draws]
-        archive_n = [pool_n[d] for d in draws]
-        archive_v: list[float] = list(vals)
-
-        if local_search:
-            t1 = time.perf_counter()
-            start = np.argsort(-vals, kind="stable")[:n_starts]
-            cur_p = pool_p[draws[start]].copy()
-            cur_n = pool_n[draws[start]].copy()
-            cur_v = vals[start].copy()
-            cur_g = [grads[i] for i in start]
-            step = np.full(len(start), 0.05 * size)
-            temp0 = 0.05 * max(1e-3, float(np.nanstd(vals[np.isfinite(vals)])) if np.isfinite(vals).any() else 1.0)
-            accepted = 0
-            for it in range(n_iters):
-                temp = temp0 * (1.0 - it / max(1, n_iters))
-                move = np.empty_like(cur_p)
-                for s in range(len(start)):  # per start: one gradient (already computed) -> one move
-                    g = cur_g[s]
-                    if g is None or not np.all(np.isfinite(g)):
-                        g = rng.normal(size=cur_p[s].shape)
-                    gt = g - (g * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
-                    scale = np.linalg.norm(gt, axis=1).max()
-                    jitter = 0.3 * rng.normal(size=gt.shape) * (scale if scale > 0 else 1.0)
-                    gt = gt + jitter - (jitter * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
-                    move[s] = step[s] * gt / max(np.linalg.norm(gt, axis=1).max(), 1e-300)
-                new_p, new_n, _, _ = obj.project((cur_p + move).reshape(-1, 3))   # one vectorised projection
-                new_p = new_p.reshape(cur_p.shape)
-                new_n = new_n.reshape(cur_n.shape)
-                feasible = _pairwise_ok(new_p, min_spacing, max_span)
-                for s in range(len(start)):
-                    if not feasible[s]:
-                        step[s] *= 0.5
-                        continue
-                    v, g = ev(new_p[s], new_n[s])
-                    delta = v - cur_v[s]
-                    if delta > 0 or (np.isfinite(delta) and temp > 0 and rng.uniform() < np.exp(delta / temp)):
-                        cur_p[s], cur_n[s], cur_v[s], cur_g[s] = new_p[s], new_n[s], v, g
-                        step[s] = min(step[s] * 1.3, 0.2 * size)
-                        accepted += 1
-                        archive_p.append(new_p[s].copy())
-                        archive_n.append(new_n[s].copy())
-                        archive_v.append(v)
-                    else:
-                        step[s] *= 0.5
-                if bar is not None:
-                    bar.update(1)
-            stats["accepted_moves"] = accepted
-            stats["time_local_search"] = time.perf_counter() - t1
-    finally:
-        if bar is not None:
-            bar.close()
-
-    av = np.asarray(archive_v)
-    good = np.flatnonzero(np.isfinite(av))
-    stats["rejected"]["unusable"] = int(len(av) - len(good))
-    if len(good) == 0:
-        return done([], "no sampled fingertip set gives a usable grasp program")
-    order = good[np.argsort(-av[good], kind="stable")]
-    P = np.stack(archive_p)
-    keep = nms_sets(P, order, min_distance, limit=top_k)
-    seen = examined(order, keep, top_k)
-    stats["rejected"]["suppressed"] = seen - len(keep)          # duplicates of better sets
-    stats["rejected"]["below_top_k"] = len(order) - seen        # ranked below the top_k-th distinct set
-    out = []
-    for i in keep:
-        g = ev.grasp(archive_p[i], archive_n[i])
-        fc = force_closure(g)
-        mf = min_friction(g)
-        scores = {"margin": float(fc.margin), "mu_star": float(mf.mu), "force_closure": bool(fc.is_force_closure)}
-        if objective == "epsilon":
-            scores["epsilon"] = float(epsilon(g, norm="L1", rtol=1e-2, torque_scale=0.5 * size).value)
-        out.append(SynthesizedGrasp(grasp=g, points=archive_p[i].copy(), normals=archive_n[i].copy(),
-                                    scores=scores))
+    archive, reason = _search(s, obj, edges, ev, np.random.default_rng(seed), stats, progress)
+    out: list[SynthesizedGrasp] = []
+    if not reason:
+        out, reason = _select(s, ev, archive, stats)
+        reason = reason or _reason(s, out, stats)
     stats["time_total"] = time.perf_counter() - t0
-    reasons = []
-    if len(out) < top_k:
-        reasons.append(f"found {len(out)} of top_k={top_k} distinct fingertip sets "
-                       f"({stats['rejected']['suppressed']} duplicates of better ones)")
-    if not any(o.scores["force_closure"] for o in out):
-        reasons.append(f"no force-closure grasp found at mu={mu}")
-    return done(out, "; ".join(reasons))
+    stats["evaluations"] = ev.calls
+    stats["returned"] = len(out)
+    return SynthesisResult(grasps=tuple(out), reason=reason, stats=stats, parameters=s.parameters(),
+                           mesh_source=obj.source, mesh_sha256=obj.sha256, pipeline="multifinger",
+                           mesh_scale=obj.scale, mesh_notes=obj.notes, object_mesh=obj)
