@@ -7,22 +7,24 @@ support function (:mod:`graspopt.quality._model`).
 Exact cones: the expanding polytope of :mod:`graspopt.quality._epa`.  Point
 sets of the GWS -- sample points of the contact wrench sets ``S_i`` (L1) or
 sums of one point of each ``conv({0} u S_i)`` (L-infinity) -- give a
-certified lower bound (the smallest facet offset of their hulls, region by
-region); the closed-form ``h`` at the facet normals gives the upper bound;
+certified lower bound (the smallest facet offset of their hull); the closed-form ``h`` at the facet normals gives the upper bound;
 support points are added where the gap is, until ``lower >= (1 - rtol)
 upper``.  Both bounds hold after any number of rounds (``converged=False``
 results are still brackets).  The polyhedral (pyramid) versions use the same
 machinery with the pyramids' finite vertex sets (the method then ends at the
 exact polytope value) or the classic full hull of all primitive wrenches.
 
-Cost.  A generic grasp with 3-4 point contacts needs a few hulls of 20-40
-points and about 3 radial programs (a few milliseconds, see
+Cost.  A generic grasp with 3-4 point contacts needs 2 hull builds of
+20-40 points and about 3 radial programs (a few milliseconds, see
 ``benchmarks/bench_quality.py``).  Grasps with many equally weak directions
-(symmetric ones) need more points, each weak direction resolved to
-``rtol``; the hull is then split into one small local hull per weak
-direction, so their cost grows with the number of weak directions rather than
-with the product of the samples per contact.  The L-infinity space, a
-Minkowski sum, needs more points (0.1-1 s).
+need many more points, because each of them must be resolved to ``rtol``,
+and the facets of a hull of sample points of ``m`` contact sets number about
+the product of the samples per contact: three fingers at 120 degrees (12
+symmetric minima) build hulls of 10^5 facets and take seconds at
+``rtol=1e-3`` (0.1 s at ``1e-2``); two antipodal soft fingers (a continuum of
+minima, by rotational symmetry) several seconds at ``1e-3``.  The L-infinity
+space, a Minkowski sum, also needs more points (0.1-1 s).  ``facets`` in the
+result counts the work.
 """
 
 from __future__ import annotations
@@ -99,7 +101,7 @@ class EpsilonResult:
         False when ``max_iter`` rounds (or the point limit) were reached
         first; the bounds are still valid.
     iterations : int
-        Refinement rounds (each builds the hull of every open region once).
+        Hull builds (refinement rounds).
     points : int
         Points in the last hull.
     socp_solves : int
@@ -182,7 +184,7 @@ def epsilon(grasp: Grasp, *, norm: str = "L1", cones: ConeSpec = "exact", torque
         ``"auto"``: ``"epa"`` for exact cones; for pyramids ``"hull"`` when it
         needs at most 100 points, else ``"epa"``.
     max_iter : int
-        Maximum number of refinement rounds.
+        Maximum number of hull builds.
     backend : str, optional
         Backend for the force-closure check and the accelerator's radial programs.
     tol : float, optional

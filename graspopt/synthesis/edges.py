@@ -41,14 +41,18 @@ class SharpEdges:
         out = np.full(len(P), np.inf)
         if len(self.start) == 0 or len(P) == 0:
             return out
-        a, ab = self.start, self.end - self.start
+        c = self.start.mean(axis=0)            # centred: small coordinates, little cancellation
+        a, ab = self.start - c, self.end - self.start
         len2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+        a_ab, a2 = (a * ab).sum(axis=1), (a * a).sum(axis=1)
         step = max(1, _BLOCK // len(a))
-        for s in range(0, len(P), step):       # blocks of points, all edges at once
-            rel = P[s:s + step, None, :] - a[None]                              # (p, e, 3)
-            t = np.clip((rel * ab[None]).sum(axis=2) / len2[None], 0.0, 1.0)
-            d = np.linalg.norm(rel - t[..., None] * ab[None], axis=2)
-            out[s:s + step] = d.min(axis=1)
+        for s in range(0, len(P), step):       # blocks of points, all edges at once, as matrix products
+            q = P[s:s + step] - c
+            q_ab = q @ ab.T - a_ab[None]                                       # (p, e): (q - a) . ab
+            qa2 = (q * q).sum(axis=1)[:, None] - 2.0 * (q @ a.T) + a2[None]    # (p, e): |q - a|^2
+            t = np.clip(q_ab / len2[None], 0.0, 1.0)
+            d2 = qa2 - 2.0 * t * q_ab + t * t * len2[None]
+            out[s:s + step] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
         return out
 
 
