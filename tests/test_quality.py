@@ -628,3 +628,14 @@ def test_metric_layout_does_not_reuse_the_cached_svd():
     ri = rank_info(met)
     U, S, Vt = ri.U[:, :ri.rank], ri.S[:ri.rank], ri.Vt[:ri.rank]
     assert np.allclose(U * S @ Vt, met.basis, atol=1e-12)
+
+
+def test_epsilon_counts_its_hull_work():
+    """The planar antipodal L1 space is a tetrahedron (see TestClosedForms.test_planar_antipodal_L1): the
+    full-hull method builds one hull of 4 facets and 4 vertices; the expanding polytope reports one hull
+    build per round and at least 4 facets per build."""
+    g = planar_antipodal(0.5)
+    q = go.quality.epsilon(g, cones=("inner", 8), method="hull")
+    assert (q.hull_builds, q.facets, q.points) == (1, 4, 4)
+    e = go.quality.epsilon(g)
+    assert e.hull_builds == e.iterations >= 1 and e.facets >= 4 * e.hull_builds

@@ -106,10 +106,6 @@ class Facets:
         Unit outward normals.
     offsets : ndarray (F,)
         Distance of each facet plane from the origin (negative when the origin is outside).
-    simplices : ndarray (F, D)
-        Indices of each facet's vertices into the points given.
-    neighbors : ndarray (F, D)
-        Index of the facet across the ridge opposite each vertex.
     shrink : float
         The largest relative move of the points (see :func:`hull`).
     vertices : int
@@ -118,8 +114,6 @@ class Facets:
 
     normals: NDArray[np.float64]
     offsets: NDArray[np.float64]
-    simplices: NDArray[np.intp]
-    neighbors: NDArray[np.intp]
     shrink: float
     vertices: int
 
@@ -128,5 +122,4 @@ def hull_facets(points: NDArray[np.float64], **kw: Any) -> Facets:
     """The facets of the checked hull of ``points`` (keywords as :func:`hull`)."""
     h, shrink = hull(points, **kw)
     eq = h.equations
-    return Facets(normals=eq[:, :-1], offsets=-eq[:, -1], simplices=h.simplices, neighbors=h.neighbors,
-                  shrink=shrink, vertices=len(h.vertices))
+    return Facets(normals=eq[:, :-1], offsets=-eq[:, -1], shrink=shrink, vertices=len(h.vertices))
