@@ -50,6 +50,7 @@ from ..grasp import Grasp
 from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
 from .edges import SHARP_ANGLE, SharpEdges, sharp_edges
+from ._local_search import _local_search, _off_edges, _pairwise_ok
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
 
 OBJECTIVES = ("margin", "min_friction", "epsilon")
@@ -176,23 +177,6 @@ class _Archive:
         self.v.append(float(v))
 
 
-def _pairwise_ok(points: F, min_spacing: float, max_span: float) -> NDArray[np.bool_]:
-    """(k,) whether every pair of contacts in each set (k, m, 3) is within [min_spacing, max_span]."""
-    d = np.linalg.norm(points[:, :, None, :] - points[:, None, :, :], axis=3)
-    iu = np.triu_indices(points.shape[1], 1)
-    pair = d[:, iu[0], iu[1]]
-    ok: NDArray[np.bool_] = (pair.min(axis=1) >= min_spacing) & (pair.max(axis=1) <= max_span)
-    return ok
-
-
-def _off_edges(s: _Settings, edges: SharpEdges, points: F) -> NDArray[np.bool_]:
-    """(...,) for points (..., 3): at least ``edge_clearance`` from every sharp edge."""
-    if s.edge_clearance <= 0:
-        return np.ones(points.shape[:-1], dtype=bool)
-    ok: NDArray[np.bool_] = (edges.distance(points.reshape(-1, 3)) >= s.edge_clearance).reshape(points.shape[:-1])
-    return ok
-
-
 def _candidates(s: _Settings, obj: ObjectMesh, edges: SharpEdges, rng: np.random.Generator,
                 stats: dict[str, Any]) -> tuple[F, F, NDArray[np.int64]]:
     """Phase 1a: the surface pool (points off the sharp edges) and the fingertip sets drawn from it."""
@@ -225,62 +209,6 @@ def _sample(ev: _Evaluator, pool_p: F, pool_n: F, draws: NDArray[np.int64], bar:
         if bar is not None:
             bar.update(1)
     return vals, grads
-
-
-def _moves(rng: np.random.Generator, cur_p: F, cur_n: F, cur_g: list[F | None], step: F) -> F:
-    """Tangential moves along the margin gradients with a jitter, the largest of each set of length ``step``."""
-    move = np.empty_like(cur_p)
-    for s in range(len(cur_p)):  # per start: one gradient (already computed) -> one move
-        g = cur_g[s]
-        if g is None or not np.all(np.isfinite(g)):
-            g = rng.normal(size=cur_p[s].shape)
-        gt = g - (g * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
-        scale = np.linalg.norm(gt, axis=1).max()
-        jitter = 0.3 * rng.normal(size=gt.shape) * (scale if scale > 0 else 1.0)
-        gt = gt + jitter - (jitter * cur_n[s]).sum(axis=1, keepdims=True) * cur_n[s]
-        move[s] = step[s] * gt / max(np.linalg.norm(gt, axis=1).max(), 1e-300)
-    return move
-
-
-def _accept(rng: np.random.Generator, v: float, cur: float, temp: float) -> bool:
-    """Improvement, or the Metropolis test while the temperature is positive; an unusable set never."""
-    if not np.isfinite(v):
-        return False
-    if not np.isfinite(cur) or v > cur:
-        return True
-    return temp > 0 and rng.uniform() < np.exp((v - cur) / temp)
-
-
-def _local_search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
-                  start: tuple[F, F, F, list[F | None]], archive: _Archive, bar: Any, temp0: float) -> int:
-    """Phase 2: the lockstep local search from the ``start`` sets; returns the accepted moves."""
-    cur_p, cur_n, cur_v, cur_g = start
-    step = np.full(len(cur_p), 0.05 * s.size)
-    accepted = 0
-    for it in range(s.n_iters):
-        temp = temp0 * (1.0 - it / max(1, s.n_iters))
-        move = _moves(rng, cur_p, cur_n, cur_g, step)
-        new_p, new_n, _, _ = obj.project((cur_p + move).reshape(-1, 3))   # one vectorised projection
-        new_p, new_n = new_p.reshape(cur_p.shape), new_n.reshape(cur_n.shape)
-        # a fingertip that would land near a sharp edge stays where it is (the others still move)
-        stay = ~_off_edges(s, edges, new_p)
-        new_p[stay], new_n[stay] = cur_p[stay], cur_n[stay]
-        feasible = _pairwise_ok(new_p, s.min_spacing, s.max_span) & ~stay.all(axis=1)
-        for k in range(len(cur_p)):   # one exact evaluation per feasible move
-            if not feasible[k]:
-                step[k] *= 0.5
-                continue
-            v, g = ev(new_p[k], new_n[k])
-            if _accept(rng, v, cur_v[k], temp):
-                cur_p[k], cur_n[k], cur_v[k], cur_g[k] = new_p[k], new_n[k], v, g
-                step[k] = min(step[k] * 1.3, 0.2 * s.size)
-                accepted += 1
-                archive.add(new_p[k], new_n[k], v)
-            else:
-                step[k] *= 0.5
-        if bar is not None:
-            bar.update(1)
-    return accepted
 
 
 def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
