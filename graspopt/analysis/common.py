@@ -37,20 +37,15 @@ def default_tol(backend: str) -> float:
     return 1e-4 if backends.info(backend).first_order else 1e-6
 
 
-_BACKEND_NAMES: dict[str | None, str] = {}
-
-
 def resolve(grasp: Grasp, backend: str | None, cones: ConeSpec,
             tol: float | None) -> tuple[str, tuple[str, int], float]:
     """Validate the common keyword arguments once."""
     if not isinstance(grasp, Grasp):
         raise GraspInputError(f"grasp: expected a Grasp, got {type(grasp).__name__}")
     spec = parse_cones(cones)
-    name = _BACKEND_NAMES.get(backend)
-    if name is None:
-        name, _ = backends.get(backend)
-        _BACKEND_NAMES[backend] = name
-    if spec[0] == "exact" and not backends.supports_soc(name):
+    info = backends.info(backend)   # the registry's own cache makes this a lookup
+    name = info.name
+    if spec[0] == "exact" and not info.supports_soc:
         raise GraspInputError(f"backend: {name!r} is an LP/QP solver and cannot take exact friction cones; "
                               "use cones=('inner', k) or ('outer', k), or a conic backend")
     if tol is None:
