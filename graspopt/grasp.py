@@ -32,20 +32,30 @@ Contact models
 ``"soft"`` (elliptic soft finger, Howe-Cutkosky), spatial only
     adds a torsional moment ``tau_n`` about the normal with
     ``||(f_t / mu, tau_n / torsion)|| <= f_n``.
+``"elliptic"`` (anisotropic Coulomb friction: directional pads, treads), spatial only
+    ``||(f_t1 / mu, f_t2 / mu2)|| <= f_n`` with ``t1`` the contact's first
+    tangent axis (``tangent``, projected onto the tangent plane) and ``mu2``
+    the coefficient along ``t2 = (-n) x t1``.  ``mu`` and ``mu2`` are both
+    ``> 0`` or both 0.  ``mu2 = mu`` is exactly the point model.
+
+The models are data: :data:`graspopt.cones.models.MODELS` holds each one's
+parameters, their checks and its cone.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from functools import cached_property
+from typing import Any, Hashable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._numbers import as_float, as_float_array
+from .cones.models import MODEL_NAMES, MODELS as _REGISTRY
 from .errors import GraspInputError
 
-MODELS = ("frictionless", "point", "soft")
+MODELS = MODEL_NAMES   # the registered contact model names
 MU_ZERO = 1e-9  # friction coefficients below this are treated as exactly zero
 _COINCIDENT_RTOL = 1e-9
 _UNIT_RTOL = 1e-15      # normals all this close to unit length are kept as given (renormalising changes ulps)
@@ -62,10 +72,15 @@ class Contact:
     normal : array_like, same shape
         Outward surface normal; normalised on input.
     mu : float
-        Coulomb friction coefficient, ``mu >= 0``.
-    model : {"frictionless", "point", "soft"}
+        Coulomb friction coefficient, ``mu >= 0`` (along ``t1`` for "elliptic").
+    model : {"frictionless", "point", "soft", "elliptic"}
     torsion : float
         Soft-finger torsional length ``gamma`` in metres (``> 0`` for "soft").
+    mu2 : float, optional
+        "elliptic": friction coefficient along ``t2`` (default ``mu``).
+    tangent : array_like (3,), optional
+        First tangent axis ``t1`` (projected onto the tangent plane); default
+        the frame's own (:func:`tangent_basis`).
     """
 
     position: tuple[float, ...]
@@ -73,9 +88,12 @@ class Contact:
     mu: float = 0.5
     model: str = "point"
     torsion: float = 0.0
+    mu2: float = 0.5
+    tangent: tuple[float, ...] | None = None
 
     def __init__(self, position: ArrayLike, normal: ArrayLike, mu: float = 0.5,
-                 model: str = "point", torsion: float = 0.0):
+                 model: str = "point", torsion: float = 0.0, mu2: float | None = None,
+                 tangent: ArrayLike | None = None):
         pos = as_float_array(position, "position")
         nrm = as_float_array(normal, "normal")
         if pos.ndim != 1 or pos.shape[0] not in (2, 3):
@@ -84,12 +102,15 @@ class Contact:
             raise GraspInputError(f"normal: expected shape {pos.shape} like position, got {nrm.shape}")
         if not isinstance(model, str):
             raise GraspInputError(f"model: expected a string, got {model!r}")
-        g = Grasp.from_arrays(pos[None], nrm[None], mu=mu, model=model, torsion=torsion)
+        tan = None if tangent is None else as_float_array(tangent, "tangent")[None]
+        g = Grasp.from_arrays(pos[None], nrm[None], mu=mu, model=model, torsion=torsion, mu2=mu2, tangent=tan)
         object.__setattr__(self, "position", tuple(float(v) for v in g.points[0]))
         object.__setattr__(self, "normal", tuple(float(v) for v in g.normals[0]))
         object.__setattr__(self, "mu", float(g.mu[0]))
         object.__setattr__(self, "model", g.models[0])
         object.__setattr__(self, "torsion", float(g.torsion[0]))
+        object.__setattr__(self, "mu2", float(g.mu2[0]))
+        object.__setattr__(self, "tangent", None if g.tangent is None else tuple(float(v) for v in g.tangent[0]))
 
 
 def _first_bad(mask: NDArray[np.bool_] | np.bool_) -> int:
@@ -130,6 +151,142 @@ def tangent_basis(normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], ND
     return t1, t2
 
 
+def _models(model: str | Sequence[str], m: int, d: int) -> tuple[str, ...]:
+    """The model name per contact, each registered (and spatial-only models in 3-D only)."""
+    if isinstance(model, str):
+        models = (model,) * m
+    else:
+        try:
+            models = tuple(model)
+        except TypeError:
+            raise GraspInputError(f"model: expected a string or a sequence of strings, got {model!r}") from None
+        if len(models) != m:
+            raise GraspInputError(f"model: expected {m} entries, got {len(models)}")
+    for name in set(models):
+        if not isinstance(name, str) or name not in _REGISTRY:
+            i = next(i for i, x in enumerate(models) if x == name)
+            raise GraspInputError(f"model[{i}]: unknown contact model {name!r}; use one of {MODELS}")
+        if d == 2 and _REGISTRY[name].planar is None:
+            i = models.index(name)
+            raise GraspInputError(f"model[{i}]: {name!r} contacts are spatial only (planar grasp given)")
+    return models
+
+
+def _model_rows(models: tuple[str, ...]) -> dict[str, NDArray[np.int64]]:
+    """The contacts of each model present."""
+    if models.count(models[0]) == len(models):
+        return {models[0]: np.arange(len(models))}
+    names = np.array(models)
+    return {name: np.flatnonzero(names == name) for name in set(models)}
+
+
+def _neutral(values: NDArray[np.float64], neutral: NDArray[np.float64] | float, param: str,
+             rows: Mapping[str, NDArray[np.int64]]) -> NDArray[np.float64]:
+    """``values`` with the contacts whose model does not read ``param`` reset to ``neutral``."""
+    unused = [r for name, r in rows.items() if param not in _REGISTRY[name].parameters]
+    if not unused:
+        return values
+    out: NDArray[np.float64] = values.copy()
+    idx = np.concatenate(unused)
+    out[idx] = neutral[idx] if isinstance(neutral, np.ndarray) else neutral
+    return out
+
+
+def _tangents(tangent: ArrayLike, nrm: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit first tangent axes: ``tangent`` projected onto each contact's tangent plane."""
+    m, d = nrm.shape
+    if d != 3:
+        raise GraspInputError("tangent: only for spatial grasps (a planar contact has one tangent)")
+    t = as_float_array(tangent, "tangent")
+    if t.shape != (m, 3):
+        raise GraspInputError(f"tangent: expected shape ({m}, 3) like normals, got {t.shape}")
+    bad = ~np.isfinite(t).all(axis=1)
+    if bad.any():
+        raise GraspInputError(f"tangent[{_first_bad(bad)}]: contains NaN or inf")
+    size = np.linalg.norm(t, axis=1)
+    proj = t - (t * nrm).sum(axis=1)[:, None] * nrm
+    plen = np.linalg.norm(proj, axis=1)
+    bad = ~(plen > 1e-6 * size)
+    if bad.any():
+        raise GraspInputError(f"tangent[{_first_bad(bad)}]: zero or parallel to the normal (no tangent direction)")
+    out: NDArray[np.float64] = proj / plen[:, None]
+    return out
+
+
+def _check_coincident(pts: NDArray[np.float64]) -> float:
+    """Raise when two contacts coincide; returns ``max |p_ij|``."""
+    m = pts.shape[0]
+    extent = float(np.abs(pts).max())
+    if m > 1:
+        diff = pts[:, None, :] - pts[None, :, :]
+        dist = np.linalg.norm(diff, axis=2)
+        scale = max(float(np.ptp(pts, axis=0).max()), extent, 1e-300)
+        close = dist <= _COINCIDENT_RTOL * scale
+        close[np.diag_indices(m)] = False
+        if close.any():
+            i, j = np.argwhere(close)[0]
+            raise GraspInputError(f"points[{j}]: coincides with points[{i}]")
+    return extent
+
+
+def _points_normals(points: ArrayLike, normals: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validated private copies of the points and the unit normals."""
+    pts = as_float_array(points, "points")
+    if pts is points or pts.base is not None:
+        pts = pts.copy()  # the grasp freezes its arrays: never the caller's memory
+    nrm = as_float_array(normals, "normals")
+    if pts.ndim != 2 or pts.shape[1] not in (2, 3):
+        raise GraspInputError(f"points: expected shape (m, 3) or (m, 2), got {pts.shape}")
+    if pts.shape[0] == 0:
+        raise GraspInputError("points: no contacts given")
+    if nrm.shape != pts.shape:
+        raise GraspInputError(f"normals: expected shape {pts.shape} like points, got {nrm.shape}")
+    for name, arr in (("points", pts), ("normals", nrm)):
+        bad = ~np.isfinite(arr).all(axis=1)
+        if bad.any():
+            raise GraspInputError(f"{name}[{_first_bad(bad)}]: contains NaN or inf")
+    length = np.sqrt(np.add.reduce(nrm * nrm, axis=1))   # np.linalg.norm(nrm, axis=1), bit for bit
+    bad = length < 1e-12
+    if bad.any():
+        raise GraspInputError(f"normals[{_first_bad(bad)}]: zero-length normal")
+    dev = length - 1.0
+    if np.maximum.reduce(np.abs(dev, out=dev)) > _UNIT_RTOL:
+        nrm = nrm / length[:, None]
+    elif nrm is normals or nrm.base is not None:
+        nrm = nrm.copy()    # already unit: kept bit for bit (renormalising moves a third of them by 1 ulp)
+    return pts, nrm
+
+
+def _friction(mu: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
+    mus = _per_contact(mu, m, field)
+    bad = mus < 0
+    if bad.any():
+        raise GraspInputError(f"{field}[{_first_bad(bad)}]: friction coefficient must be >= 0, got {mus[bad][0]}")
+    return np.where(mus < MU_ZERO, 0.0, mus)  # 1/mu must stay representable in the cone rows
+
+
+def _parameters(models: tuple[str, ...], m: int, mu: ArrayLike, mu2: ArrayLike | None,
+                torsion: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(mu, mu2, torsion)`` per contact, checked by each contact's model."""
+    mus = _friction(mu, m, "mu")
+    tors = _per_contact(torsion, m, "torsion")
+    mu2s = mus if mu2 is None else _friction(mu2, m, "mu2")
+    rows = _model_rows(models)
+    fields = {"mu": mus, "mu2": mu2s, "torsion": tors}
+    for name, r in rows.items():
+        check = _REGISTRY[name].check
+        if check is not None:
+            check(fields, r)
+    bad = tors < 0
+    if bad.any():
+        raise GraspInputError(f"torsion[{_first_bad(bad)}]: must be >= 0, got {tors[bad][0]}")
+    if mu2s is not mus:
+        mu2s = _neutral(mu2s, mus, "mu2", rows)
+        if np.array_equal(mu2s, mus):
+            mu2s = mus
+    return mus, mu2s, _neutral(tors, 0.0, "torsion", rows)
+
+
 @dataclass(frozen=True, eq=False)
 class Grasp:
     """A set of contacts on one rigid object.
@@ -145,13 +302,19 @@ class Grasp:
     normals : ndarray, shape (m, d)
         Unit outward surface normals.
     mu : ndarray, shape (m,)
-        Friction coefficients.
+        Friction coefficients (along the first tangent axis for elliptic contacts).
     models : tuple of str
         Contact model per contact.
     torsion : ndarray, shape (m,)
         Soft-finger torsional lengths (metres); 0 for other models.
     reference : ndarray, shape (d,)
         Torque reference point (default: centroid of the contacts).
+    mu2 : ndarray, shape (m,)
+        Elliptic contacts: friction coefficient along the second tangent
+        axis; equal to ``mu`` for the other models.
+    tangent : ndarray, shape (m, 3) or None
+        Unit first tangent axis ``t1`` of every contact's frame, or None for
+        the default frames (:func:`tangent_basis`).
     """
 
     points: NDArray[np.float64]
@@ -160,6 +323,8 @@ class Grasp:
     models: tuple[str, ...]
     torsion: NDArray[np.float64]
     reference: NDArray[np.float64]
+    mu2: NDArray[np.float64]
+    tangent: NDArray[np.float64] | None
 
     def __init__(self, contacts: Sequence[Contact], reference: ArrayLike | None = None):
         if isinstance(contacts, Contact) or not len(contacts):
@@ -167,23 +332,34 @@ class Grasp:
         for i, c in enumerate(contacts):
             if not isinstance(c, Contact):
                 raise GraspInputError(f"contacts[{i}]: expected a Contact, got {type(c).__name__}")
+        tangent = None
+        if any(c.tangent is not None for c in contacts):   # contacts without one keep their default frame
+            nrm = np.array([c.normal for c in contacts], dtype=float)
+            tangent = tangent_basis(nrm)[0] if nrm.shape[1] == 3 else None
+            for i, c in enumerate(contacts):
+                if c.tangent is not None and tangent is not None:
+                    tangent[i] = c.tangent
         g = Grasp.from_arrays([c.position for c in contacts], [c.normal for c in contacts],
                               mu=[c.mu for c in contacts], model=[c.model for c in contacts],
-                              torsion=[c.torsion for c in contacts], reference=reference)
-        self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference)
+                              torsion=[c.torsion for c in contacts], reference=reference,
+                              mu2=[c.mu2 for c in contacts], tangent=tangent)
+        self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference, g.mu2, g.tangent)
 
     def _set(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
-             models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64]) -> None:
-        for name, val in (("points", points), ("normals", normals), ("mu", mu),
-                          ("torsion", torsion), ("reference", reference)):
-            val.setflags(write=False)
+             models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64],
+             mu2: NDArray[np.float64], tangent: NDArray[np.float64] | None) -> None:
+        for name, val in (("points", points), ("normals", normals), ("mu", mu), ("torsion", torsion),
+                          ("reference", reference), ("mu2", mu2), ("tangent", tangent)):
+            if val is not None:
+                val.setflags(write=False)
             object.__setattr__(self, name, val)
         object.__setattr__(self, "models", models)
 
     @classmethod
     def from_arrays(cls, points: ArrayLike, normals: ArrayLike, *, mu: ArrayLike = 0.5,
                     model: str | Sequence[str] = "point", torsion: ArrayLike = 0.0,
-                    reference: ArrayLike | None = None) -> "Grasp":
+                    reference: ArrayLike | None = None, mu2: ArrayLike | None = None,
+                    tangent: ArrayLike | None = None) -> "Grasp":
         """Build a grasp from arrays (validated here, once).
 
         Parameters
@@ -191,70 +367,30 @@ class Grasp:
         points, normals : array_like, shape (m, 3) or (m, 2)
             Contact points and **outward** normals (normalised here).
         mu : float or array_like (m,)
-            Friction coefficients, ``>= 0``.
+            Friction coefficients, ``>= 0`` (elliptic contacts: along ``t1``).
         model : str or sequence of str
-            ``"frictionless"``, ``"point"`` or ``"soft"`` (spatial only).
+            ``"frictionless"``, ``"point"``, ``"soft"`` (spatial only) or
+            ``"elliptic"`` (spatial only).
         torsion : float or array_like (m,)
             Soft-finger torsional length in metres (``> 0`` for soft contacts).
         reference : array_like (d,), optional
             Torque reference point; default the centroid of ``points``.
+        mu2 : float or array_like (m,), optional
+            Elliptic contacts: friction coefficient along ``t2 = (-n) x t1``
+            (default ``mu``; both ``> 0`` or both 0).  Ignored (set to ``mu``)
+            for the other models.
+        tangent : array_like (m, 3), optional
+            First tangent axis ``t1`` per contact, projected onto its tangent
+            plane (spatial grasps only; must not be parallel to the normal).
+            It orients every contact's frame (:meth:`frames`): the direction of
+            ``mu`` for elliptic contacts, and the pyramid edges of the others.
+            Default: the frame of :func:`tangent_basis`.
         """
-        pts = as_float_array(points, "points")
-        if pts is points or pts.base is not None:
-            pts = pts.copy()  # the grasp freezes its arrays: never the caller's memory
-        nrm = as_float_array(normals, "normals")
-        if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-            raise GraspInputError(f"points: expected shape (m, 3) or (m, 2), got {pts.shape}")
+        pts, nrm = _points_normals(points, normals)
         m, d = pts.shape
-        if m == 0:
-            raise GraspInputError("points: no contacts given")
-        if nrm.shape != pts.shape:
-            raise GraspInputError(f"normals: expected shape {pts.shape} like points, got {nrm.shape}")
-        for name, arr in (("points", pts), ("normals", nrm)):
-            bad = ~np.isfinite(arr).all(axis=1)
-            if bad.any():
-                raise GraspInputError(f"{name}[{_first_bad(bad)}]: contains NaN or inf")
-        length = np.sqrt(np.add.reduce(nrm * nrm, axis=1))   # np.linalg.norm(nrm, axis=1), bit for bit
-        bad = length < 1e-12
-        if bad.any():
-            raise GraspInputError(f"normals[{_first_bad(bad)}]: zero-length normal")
-        dev = length - 1.0
-        if np.maximum.reduce(np.abs(dev, out=dev)) > _UNIT_RTOL:
-            nrm = nrm / length[:, None]
-        elif nrm is normals or nrm.base is not None:
-            nrm = nrm.copy()    # already unit: kept bit for bit (renormalising moves a third of them by 1 ulp)
-
-        if isinstance(model, str):
-            models = (model,) * m
-        else:
-            try:
-                models = tuple(model)
-            except TypeError:
-                raise GraspInputError(f"model: expected a string or a sequence of strings, got {model!r}") from None
-            if len(models) != m:
-                raise GraspInputError(f"model: expected {m} entries, got {len(models)}")
-        for i, name in enumerate(models):
-            if name not in MODELS:
-                raise GraspInputError(f"model[{i}]: unknown contact model {name!r}; use one of {MODELS}")
-            if name == "soft" and d == 2:
-                raise GraspInputError(f"model[{i}]: 'soft' contacts are spatial only (planar grasp given)")
-
-        mus = _per_contact(mu, m, "mu")
-        bad = mus < 0
-        if bad.any():
-            raise GraspInputError(f"mu[{_first_bad(bad)}]: friction coefficient must be >= 0, got {mus[bad][0]}")
-        mus = np.where(mus < MU_ZERO, 0.0, mus)  # 1/mu must stay representable in the cone rows
-        tors = _per_contact(torsion, m, "torsion")
-        soft = np.array([x == "soft" for x in models])
-        bad = soft & (tors <= 0)
-        if bad.any():
-            raise GraspInputError(f"torsion[{_first_bad(bad)}]: soft contacts need torsion > 0 (metres), "
-                                  f"got {tors[bad][0]}")
-        bad = tors < 0
-        if bad.any():
-            raise GraspInputError(f"torsion[{_first_bad(bad)}]: must be >= 0, got {tors[bad][0]}")
-        tors = np.where(soft, tors, 0.0)
-
+        models = _models(model, m, d)
+        mus, mu2s, tors = _parameters(models, m, mu, mu2, torsion)
+        tan = None if tangent is None else _tangents(tangent, nrm)
         if reference is None:
             ref = pts.mean(axis=0)
         else:
@@ -263,22 +399,11 @@ class Grasp:
                 raise GraspInputError(f"reference: expected shape ({d},), got {ref.shape}")
             if not np.isfinite(ref).all():
                 raise GraspInputError("reference: contains NaN or inf")
-
-        if m > 1:
-            diff = pts[:, None, :] - pts[None, :, :]
-            dist = np.linalg.norm(diff, axis=2)
-            extent = float(np.abs(pts).max())
-            scale = max(float(np.ptp(pts, axis=0).max()), extent, 1e-300)
-            close = dist <= _COINCIDENT_RTOL * scale
-            close[np.diag_indices(m)] = False
-            if close.any():
-                i, j = np.argwhere(close)[0]
-                raise GraspInputError(f"points[{j}]: coincides with points[{i}]")
-
+            ref = ref.copy()
+        extent = _check_coincident(pts)
         g = object.__new__(cls)
-        g._set(pts, nrm, mus, models, tors, ref.copy())
-        if m > 1:
-            object.__setattr__(g, "_extent", extent)   # computed for the coincidence check anyway
+        g._set(pts, nrm, mus, models, tors, ref, mu2s, tan)
+        g.__dict__["extent"] = extent   # seeds the cached property (computed for the coincidence check anyway)
         return g
 
     # ------------------------------------------------------------------ views
@@ -299,14 +424,10 @@ class Grasp:
         first = models[0]
         return first if models.count(first) == len(models) else None
 
-    @property
+    @cached_property
     def extent(self) -> float:
         """``max |p_ij|`` over the contact coordinates (a length scale for tolerances; cached)."""
-        e = self.__dict__.get("_extent")
-        if e is None:
-            e = float(np.abs(self.points).max())
-            object.__setattr__(self, "_extent", e)
-        return e
+        return float(np.abs(self.points).max())
 
     @property
     def wrench_dim(self) -> int:
@@ -316,29 +437,57 @@ class Grasp:
     @property
     def contacts(self) -> tuple[Contact, ...]:
         """The contacts as :class:`Contact` objects."""
-        return tuple(Contact(p, n, float(u), md, float(t)) for p, n, u, md, t in
-                     zip(self.points, self.normals, self.mu, self.models, self.torsion))
+        tangents = [None] * self.m if self.tangent is None else list(self.tangent)
+        return tuple(Contact(p, n, float(u), md, float(t), float(u2), tg) for p, n, u, md, t, u2, tg in
+                     zip(self.points, self.normals, self.mu, self.models, self.torsion, self.mu2, tangents))
 
-    def with_mu(self, mu: ArrayLike) -> "Grasp":
-        """The same grasp with other friction coefficients."""
-        return Grasp.from_arrays(self.points, self.normals, mu=mu, model=self.models,
-                                 torsion=self.torsion, reference=self.reference)
+    @cached_property
+    def tangent_ratio(self) -> NDArray[np.float64] | None:
+        """``mu2 / mu`` per contact (1 where ``mu = 0``), or None when every contact is isotropic (cached)."""
+        if self.mu2 is self.mu or np.array_equal(self.mu2, self.mu):
+            return None
+        out: NDArray[np.float64] = np.where(self.mu > 0, self.mu2 / np.where(self.mu > 0, self.mu, 1.0), 1.0)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def layout_cache(self) -> dict[Hashable, Any]:
+        """Per-grasp cache of the :class:`graspopt.cones.Layout` objects built for it (the grasp is immutable)."""
+        return {}
+
+    def with_mu(self, mu: ArrayLike, mu2: ArrayLike | None = None) -> "Grasp":
+        """The same grasp with other friction coefficients.
+
+        ``mu2`` (elliptic contacts) defaults to ``mu`` times the grasp's own
+        ``mu2 / mu``: scaling ``mu`` scales both coefficients together.
+        """
+        if mu2 is None and self.tangent_ratio is not None:
+            mu2 = _per_contact(mu, self.m, "mu") * self.tangent_ratio
+        return Grasp.from_arrays(self.points, self.normals, mu=mu, model=self.models, torsion=self.torsion,
+                                 reference=self.reference, mu2=mu2, tangent=self.tangent)
 
     def frames(self) -> NDArray[np.float64]:
-        """Contact frames ``R_i = [-n_i, t1_i, t2_i]`` as columns, shape (m, d, d) (cached)."""
-        cached: NDArray[np.float64] | None = self.__dict__.get("_frames")
-        if cached is not None:
-            return cached
+        """Contact frames ``R_i = [-n_i, t1_i, t2_i]`` as columns, shape (m, d, d) (cached, read-only).
+
+        ``t1`` is :attr:`tangent` when given, else from :func:`tangent_basis`;
+        ``t2 = (-n) x t1``.  Planar: ``[-n_i, t_i]`` with ``t_i = (n_y, -n_x)``.
+        """
+        return self._frames
+
+    @cached_property
+    def _frames(self) -> NDArray[np.float64]:
         m, d = self.normals.shape
         if d == 2:
             R = np.empty((m, d, d))
             R[:, :, 0] = -self.normals
             R[:, 0, 1] = self.normals[:, 1]
             R[:, 1, 1] = -self.normals[:, 0]
-        else:
+        elif self.tangent is None:
             R = np.stack((-self.normals, *tangent_basis(self.normals)), axis=2)
+        else:
+            inward = -self.normals
+            R = np.stack((inward, self.tangent, np.cross(inward, self.tangent)), axis=2)
         R.setflags(write=False)
-        object.__setattr__(self, "_frames", R)
         return R
 
     def grasp_map(self) -> NDArray[np.float64]:

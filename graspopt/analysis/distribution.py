@@ -174,7 +174,7 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
         value = float(cone_margins(layout, x).min())
     return DistributionResult(
         feasible=True, forces=forces, normal_forces=fn.copy(),
-        torsion_moments=moments if "soft" in grasp.models else None, residual=resid,
+        torsion_moments=moments if layout.has_torsion else None, residual=resid,
         objective_value=value, joint_torques=None if J is None else J.T @ forces.ravel(), certificate=None,
         objective=objective, status=stats.status, backend=stats.backend, solve_time=time.perf_counter() - t0,
         cones=spec)
@@ -246,6 +246,6 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
 
     alpha, x, bound = solve_checked(program, name, check, stats)
     return ResistanceResult(value=alpha, forces=layout.world_forces(x),
-                            torsion_moments=layout.torsion_moments(x) if "soft" in grasp.models else None,
+                            torsion_moments=layout.torsion_moments(x) if layout.has_torsion else None,
                             dual_bound=bound, status=stats.status, backend=stats.backend,
                             solve_time=time.perf_counter() - t0, cones=spec)

@@ -229,7 +229,7 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     if ev.x is not None and full_rank:
         margin = m * ev.s
         forces = layout.world_forces(ev.x)
-        moments = layout.torsion_moments(ev.x) if "soft" in grasp.models else None
+        moments = layout.torsion_moments(ev.x) if layout.has_torsion else None
     elif ev.x is not None:
         margin = 0.0
         cert = layout.unscale_wrench(cast("NDArray[np.float64]", ri.null_vector))   # rank < D: not None

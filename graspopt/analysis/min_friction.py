@@ -96,7 +96,7 @@ def _result(layout: Layout, grasp: Grasp, mu: float, lower: float, x: NDArray[np
     if mu < RESOLUTION:  # e.g. 3e-16 from a pure squeeze whose tangential forces are rounding noise
         mu = lower = 0.0
     forces = layout.world_forces(x) if x is not None else None
-    moments = layout.torsion_moments(x) if (x is not None and "soft" in grasp.models) else None
+    moments = layout.torsion_moments(x) if (x is not None and layout.has_torsion) else None
     c = layout.unscale_wrench(cert) if cert is not None else None
     if mu == lower or mu == np.inf:
         gap = 0.0

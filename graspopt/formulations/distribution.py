@@ -85,8 +85,16 @@ def distribution_program(layout: Layout, wrench_scaled: NDArray[np.float64], obj
 
 
 def _norm_weights(layout: Layout) -> NDArray[np.float64]:
-    """Diagonal of ``P`` for ``min_norm``: ``1/2 x'Px = ||f||^2 + ||tau_n / torsion||^2``."""
-    return 2.0 * np.where(layout.role == 3, 1.0 / layout.gamma[layout.contact_of] ** 2, 1.0)
+    """Diagonal of ``P`` for ``min_norm``: ``1/2 x'Px = ||f||^2 + ||tau_n / torsion||^2``.
+
+    A variable is ``axis_scale`` newtons per unit (elliptic contacts' second tangent), so its weight is that squared.
+    """
+    st = layout.structure
+    w = np.where(st.torsion_var, 1.0 / layout.gamma[layout.contact_of] ** 2, 1.0)
+    if layout.axis_scale is not None:
+        w = w * layout.axis_scale ** 2
+    out: NDArray[np.float64] = 2.0 * w
+    return out
 
 
 def _structure(layout: Layout, objective: str, has_fmax: bool, nj: int | None, key: Hashable) -> _Structure:

@@ -46,7 +46,7 @@ from typing import cast
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cones import Layout, _soft_polytope, build_layout
+from ..cones import Layout, Role, build_layout, soft_polytope
 from ..errors import GraspInputError
 from .._numbers import as_float
 from ..grasp import Grasp
@@ -157,7 +157,7 @@ class WrenchModel:
             idx = np.flatnonzero(has)
             col = lay.offset[idx] + 1 + j
             role = lay.role[col]
-            s[idx, j] = np.where(role == 3, lay.gamma[idx], lay.mu[idx])
+            s[idx, j] = np.where(role == Role.TORSION, lay.gamma[idx], lay.mu[idx])
             Bt[idx, j] = B[:, col].T
         Bn = B[:, lay.normal_idx].T.copy()
         V = Vmask = None
@@ -221,7 +221,7 @@ def _vertices(k: NDArray[np.int64], spec: tuple[str, int]) -> tuple[NDArray[np.f
     templates = [np.zeros((1, 3)), np.array([[1.0, 0, 0], [-1.0, 0, 0]]),
                  np.stack([rad * np.cos(th), rad * np.sin(th), np.zeros(kk)], axis=1)]
     if (k == 3).any():
-        _, r_in, verts = _soft_polytope(kk)
+        _, r_in, verts = soft_polytope(kk)
         templates.append(verts * (r_in if name == "inner" else 1.0))
     else:
         templates.append(np.zeros((1, 3)))

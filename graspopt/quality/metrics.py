@@ -164,7 +164,9 @@ def _singular_values(grasp: Grasp, torque_scale: float | None) -> tuple[NDArray[
     L = parse_torque_scale(torque_scale, grasp)
     lay = metric_layout(grasp, ("exact", 0), L)
     G = lay.basis.copy()
-    G[:, lay.role == 3] *= L       # torsion measured in units of L newton-metres: column (0, -n)
+    G[:, lay.structure.torsion_var] *= L   # torsion measured in units of L newton-metres: column (0, -n)
+    if lay.axis_scale is not None:     # unit forces along the frame axes (elliptic contacts scale t2)
+        G /= lay.axis_scale
     D = G.shape[0]
     sv = np.zeros(D)
     s = np.linalg.svd(G, compute_uv=False)

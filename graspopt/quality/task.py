@@ -136,7 +136,7 @@ def _world(layout: Layout, X: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _torsion(layout: Layout, X: NDArray[np.float64]) -> NDArray[np.float64]:
-    sel = layout.role == 3
+    sel = layout.structure.torsion_var
     out = np.zeros(X.shape[:-1] + (layout.m,))
     out[..., layout.contact_of[sel]] = X[..., sel]
     return out
@@ -257,7 +257,7 @@ def task_resistance(grasp: Grasp, task: ArrayLike | TaskEllipsoid, *, cones: Con
     layout = build_layout(grasp, spec)
     D = layout.basis.shape[0]
     stats = Attempts()
-    soft = "soft" in grasp.models
+    soft = layout.has_torsion
     if isinstance(task, TaskEllipsoid):
         if task.center.shape[0] != D:
             raise GraspInputError(f"task: the ellipsoid has dimension {task.center.shape[0]}, the grasp's "
