@@ -26,8 +26,9 @@ FRAME_TOL = 1e-6   # unit axes, perpendicularity, rotation orthonormality and po
 _T = TypeVar("_T")
 _MARKERS = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
 _SHA256 = re.compile(r"[0-9a-fA-F]{64}")
-_GRASP_ERROR = re.compile(r"^(points|normals|mu|torsion|model)\[(\d+)\]: (.*)$", re.S)
-_CONTACT_FIELD = {"points": "position", "normals": "normal", "mu": "mu", "torsion": "torsion", "model": "model"}
+_GRASP_ERROR = re.compile(r"^(points|normals|mu2|mu|torsion|model|tangent)\[(\d+)\]: (.*)$", re.S)
+_CONTACT_FIELD = {"points": "position", "normals": "normal", "mu": "mu", "torsion": "torsion", "model": "model",
+                  "mu2": "mu2", "tangent": "tangent"}
 
 
 def unclean(v: Any) -> Any:
@@ -158,6 +159,37 @@ _NUMERIC_SCORES: dict[str, tuple[Callable[[float], bool], str]] = {
 }
 
 
+def _parse_contact(c: Any, cw: str) -> tuple[np.ndarray, np.ndarray, float, str, float, float, np.ndarray | None]:
+    """``(position, normal, mu, model, torsion, mu2, tangent)`` of one contact object."""
+    _object(c, cw, "a contact object")
+    p = _vector(_required(c, "position", cw), f"{cw}.position")
+    n = _vector(_required(c, "normal", cw), f"{cw}.normal")
+    if not float(np.abs(n).max()) > 0:
+        fail(f"{cw}.normal", "zero-length normal")
+    mu = _number(_required(c, "mu", cw), f"{cw}.mu", "a finite number >= 0", minimum=0.0)
+    model = _required(c, "model", cw)
+    if not isinstance(model, str) or model not in MODELS:
+        fail(f"{cw}.model", f"unknown contact model {_got(model)}; use one of {', '.join(map(repr, MODELS))}")
+    t = _number(_required(c, "torsion", cw), f"{cw}.torsion", "a finite number >= 0 (metres)", minimum=0.0)
+    if model == "soft" and not t > 0:
+        fail(f"{cw}.torsion", f"soft contacts need torsion > 0 (metres), got {_got(c['torsion'])}")
+    mu2 = mu if c.get("mu2") is None else _number(c["mu2"], f"{cw}.mu2", "a finite number >= 0", minimum=0.0)
+    tangent = None if c.get("tangent") is None else _vector(c["tangent"], f"{cw}.tangent")
+    return p, n, mu, model, t, mu2, tangent
+
+
+def _parse_contacts(cs: list[Any], where: str) -> tuple[Any, ...]:
+    """Per-field arrays of a grasp's contacts (``tangent`` None when no contact has one)."""
+    parsed = [_parse_contact(c, f"{where}.contacts[{j}]") for j, c in enumerate(cs)]
+    pts, nrm, mus, models, tors, mu2s, tangents = zip(*parsed)
+    has = [t is not None for t in tangents]
+    if any(has) and not all(has):
+        j = has.index(False)
+        fail(f"{where}.contacts[{j}].tangent", "missing: when one contact of a grasp has a tangent, every one has")
+    tangent = np.array(tangents) if all(has) else None
+    return (np.array(pts), np.array(nrm), np.array(mus), list(models), np.array(tors), np.array(mu2s), tangent)
+
+
 def _parse_grasp(e: Any, where: str) -> SynthesizedGrasp:
     _object(e, where, "a grasp object")
     if "rank" in e and (isinstance(e["rank"], bool) or not isinstance(e["rank"], int) or e["rank"] < 1):
@@ -167,28 +199,11 @@ def _parse_grasp(e: Any, where: str) -> SynthesizedGrasp:
         fail(f"{where}.contacts", f"expected a list of contacts, got {_got(cs)}")
     if not cs:
         fail(f"{where}.contacts", "empty: a grasp needs at least one contact")
-    pts, nrm, mus, models, tors = [], [], [], [], []
-    for j, c in enumerate(cs):
-        cw = f"{where}.contacts[{j}]"
-        _object(c, cw, "a contact object")
-        pts.append(_vector(_required(c, "position", cw), f"{cw}.position"))
-        n = _vector(_required(c, "normal", cw), f"{cw}.normal")
-        if not float(np.abs(n).max()) > 0:
-            fail(f"{cw}.normal", "zero-length normal")
-        nrm.append(n)
-        mus.append(_number(_required(c, "mu", cw), f"{cw}.mu", "a finite number >= 0", minimum=0.0))
-        model = _required(c, "model", cw)
-        if not isinstance(model, str) or model not in MODELS:
-            fail(f"{cw}.model", f"unknown contact model {_got(model)}; use one of {', '.join(map(repr, MODELS))}")
-        models.append(model)
-        t = _number(_required(c, "torsion", cw), f"{cw}.torsion", "a finite number >= 0 (metres)", minimum=0.0)
-        if model == "soft" and not t > 0:
-            fail(f"{cw}.torsion", f"soft contacts need torsion > 0 (metres), got {_got(c['torsion'])}")
-        tors.append(t)
+    fields = _parse_contacts(cs, where)
     ref = _vector(_required(e, "reference", where), f"{where}.reference")
     try:
-        g = Grasp.from_arrays(np.array(pts), np.array(nrm), mu=np.array(mus), model=models, torsion=np.array(tors),
-                              reference=ref)
+        g = Grasp.from_arrays(*fields[:2], mu=fields[2], model=fields[3], torsion=fields[4], mu2=fields[5],
+                              tangent=fields[6], reference=ref)
     except GraspInputError as exc:   # what only the whole grasp can tell, e.g. coincident contacts
         mm = _GRASP_ERROR.match(str(exc))
         if mm is None:

@@ -203,9 +203,12 @@ def _tangents(tangent: ArrayLike, nrm: NDArray[np.float64]) -> NDArray[np.float6
     bad = ~np.isfinite(t).all(axis=1)
     if bad.any():
         raise GraspInputError(f"tangent[{_first_bad(bad)}]: contains NaN or inf")
-    size = np.linalg.norm(t, axis=1)
-    proj = t - (t * nrm).sum(axis=1)[:, None] * nrm
-    plen = np.linalg.norm(proj, axis=1)
+    size = np.sqrt((t * t).sum(axis=1))
+    along = (t * nrm).sum(axis=1)
+    if np.abs(size - 1.0).max() <= _UNIT_RTOL and np.abs(along).max() <= _UNIT_RTOL:
+        return t.copy()   # unit and tangent already (e.g. a grasp's own): kept bit for bit
+    proj = t - along[:, None] * nrm
+    plen = np.sqrt((proj * proj).sum(axis=1))
     bad = ~(plen > 1e-6 * size)
     if bad.any():
         raise GraspInputError(f"tangent[{_first_bad(bad)}]: zero or parallel to the normal (no tangent direction)")

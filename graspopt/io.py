@@ -15,7 +15,8 @@ A file holds one synthesis run::
       "reason": "",                             # why the list is empty, if it is
       "grasps": [                               # best first
         {"rank": 1,
-         "contacts": [{"position": [x, y, z], "normal": [nx, ny, nz], "mu": f, "model": str, "torsion": f}],
+         "contacts": [{"position": [x, y, z], "normal": [nx, ny, nz], "mu": f, "model": str, "torsion": f,
+                       "mu2": f, "tangent": [x, y, z]}],   # mu2: elliptic contacts; tangent: when set
          "reference": [x, y, z],                # torque reference (object centre of mass)
          "scores": {"margin": f, "mu_star": f, ...},
          # parallel-jaw grasps only (null otherwise):
@@ -50,8 +51,11 @@ object or null.
     ``contacts`` (required, at least one), each with ``position`` and
     ``normal`` (3 finite numbers; the normal nonzero, normalised on
     loading), ``mu`` (finite, >= 0), ``model`` (``"frictionless"``,
-    ``"point"`` or ``"soft"``) and ``torsion`` (finite, >= 0; > 0 for soft
-    contacts), all required.  ``reference``: 3 finite numbers, required.
+    ``"point"``, ``"soft"`` or ``"elliptic"``) and ``torsion`` (finite, >= 0;
+    > 0 for soft contacts), all required; optional ``mu2`` (finite, >= 0, the
+    elliptic coefficient along the second tangent; default ``mu``) and
+    ``tangent`` (3 finite numbers, the first tangent axis; when one contact
+    of a grasp has it, every one must).  ``reference``: 3 finite numbers, required.
     ``scores``: required object of named numbers or booleans; numbers may be
     ``"inf"``, ``"-inf"`` or ``"nan"``, except ``margin`` (not NaN),
     ``mu_star`` (>= 0 or ``"inf"``), ``clearance`` (not NaN),
@@ -99,6 +103,7 @@ from typing import Any
 import numpy as np
 
 from ._files import atomic_write, check_output_file
+from .cones.models import MODELS
 from .errors import GraspInputError
 from ._grasp_schema import SCHEMA, fail as _fail, parse as _parse, unclean as _unclean
 from .grasp import Grasp
@@ -144,6 +149,17 @@ def _mesh_record(result: SynthesisResult, folder: str) -> dict[str, Any]:
             "scale": result.mesh_scale, "notes": list(result.mesh_notes)}
 
 
+def _contact_record(g: Grasp, j: int) -> dict[str, Any]:
+    """Contact ``j`` of ``g`` as a file record (``mu2`` for elliptic contacts, ``tangent`` when the grasp has them)."""
+    rec: dict[str, Any] = {"position": g.points[j], "normal": g.normals[j], "mu": g.mu[j], "model": g.models[j],
+                           "torsion": g.torsion[j]}
+    if MODELS[g.models[j]].anisotropic:
+        rec["mu2"] = g.mu2[j]
+    if g.tangent is not None:
+        rec["tangent"] = g.tangent[j]
+    return rec
+
+
 def grasps_to_dict(result: SynthesisResult, folder: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """The JSON-ready dictionary of a synthesis run (see the module docstring).
 
@@ -173,8 +189,7 @@ def grasps_to_dict(result: SynthesisResult, folder: str | os.PathLike[str] | Non
         g = s.grasp
         out["grasps"].append({
             "rank": rank,
-            "contacts": [{"position": p, "normal": n, "mu": u, "model": md, "torsion": t}
-                         for p, n, u, md, t in zip(g.points, g.normals, g.mu, g.models, g.torsion)],
+            "contacts": [_contact_record(g, j) for j in range(g.m)],
             "reference": g.reference,
             "scores": s.scores,
             "center": s.center, "axis": s.axis, "approach": s.approach, "width": s.width, "pose": s.pose,

@@ -114,7 +114,9 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
 
     All point and soft contacts get the same ``mu``; their own ``mu`` is
     ignored, frictionless contacts stay frictionless, soft contacts keep their
-    torsion.  Feasibility is monotone in ``mu`` (the cones are nested), so
+    torsion.  Elliptic contacts keep their own ratio ``mu2 / mu``: the search
+    scales both coefficients together and ``mu`` is the one along the first
+    tangent axis (``mu2 = mu * grasp.mu2 / grasp.mu`` at the optimum).  Feasibility is monotone in ``mu`` (the cones are nested), so
     ``mu*`` is an infimum over an interval.
 
     Force closure (``wrench=None``): with ``nu = 1/mu``, the margin
