@@ -46,19 +46,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Hashable, Mapping, Sequence
+from typing import Any, Hashable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._grasp_input import MU_ZERO, check_coincident, parameters, per_contact, points_normals, tangents, validate_models
 from ._numbers import as_float, as_float_array
-from .cones.models import MODEL_NAMES, MODELS as _REGISTRY
+from .cones.models import MODEL_NAMES as MODELS
 from .errors import GraspInputError
 
-MODELS = MODEL_NAMES   # the registered contact model names
-MU_ZERO = 1e-9  # friction coefficients below this are treated as exactly zero
-_COINCIDENT_RTOL = 1e-9
-_UNIT_RTOL = 1e-15      # normals all this close to unit length are kept as given (renormalising changes ulps)
+__all__ = ["Contact", "Grasp", "MODELS", "MU_ZERO", "as_float", "as_float_array", "tangent_basis"]
 
 
 @dataclass(frozen=True)
@@ -113,22 +111,6 @@ class Contact:
         object.__setattr__(self, "tangent", None if g.tangent is None else tuple(float(v) for v in g.tangent[0]))
 
 
-def _first_bad(mask: NDArray[np.bool_] | np.bool_) -> int:
-    return int(np.flatnonzero(mask)[0])
-
-
-def _per_contact(value: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
-    arr = as_float_array(value, field)
-    if arr.ndim == 0:
-        arr = np.full(m, float(arr))
-    if arr.shape != (m,):
-        raise GraspInputError(f"{field}: expected a scalar or shape ({m},), got shape {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        raise GraspInputError(f"{field}[{_first_bad(bad)}]: must be finite, got {arr[bad][0]}")
-    return arr
-
-
 def tangent_basis(normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Tangent vectors ``(t1, t2)`` for unit normals, shape (m, 3) each.
 
@@ -149,145 +131,6 @@ def tangent_basis(normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], ND
     t2[:, 1] = nx * t1[:, 2] - nz * t1[:, 0]
     t2[:, 2] = ny * t1[:, 0] - nx * t1[:, 1]
     return t1, t2
-
-
-def _models(model: str | Sequence[str], m: int, d: int) -> tuple[str, ...]:
-    """The model name per contact, each registered (and spatial-only models in 3-D only)."""
-    if isinstance(model, str):
-        models = (model,) * m
-    else:
-        try:
-            models = tuple(model)
-        except TypeError:
-            raise GraspInputError(f"model: expected a string or a sequence of strings, got {model!r}") from None
-        if len(models) != m:
-            raise GraspInputError(f"model: expected {m} entries, got {len(models)}")
-    for name in set(models):
-        if not isinstance(name, str) or name not in _REGISTRY:
-            i = next(i for i, x in enumerate(models) if x == name)
-            raise GraspInputError(f"model[{i}]: unknown contact model {name!r}; use one of {MODELS}")
-        if d == 2 and _REGISTRY[name].planar is None:
-            i = models.index(name)
-            raise GraspInputError(f"model[{i}]: {name!r} contacts are spatial only (planar grasp given)")
-    return models
-
-
-def _model_rows(models: tuple[str, ...]) -> dict[str, NDArray[np.int64]]:
-    """The contacts of each model present."""
-    if models.count(models[0]) == len(models):
-        return {models[0]: np.arange(len(models))}
-    names = np.array(models)
-    return {name: np.flatnonzero(names == name) for name in set(models)}
-
-
-def _neutral(values: NDArray[np.float64], neutral: NDArray[np.float64] | float, param: str,
-             rows: Mapping[str, NDArray[np.int64]]) -> NDArray[np.float64]:
-    """``values`` with the contacts whose model does not read ``param`` reset to ``neutral``."""
-    unused = [r for name, r in rows.items() if param not in _REGISTRY[name].parameters]
-    if not unused:
-        return values
-    out: NDArray[np.float64] = values.copy()
-    idx = np.concatenate(unused)
-    out[idx] = neutral[idx] if isinstance(neutral, np.ndarray) else neutral
-    return out
-
-
-def _tangents(tangent: ArrayLike, nrm: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit first tangent axes: ``tangent`` projected onto each contact's tangent plane."""
-    m, d = nrm.shape
-    if d != 3:
-        raise GraspInputError("tangent: only for spatial grasps (a planar contact has one tangent)")
-    t = as_float_array(tangent, "tangent")
-    if t.shape != (m, 3):
-        raise GraspInputError(f"tangent: expected shape ({m}, 3) like normals, got {t.shape}")
-    bad = ~np.isfinite(t).all(axis=1)
-    if bad.any():
-        raise GraspInputError(f"tangent[{_first_bad(bad)}]: contains NaN or inf")
-    size = np.sqrt((t * t).sum(axis=1))
-    along = (t * nrm).sum(axis=1)
-    if np.abs(size - 1.0).max() <= _UNIT_RTOL and np.abs(along).max() <= _UNIT_RTOL:
-        return t.copy()   # unit and tangent already (e.g. a grasp's own): kept bit for bit
-    proj = t - along[:, None] * nrm
-    plen = np.sqrt((proj * proj).sum(axis=1))
-    bad = ~(plen > 1e-6 * size)
-    if bad.any():
-        raise GraspInputError(f"tangent[{_first_bad(bad)}]: zero or parallel to the normal (no tangent direction)")
-    out: NDArray[np.float64] = proj / plen[:, None]
-    return out
-
-
-def _check_coincident(pts: NDArray[np.float64]) -> float:
-    """Raise when two contacts coincide; returns ``max |p_ij|``."""
-    m = pts.shape[0]
-    extent = float(np.abs(pts).max())
-    if m > 1:
-        diff = pts[:, None, :] - pts[None, :, :]
-        dist = np.linalg.norm(diff, axis=2)
-        scale = max(float(np.ptp(pts, axis=0).max()), extent, 1e-300)
-        close = dist <= _COINCIDENT_RTOL * scale
-        close[np.diag_indices(m)] = False
-        if close.any():
-            i, j = np.argwhere(close)[0]
-            raise GraspInputError(f"points[{j}]: coincides with points[{i}]")
-    return extent
-
-
-def _points_normals(points: ArrayLike, normals: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Validated private copies of the points and the unit normals."""
-    pts = as_float_array(points, "points")
-    if pts is points or pts.base is not None:
-        pts = pts.copy()  # the grasp freezes its arrays: never the caller's memory
-    nrm = as_float_array(normals, "normals")
-    if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-        raise GraspInputError(f"points: expected shape (m, 3) or (m, 2), got {pts.shape}")
-    if pts.shape[0] == 0:
-        raise GraspInputError("points: no contacts given")
-    if nrm.shape != pts.shape:
-        raise GraspInputError(f"normals: expected shape {pts.shape} like points, got {nrm.shape}")
-    for name, arr in (("points", pts), ("normals", nrm)):
-        bad = ~np.isfinite(arr).all(axis=1)
-        if bad.any():
-            raise GraspInputError(f"{name}[{_first_bad(bad)}]: contains NaN or inf")
-    length = np.sqrt(np.add.reduce(nrm * nrm, axis=1))   # np.linalg.norm(nrm, axis=1), bit for bit
-    bad = length < 1e-12
-    if bad.any():
-        raise GraspInputError(f"normals[{_first_bad(bad)}]: zero-length normal")
-    dev = length - 1.0
-    if np.maximum.reduce(np.abs(dev, out=dev)) > _UNIT_RTOL:
-        nrm = nrm / length[:, None]
-    elif nrm is normals or nrm.base is not None:
-        nrm = nrm.copy()    # already unit: kept bit for bit (renormalising moves a third of them by 1 ulp)
-    return pts, nrm
-
-
-def _friction(mu: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
-    mus = _per_contact(mu, m, field)
-    bad = mus < 0
-    if bad.any():
-        raise GraspInputError(f"{field}[{_first_bad(bad)}]: friction coefficient must be >= 0, got {mus[bad][0]}")
-    return np.where(mus < MU_ZERO, 0.0, mus)  # 1/mu must stay representable in the cone rows
-
-
-def _parameters(models: tuple[str, ...], m: int, mu: ArrayLike, mu2: ArrayLike | None,
-                torsion: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """``(mu, mu2, torsion)`` per contact, checked by each contact's model."""
-    mus = _friction(mu, m, "mu")
-    tors = _per_contact(torsion, m, "torsion")
-    mu2s = mus if mu2 is None else _friction(mu2, m, "mu2")
-    rows = _model_rows(models)
-    fields = {"mu": mus, "mu2": mu2s, "torsion": tors}
-    for name, r in rows.items():
-        check = _REGISTRY[name].check
-        if check is not None:
-            check(fields, r)
-    bad = tors < 0
-    if bad.any():
-        raise GraspInputError(f"torsion[{_first_bad(bad)}]: must be >= 0, got {tors[bad][0]}")
-    if mu2s is not mus:
-        mu2s = _neutral(mu2s, mus, "mu2", rows)
-        if np.array_equal(mu2s, mus):
-            mu2s = mus
-    return mus, mu2s, _neutral(tors, 0.0, "torsion", rows)
 
 
 @dataclass(frozen=True, eq=False)
@@ -389,11 +232,11 @@ class Grasp:
             ``mu`` for elliptic contacts, and the pyramid edges of the others.
             Default: the frame of :func:`tangent_basis`.
         """
-        pts, nrm = _points_normals(points, normals)
+        pts, nrm = points_normals(points, normals)
         m, d = pts.shape
-        models = _models(model, m, d)
-        mus, mu2s, tors = _parameters(models, m, mu, mu2, torsion)
-        tan = None if tangent is None else _tangents(tangent, nrm)
+        models = validate_models(model, m, d)
+        mus, mu2s, tors = parameters(models, m, mu, mu2, torsion)
+        tan = None if tangent is None else tangents(tangent, nrm)
         if reference is None:
             ref = pts.mean(axis=0)
         else:
@@ -403,7 +246,7 @@ class Grasp:
             if not np.isfinite(ref).all():
                 raise GraspInputError("reference: contains NaN or inf")
             ref = ref.copy()
-        extent = _check_coincident(pts)
+        extent = check_coincident(pts)
         g = object.__new__(cls)
         g._set(pts, nrm, mus, models, tors, ref, mu2s, tan)
         g.__dict__["extent"] = extent   # seeds the cached property (computed for the coincidence check anyway)
@@ -465,7 +308,7 @@ class Grasp:
         ``mu2 / mu``: scaling ``mu`` scales both coefficients together.
         """
         if mu2 is None and self.tangent_ratio is not None:
-            mu2 = _per_contact(mu, self.m, "mu") * self.tangent_ratio
+            mu2 = per_contact(mu, self.m, "mu") * self.tangent_ratio
         return Grasp.from_arrays(self.points, self.normals, mu=mu, model=self.models, torsion=self.torsion,
                                  reference=self.reference, mu2=mu2, tangent=self.tangent)
 
