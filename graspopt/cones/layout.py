@@ -273,7 +273,7 @@ def _basis(grasp: Grasp, st: Structure, length: float, r: NDArray[np.float64]) -
         if tv.any():
             basis[3:, tv] = -grasp.normals[st.contact_of[tv]].T / length
     axis_scale = None
-    ratio = grasp.tangent_ratio
+    ratio = None if grasp.mu2 is grasp.mu else grasp.tangent_ratio   # the first test is the usual case
     if ratio is not None:   # elliptic contacts: variable f_t2 * mu / mu2, so its column is (mu2 / mu) t2
         t2 = st.gather[:, Role.TANGENT2]
         has = t2 < st.n

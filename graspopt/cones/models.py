@@ -126,7 +126,11 @@ class ContactModel:
     parameters : tuple of str
         Per-contact :class:`~graspopt.Grasp` fields the model reads besides
         ``mu`` (``"torsion"``, ``"mu2"``, ``"tangent"``); the others are reset to
-        their neutral value for its contacts (torsion 0, ``mu2 = mu``).
+        their neutral value for its contacts (torsion 0, ``mu2 = mu``).  A
+        model reading ``mu2`` has friction ``mu2`` along the second tangent:
+        the layout scales that variable's wrench column by ``mu2 / mu``
+        (:attr:`~graspopt.cones.Layout.axis_scale`), so its cone is the point
+        cone of ``mu`` in the scaled variable.
     spatial : Kind
         Cone kind of a spatial contact with friction (``mu > 0``).
     spatial_frictionless : Kind
