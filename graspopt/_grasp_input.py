@@ -43,14 +43,19 @@ def validate_models(model: str | Sequence[str], m: int, d: int) -> tuple[str, ..
             raise GraspInputError(f"model: expected a string or a sequence of strings, got {model!r}") from None
         if len(models) != m:
             raise GraspInputError(f"model: expected {m} entries, got {len(models)}")
-    for name in set(models):
-        if not isinstance(name, str) or name not in _REGISTRY:
-            i = next(i for i, x in enumerate(models) if x == name)
-            raise GraspInputError(f"model[{i}]: unknown contact model {name!r}; use one of {MODELS}")
-        if d == 2 and _REGISTRY[name].planar is None:
-            i = models.index(name)
-            raise GraspInputError(f"model[{i}]: {name!r} contacts are spatial only (planar grasp given)")
+    if models.count(models[0]) == m:   # one model for every contact (the usual case): check it once
+        _check_model(models[0], 0, d)
+    else:
+        for i, name in enumerate(models):
+            _check_model(name, i, d)
     return models
+
+
+def _check_model(name: object, i: int, d: int) -> None:
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise GraspInputError(f"model[{i}]: unknown contact model {name!r}; use one of {MODELS}")
+    if d == 2 and _REGISTRY[name].planar is None:
+        raise GraspInputError(f"model[{i}]: {name!r} contacts are spatial only (planar grasp given)")
 
 
 def _model_rows(models: tuple[str, ...]) -> dict[str, NDArray[np.int64]]:
