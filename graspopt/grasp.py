@@ -328,11 +328,14 @@ class Grasp:
             R[:, :, 0] = -self.normals
             R[:, 0, 1] = self.normals[:, 1]
             R[:, 1, 1] = -self.normals[:, 0]
-        elif self.tangent is None:
-            R = np.stack((-self.normals, *tangent_basis(self.normals)), axis=2)
-        else:
-            inward = -self.normals
-            R = np.stack((inward, self.tangent, np.cross(inward, self.tangent)), axis=2)
+        else:   # filled column by column (np.stack costs more than the frames on small grasps)
+            R = np.empty((m, 3, 3))
+            np.negative(self.normals, out=R[:, :, 0])
+            if self.tangent is None:
+                R[:, :, 1], R[:, :, 2] = tangent_basis(self.normals)
+            else:
+                R[:, :, 1] = self.tangent
+                R[:, :, 2] = np.cross(R[:, :, 0], self.tangent)
         R.setflags(write=False)
         return R
 
