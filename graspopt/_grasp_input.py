@@ -103,20 +103,26 @@ def tangents(tangent: ArrayLike, nrm: NDArray[np.float64]) -> NDArray[np.float64
     return out
 
 
-def check_coincident(pts: NDArray[np.float64]) -> float:
-    """Raise when two contacts coincide; returns ``max |p_ij|``."""
+def check_coincident(pts: NDArray[np.float64]) -> tuple[float, float | None]:
+    """Raise when two contacts coincide; returns ``max |p_ij|`` and the largest coordinate range (None for m = 1).
+
+    In units of the extent, so that neither squares (1e-300 m apart) nor differences (1e308) leave the
+    float range: points closer than 1e-9 of max(spread, extent) coincide.
+    """
     m = pts.shape[0]
     extent = float(np.abs(pts).max())
-    if m > 1:
-        diff = pts[:, None, :] - pts[None, :, :]
-        dist = np.linalg.norm(diff, axis=2)
-        scale = max(float(np.ptp(pts, axis=0).max()), extent, 1e-300)
-        close = dist <= COINCIDENT_RTOL * scale
-        close[np.diag_indices(m)] = False
-        if close.any():
-            i, j = np.argwhere(close)[0]
-            raise GraspInputError(f"points[{j}]: coincides with points[{i}]")
-    return extent
+    if m == 1:
+        return extent, None
+    u = pts / extent if extent > 0 else pts
+    diff = u[:, None, :] - u[None, :, :]
+    dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
+    span = float(np.ptp(u, axis=0).max())
+    close = dist <= COINCIDENT_RTOL * max(span, 1.0)
+    close[np.diag_indices(m)] = False
+    if close.any():
+        i, j = np.argwhere(close)[0]
+        raise GraspInputError(f"points[{j}]: coincides with points[{i}]")
+    return extent, span * extent
 
 
 def points_normals(points: ArrayLike, normals: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

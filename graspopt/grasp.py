@@ -9,7 +9,9 @@ Conventions (used by every analysis in graspopt)
 * A finger **pushes**: the normal force acts along ``-normal``.  A contact
   force in world coordinates is ``f = f_n (-n) + f_t1 t1 + f_t2 t2`` with
   ``f_n >= 0``; ``(t1, t2)`` is a tangent basis built from ``n``.
-* ``mu`` below 1e-9 is treated as 0 (frictionless behaviour for that contact).
+* ``mu`` below 1e-9 is treated as 0 (frictionless behaviour for that contact);
+  :func:`~graspopt.force_closure` treats ``mu`` above 1e9 as infinite friction
+  (see :mod:`graspopt.analysis.scaling`).
 * Units are SI: positions in metres, forces in newtons, torques in N m.
   ``torsion`` (soft fingers) is a length in metres.
 * Numbers are real numbers: Python ints and floats, numpy numeric scalars and
@@ -190,6 +192,9 @@ class Grasp:
                               torsion=[c.torsion for c in contacts], reference=reference,
                               mu2=[c.mu2 for c in contacts], tangent=tangent)
         self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference, g.mu2, g.tangent)
+        for name in ("extent", "_span", "_reach"):   # scales measured by the validation
+            if name in g.__dict__:
+                self.__dict__[name] = g.__dict__[name]
 
     def _set(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
              models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64],
@@ -239,6 +244,8 @@ class Grasp:
         tan = None if tangent is None else tangents(tangent, nrm)
         if reference is None:
             ref = pts.mean(axis=0)
+            if not np.isfinite(ref).all():   # the sum overflowed (coordinates near the float limit)
+                ref = (pts * 0.5).mean(axis=0) * 2.0
         else:
             ref = as_float_array(reference, "reference")
             if ref.shape != (d,):
@@ -246,10 +253,15 @@ class Grasp:
             if not np.isfinite(ref).all():
                 raise GraspInputError("reference: contains NaN or inf")
             ref = ref.copy()
-        extent = check_coincident(pts)
+        extent, span = check_coincident(pts)
         g = object.__new__(cls)
         g._set(pts, nrm, mus, models, tors, ref, mu2s, tan)
         g.__dict__["extent"] = extent   # seeds the cached property (computed for the coincidence check anyway)
+        if span is not None:
+            # for the normalised frame (graspopt.analysis.frame): the largest coordinate range, and a bound
+            # on max |p_ij - reference_j| (the range itself for the default reference, the centroid)
+            g.__dict__["_span"] = span
+            g.__dict__["_reach"] = span if reference is None else float(np.abs(pts - ref).max())
         return g
 
     # ------------------------------------------------------------------ views

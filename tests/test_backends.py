@@ -26,11 +26,10 @@ from graspopt.cones import build_layout
 from graspopt.errors import GraspInputError
 from graspopt.analysis.common import rank_info
 from graspopt.formulations import force_closure_program
-from graspopt.program import build_program
+from graspopt.program import Status, build_program
 
 BACKENDS = go.available_backends()
 CONIC = go.available_backends(conic_only=True)
-FIRST_ORDER = ("scs", "cvxpy:SCS", "qpsolvers:scs", "qpsolvers:osqp")
 
 
 def fc_program(layout, nu=None):
@@ -40,19 +39,17 @@ def fc_program(layout, nu=None):
 
 def tol_for(name: str) -> float:
     """Agreement tolerance with Clarabel (objective, margins)."""
-    return 1e-3 if name in FIRST_ORDER else 1e-6
-
-
-# ECOS has no quadratic objective: the epigraph cone ``t >= x'Px`` (direct, and the
-# reformulations of cvxpy and qpsolvers) gives x and the duals only to ~sqrt(tolerance)
-SQRT_ACCURATE_ON_QP = ("ecos", "cvxpy:ECOS", "qpsolvers:ecos")
+    return 1e-3 if backends.info(name).first_order else 1e-6
 
 
 def check_tol_for(name: str, program=None) -> float:
     """Tolerance of the numpy feasibility / KKT checks."""
-    if program is not None and program.P_diag is not None and name in SQRT_ACCURATE_ON_QP:
+    info = backends.info(name)
+    # ECOS has no quadratic objective: the epigraph cone ``t >= x'Px`` (direct, and the
+    # reformulations of cvxpy and qpsolvers) gives x and the duals only to ~sqrt(tolerance)
+    if program is not None and program.P_diag is not None and not info.qp_duals_accurate:
         return 1e-3
-    return 1e-4 if name in FIRST_ORDER else 1e-6
+    return 1e-4 if info.first_order else 1e-6
 
 
 # ---------------------------------------------------------------- programs
@@ -272,10 +269,52 @@ def test_accuracy_levels(name, accuracy):
     assert sol.objective == pytest.approx(reference(pname).objective, rel=tol, abs=tol)
 
 
-@pytest.mark.parametrize("name", [n for n in BACKENDS if n != "clarabel"])  # clarabel_: KeyError
-def test_bad_accuracy_is_an_input_error(name):
-    with pytest.raises(GraspInputError, match="accuracy"):
-        backends.solve(PROGRAMS["lp"], name, accuracy="extreme")
+@pytest.mark.parametrize("accuracy", ["extreme", "medium", None])
+@pytest.mark.parametrize("name", BACKENDS)
+def test_bad_accuracy_is_an_input_error(name, accuracy):
+    """Every backend, the default one included, checks ``accuracy`` through its declaration."""
+    with pytest.raises(GraspInputError, match="^accuracy: expected one of"):
+        backends.solve(PROGRAMS["lp"], name, accuracy=accuracy)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_backends_declare_themselves(name):
+    """The registry answers from each module's BackendInfo; statuses are Status members."""
+    info = backends.info(name)
+    assert info.name == name
+    assert info.cones >= {"zero", "nonneg"} and info.cones <= {"zero", "nonneg", "soc"}
+    assert backends.supports_soc(name) == ("soc" in info.cones) == (name in CONIC)
+    assert set(info.tolerances) == set(info.certificate_tolerances) == {"default", "high", "low"}
+    assert info.tolerance("high") < info.tolerance("default") < info.tolerance("low")
+    assert info.first_order == (info.tolerance("default") > 1e-8)
+    for pname in ("lp", "lp_infeasible", "socp"):
+        sol = backends.solve(PROGRAMS[pname], name)
+        assert isinstance(sol.status, Status)
+        assert sol.status == str(sol.status) and f"{sol.status}" == sol.status.value
+
+
+def test_first_order_backends_get_loose_boundary_tolerances():
+    from graspopt.analysis.common import default_tol
+
+    for name in BACKENDS:
+        assert default_tol(name) == (1e-4 if backends.info(name).first_order else 1e-6)
+    assert backends.info("clarabel").first_order is False
+    if "scs" in BACKENDS:
+        assert backends.info("scs").first_order is True
+
+
+def test_clarabel_updates_numbers_changed_in_place():
+    """A cached Clarabel solver is updated by value: ``b`` and ``q`` changed in place are seen."""
+    base = PROGRAMS["lp"]
+    b, q = base.b.copy(), base.q.copy()
+    program = _program("lp_in_place", base.dense_A(), b, q, base.cones)
+    first = clarabel_.solve(program)
+    assert first.objective == pytest.approx(-2.4, abs=1e-7)
+    b *= 2.0          # the same arrays, new numbers: min -x1 - 2x2 - 3x3, sum x = 2, x3 <= 0.8
+    q[2] = -1.0       # now x2 is the best: -4
+    again = clarabel_.solve(program)
+    fresh = backends.solve(_program("lp_in_place_fresh", base.dense_A(), b.copy(), q.copy(), base.cones))
+    assert again.objective == pytest.approx(fresh.objective, abs=1e-9) == pytest.approx(-4.0, abs=1e-7)
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -351,3 +390,51 @@ def test_import_and_first_solves_print_nothing():
                          cwd=Path(__file__).resolve().parents[1])
     assert res.returncode == 0, res.stderr
     assert res.stdout == "" and res.stderr == ""
+
+
+@pytest.mark.parametrize("pname", ["lp", "socp", "qp", "qp_soc", "fc_exact_sphere4_fc", "fc_inner8_soft2"])
+def test_one_residual_computation(pname):
+    """ConicProgram.residuals against dense numpy, and its three users reading the same numbers."""
+    from graspopt.backends._common import kkt_violation
+    from graspopt.benchmark import program_checks
+    from graspopt.certificates import duality_gap
+
+    program = PROGRAMS[pname]
+    sol = reference(pname)
+    assert sol.status == "solved"
+    A, b, q = program.dense_A(), program.b, program.q
+    P = np.zeros(program.n) if program.P_diag is None else program.P_diag
+    x = sol.x + 1e-3 * np.sin(np.arange(program.n))          # off the optimum: residuals are not ~0
+    z = sol.z + 1e-3 * np.cos(np.arange(program.n_rows))
+    s = b - A @ x
+    nz = sum(d for k, d in program.cones if k == "zero")
+    r = program.residuals(x, z)
+    assert r.equality == pytest.approx(np.abs(s[:nz]).max(initial=0.0), rel=1e-12, abs=1e-15)
+    # the cone part alone: s with its zero rows blanked
+    assert r.cone == pytest.approx(cone_gap(program, np.r_[np.zeros(nz), s[nz:]], dual=False), rel=1e-12, abs=1e-15)
+    assert r.stationarity == pytest.approx(np.abs(P * x + q + A.T @ z).max(), rel=1e-12)
+    assert r.dual_cone == pytest.approx(cone_gap(program, z, dual=True), rel=1e-12, abs=1e-15)
+    pobj, dobj = 0.5 * x @ (P * x) + q @ x, -0.5 * x @ (P * x) - b @ z
+    assert r.gap == pytest.approx(abs(pobj - dobj) / (1 + abs(pobj)), rel=1e-9)
+    # the backends' guard, the analyses' certificate check and the benchmark read the same residuals
+    rel_dual = max(r.stationarity / (1 + np.abs(q).max()), r.dual_cone / (1 + np.abs(z).max()))
+    assert kkt_violation(program, x, z) == (r.primal / (1 + np.abs(b).max()), rel_dual)
+    dg = duality_gap(program, x, z)
+    assert (dg["primal"], dg["dual"], dg["gap"]) == (r.primal, r.dual, r.gap)
+    assert dg["objective"] == r.primal_objective == pytest.approx(pobj, rel=1e-12)
+    chk = program_checks(program, type(sol)(sol.status, x, z, s, pobj, 0, 0.0, "test"))
+    assert chk["primal_residual"] == r.equality / (1 + np.abs(b).max())
+    assert chk["cone_violation"] == r.cone / (1 + np.abs(b).max())
+    assert chk["dual_residual"] == r.dual / (1 + np.abs(q).max()) and chk["gap"] == r.gap
+
+
+def test_patterns_are_keyed_by_value():
+    """Two patterns of one structure are the same cache key (no identity-keyed caches)."""
+    from graspopt.program import Pattern
+
+    pat = PROGRAMS["lp"].A_pattern
+    twin = Pattern(key=pat.key, shape=pat.shape, indptr=pat.indptr.copy(), indices=pat.indices.copy(),
+                   perm=pat.perm.copy())
+    assert twin is not pat and twin == pat and hash(twin) == hash(pat) and {pat: 1}[twin] == 1
+    other = Pattern(key=("other",), shape=pat.shape, indptr=pat.indptr, indices=pat.indices, perm=pat.perm)
+    assert other != pat

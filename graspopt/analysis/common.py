@@ -26,7 +26,6 @@ from ..program import ConicProgram, ConicSolution
 T = TypeVar("T")
 
 SVD_RANK_RTOL = 1e-9
-LOOSE_BACKENDS = ("scs", "cvxpy:SCS", "qpsolvers:scs", "qpsolvers:osqp")
 
 
 class CheckFailed(Exception):
@@ -35,7 +34,7 @@ class CheckFailed(Exception):
 
 def default_tol(backend: str) -> float:
     """Margin tolerance below which a grasp counts as on the boundary."""
-    return 1e-4 if backend in LOOSE_BACKENDS else 1e-6
+    return 1e-4 if backends.info(backend).first_order else 1e-6
 
 
 _BACKEND_NAMES: dict[str | None, str] = {}
@@ -142,7 +141,8 @@ class RankInfo:
     Vt: NDArray[np.float64]
     kernel: NDArray[np.float64]
 
-    def __init__(self, basis: NDArray[np.float64]) -> None:
+    def __init__(self, basis: NDArray[np.float64], rank: int | None = None) -> None:
+        """SVD of ``basis``; ``rank`` imposes a rank known from an equivalent matrix (a column scaling)."""
         d, n = basis.shape
         U, sv, Vt, info = _dgesdd(basis)   # LAPACK directly: a third of np.linalg.svd's time here
         if info != 0:
@@ -150,7 +150,7 @@ class RankInfo:
         S = np.zeros(d)
         S[:len(sv)] = sv
         self.basis, self.S, self.U, self.Vt = basis, S, U, Vt
-        self.rank = int((S > SVD_RANK_RTOL * max(S[0], 1e-300)).sum())
+        self.rank = int((S > SVD_RANK_RTOL * max(S[0], 1e-300)).sum()) if rank is None else rank
         self.kernel = Vt[self.rank:].T
 
     @property
