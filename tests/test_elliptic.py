@@ -375,3 +375,31 @@ def test_quality_metrics():
     assert go.quality.epsilon(g, cones=("inner", 16)).value <= e + 1e-9
     assert go.quality.epsilon(g, cones=("outer", 16)).value >= e - 1e-9
     assert e > go.quality.epsilon(gp).value   # more friction along t2 (mu2 = 2 mu)
+
+
+@pytest.mark.parametrize("objective", ["min_total_normal", "min_max_normal", "min_norm"])
+def test_distribution_against_an_independent_formulation(objective):
+    """distribute_forces against cvxpy on world forces with the elliptic cones written out directly."""
+    cp = pytest.importorskip("cvxpy")
+    rng = np.random.default_rng(21)
+    checked = 0
+    for _ in range(6):
+        g = _random_grasp(rng, 4, 1.0)
+        g = go.Grasp.from_arrays(g.points, g.normals, mu=0.6, model="elliptic", mu2=rng.uniform(0.2, 2.0, 4),
+                                 tangent=g.tangent)
+        w = 0.3 * rng.normal(size=6)
+        r = go.distribute_forces(g, w, objective=objective)
+        R, G = g.frames(), g.grasp_map()
+        F = cp.Variable((4, 3))
+        local = [R[i].T @ F[i] for i in range(4)]
+        cons = [G @ cp.reshape(F, (12,), order="C") == -w]
+        cons += [cp.norm(cp.hstack([loc[1] / g.mu[i], loc[2] / g.mu2[i]])) <= loc[0] for i, loc in enumerate(local)]
+        fn = cp.hstack([loc[0] for loc in local])
+        goal = {"min_total_normal": cp.sum(fn), "min_max_normal": cp.max(fn), "min_norm": cp.sum_squares(F)}
+        prob = cp.Problem(cp.Minimize(goal[objective]), cons)
+        prob.solve(solver="CLARABEL")
+        assert r.feasible == (prob.status == "optimal")
+        if r.feasible:
+            assert r.objective_value == pytest.approx(prob.value, rel=1e-6, abs=1e-8)
+            checked += 1
+    assert checked >= 3
