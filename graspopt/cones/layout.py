@@ -280,9 +280,7 @@ def _basis(grasp: Grasp, st: Structure, length: float, r: NDArray[np.float64]) -
         if has.any():
             axis_scale = np.ones(st.n)
             axis_scale[t2[has]] = ratio[has]
-            if st.plain and basis is cols:
-                basis = basis.copy()
-            basis *= axis_scale
+            basis *= axis_scale   # in place: the columns were built for this layout
     return basis, (basis[:d].T if st.plain else np.ascontiguousarray(basis[:d].T)), axis_scale
 
 
