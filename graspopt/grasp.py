@@ -34,23 +34,31 @@ Contact models
 ``"soft"`` (elliptic soft finger, Howe-Cutkosky), spatial only
     adds a torsional moment ``tau_n`` about the normal with
     ``||(f_t / mu, tau_n / torsion)|| <= f_n``.
+``"elliptic"`` (anisotropic Coulomb friction: directional pads, treads), spatial only
+    ``||(f_t1 / mu, f_t2 / mu2)|| <= f_n`` with ``t1`` the contact's first
+    tangent axis (``tangent``, projected onto the tangent plane) and ``mu2``
+    the coefficient along ``t2 = (-n) x t1``.  ``mu`` and ``mu2`` are both
+    ``> 0`` or both 0.  ``mu2 = mu`` is exactly the point model.
+
+The models are data: :data:`graspopt.cones.models.MODELS` holds each one's
+parameters, their checks and its cone.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from functools import cached_property
+from typing import Any, Hashable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._grasp_input import MU_ZERO, check_coincident, parameters, per_contact, points_normals, tangents, validate_models
 from ._numbers import as_float, as_float_array
+from .cones.models import MODEL_NAMES as MODELS
 from .errors import GraspInputError
 
-MODELS = ("frictionless", "point", "soft")
-MU_ZERO = 1e-9  # friction coefficients below this are treated as exactly zero
-_COINCIDENT_RTOL = 1e-9
-_UNIT_RTOL = 1e-15      # normals all this close to unit length are kept as given (renormalising changes ulps)
+__all__ = ["Contact", "Grasp", "MODELS", "MU_ZERO", "as_float", "as_float_array", "tangent_basis"]
 
 
 @dataclass(frozen=True)
@@ -64,10 +72,15 @@ class Contact:
     normal : array_like, same shape
         Outward surface normal; normalised on input.
     mu : float
-        Coulomb friction coefficient, ``mu >= 0``.
-    model : {"frictionless", "point", "soft"}
+        Coulomb friction coefficient, ``mu >= 0`` (along ``t1`` for "elliptic").
+    model : {"frictionless", "point", "soft", "elliptic"}
     torsion : float
         Soft-finger torsional length ``gamma`` in metres (``> 0`` for "soft").
+    mu2 : float, optional
+        "elliptic": friction coefficient along ``t2`` (default ``mu``).
+    tangent : array_like (3,), optional
+        First tangent axis ``t1`` (projected onto the tangent plane); default
+        the frame's own (:func:`tangent_basis`).
     """
 
     position: tuple[float, ...]
@@ -75,9 +88,12 @@ class Contact:
     mu: float = 0.5
     model: str = "point"
     torsion: float = 0.0
+    mu2: float = 0.5
+    tangent: tuple[float, ...] | None = None
 
     def __init__(self, position: ArrayLike, normal: ArrayLike, mu: float = 0.5,
-                 model: str = "point", torsion: float = 0.0):
+                 model: str = "point", torsion: float = 0.0, mu2: float | None = None,
+                 tangent: ArrayLike | None = None):
         pos = as_float_array(position, "position")
         nrm = as_float_array(normal, "normal")
         if pos.ndim != 1 or pos.shape[0] not in (2, 3):
@@ -86,28 +102,15 @@ class Contact:
             raise GraspInputError(f"normal: expected shape {pos.shape} like position, got {nrm.shape}")
         if not isinstance(model, str):
             raise GraspInputError(f"model: expected a string, got {model!r}")
-        g = Grasp.from_arrays(pos[None], nrm[None], mu=mu, model=model, torsion=torsion)
+        tan = None if tangent is None else as_float_array(tangent, "tangent")[None]
+        g = Grasp.from_arrays(pos[None], nrm[None], mu=mu, model=model, torsion=torsion, mu2=mu2, tangent=tan)
         object.__setattr__(self, "position", tuple(float(v) for v in g.points[0]))
         object.__setattr__(self, "normal", tuple(float(v) for v in g.normals[0]))
         object.__setattr__(self, "mu", float(g.mu[0]))
         object.__setattr__(self, "model", g.models[0])
         object.__setattr__(self, "torsion", float(g.torsion[0]))
-
-
-def _first_bad(mask: NDArray[np.bool_] | np.bool_) -> int:
-    return int(np.flatnonzero(mask)[0])
-
-
-def _per_contact(value: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
-    arr = as_float_array(value, field)
-    if arr.ndim == 0:
-        arr = np.full(m, float(arr))
-    if arr.shape != (m,):
-        raise GraspInputError(f"{field}: expected a scalar or shape ({m},), got shape {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        raise GraspInputError(f"{field}[{_first_bad(bad)}]: must be finite, got {arr[bad][0]}")
-    return arr
+        object.__setattr__(self, "mu2", float(g.mu2[0]))
+        object.__setattr__(self, "tangent", None if g.tangent is None else tuple(float(v) for v in g.tangent[0]))
 
 
 def tangent_basis(normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -147,13 +150,19 @@ class Grasp:
     normals : ndarray, shape (m, d)
         Unit outward surface normals.
     mu : ndarray, shape (m,)
-        Friction coefficients.
+        Friction coefficients (along the first tangent axis for elliptic contacts).
     models : tuple of str
         Contact model per contact.
     torsion : ndarray, shape (m,)
         Soft-finger torsional lengths (metres); 0 for other models.
     reference : ndarray, shape (d,)
         Torque reference point (default: centroid of the contacts).
+    mu2 : ndarray, shape (m,)
+        Elliptic contacts: friction coefficient along the second tangent
+        axis; equal to ``mu`` for the other models.
+    tangent : ndarray, shape (m, 3) or None
+        Unit first tangent axis ``t1`` of every contact's frame, or None for
+        the default frames (:func:`tangent_basis`).
     """
 
     points: NDArray[np.float64]
@@ -162,6 +171,8 @@ class Grasp:
     models: tuple[str, ...]
     torsion: NDArray[np.float64]
     reference: NDArray[np.float64]
+    mu2: NDArray[np.float64]
+    tangent: NDArray[np.float64] | None
 
     def __init__(self, contacts: Sequence[Contact], reference: ArrayLike | None = None):
         if isinstance(contacts, Contact) or not len(contacts):
@@ -169,26 +180,37 @@ class Grasp:
         for i, c in enumerate(contacts):
             if not isinstance(c, Contact):
                 raise GraspInputError(f"contacts[{i}]: expected a Contact, got {type(c).__name__}")
+        tangent = None
+        if any(c.tangent is not None for c in contacts):   # contacts without one keep their default frame
+            nrm = np.array([c.normal for c in contacts], dtype=float)
+            tangent = tangent_basis(nrm)[0] if nrm.shape[1] == 3 else None
+            for i, c in enumerate(contacts):
+                if c.tangent is not None and tangent is not None:
+                    tangent[i] = c.tangent
         g = Grasp.from_arrays([c.position for c in contacts], [c.normal for c in contacts],
                               mu=[c.mu for c in contacts], model=[c.model for c in contacts],
-                              torsion=[c.torsion for c in contacts], reference=reference)
-        self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference)
-        for name in ("_extent", "_span", "_reach"):   # scales measured by the validation
+                              torsion=[c.torsion for c in contacts], reference=reference,
+                              mu2=[c.mu2 for c in contacts], tangent=tangent)
+        self._set(g.points, g.normals, g.mu, g.models, g.torsion, g.reference, g.mu2, g.tangent)
+        for name in ("extent", "_span", "_reach"):   # scales measured by the validation
             if name in g.__dict__:
-                object.__setattr__(self, name, g.__dict__[name])
+                self.__dict__[name] = g.__dict__[name]
 
     def _set(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
-             models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64]) -> None:
-        for name, val in (("points", points), ("normals", normals), ("mu", mu),
-                          ("torsion", torsion), ("reference", reference)):
-            val.setflags(write=False)
+             models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64],
+             mu2: NDArray[np.float64], tangent: NDArray[np.float64] | None) -> None:
+        for name, val in (("points", points), ("normals", normals), ("mu", mu), ("torsion", torsion),
+                          ("reference", reference), ("mu2", mu2), ("tangent", tangent)):
+            if val is not None:
+                val.setflags(write=False)
             object.__setattr__(self, name, val)
         object.__setattr__(self, "models", models)
 
     @classmethod
     def from_arrays(cls, points: ArrayLike, normals: ArrayLike, *, mu: ArrayLike = 0.5,
                     model: str | Sequence[str] = "point", torsion: ArrayLike = 0.0,
-                    reference: ArrayLike | None = None) -> "Grasp":
+                    reference: ArrayLike | None = None, mu2: ArrayLike | None = None,
+                    tangent: ArrayLike | None = None) -> "Grasp":
         """Build a grasp from arrays (validated here, once).
 
         Parameters
@@ -196,70 +218,30 @@ class Grasp:
         points, normals : array_like, shape (m, 3) or (m, 2)
             Contact points and **outward** normals (normalised here).
         mu : float or array_like (m,)
-            Friction coefficients, ``>= 0``.
+            Friction coefficients, ``>= 0`` (elliptic contacts: along ``t1``).
         model : str or sequence of str
-            ``"frictionless"``, ``"point"`` or ``"soft"`` (spatial only).
+            ``"frictionless"``, ``"point"``, ``"soft"`` (spatial only) or
+            ``"elliptic"`` (spatial only).
         torsion : float or array_like (m,)
             Soft-finger torsional length in metres (``> 0`` for soft contacts).
         reference : array_like (d,), optional
             Torque reference point; default the centroid of ``points``.
+        mu2 : float or array_like (m,), optional
+            Elliptic contacts: friction coefficient along ``t2 = (-n) x t1``
+            (default ``mu``; both ``> 0`` or both 0).  Ignored (set to ``mu``)
+            for the other models.
+        tangent : array_like (m, 3), optional
+            First tangent axis ``t1`` per contact, projected onto its tangent
+            plane (spatial grasps only; must not be parallel to the normal).
+            It orients every contact's frame (:meth:`frames`): the direction of
+            ``mu`` for elliptic contacts, and the pyramid edges of the others.
+            Default: the frame of :func:`tangent_basis`.
         """
-        pts = as_float_array(points, "points")
-        if pts is points or pts.base is not None:
-            pts = pts.copy()  # the grasp freezes its arrays: never the caller's memory
-        nrm = as_float_array(normals, "normals")
-        if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-            raise GraspInputError(f"points: expected shape (m, 3) or (m, 2), got {pts.shape}")
+        pts, nrm = points_normals(points, normals)
         m, d = pts.shape
-        if m == 0:
-            raise GraspInputError("points: no contacts given")
-        if nrm.shape != pts.shape:
-            raise GraspInputError(f"normals: expected shape {pts.shape} like points, got {nrm.shape}")
-        for name, arr in (("points", pts), ("normals", nrm)):
-            bad = ~np.isfinite(arr).all(axis=1)
-            if bad.any():
-                raise GraspInputError(f"{name}[{_first_bad(bad)}]: contains NaN or inf")
-        length = np.sqrt(np.add.reduce(nrm * nrm, axis=1))   # np.linalg.norm(nrm, axis=1), bit for bit
-        bad = length < 1e-12
-        if bad.any():
-            raise GraspInputError(f"normals[{_first_bad(bad)}]: zero-length normal")
-        dev = length - 1.0
-        if np.maximum.reduce(np.abs(dev, out=dev)) > _UNIT_RTOL:
-            nrm = nrm / length[:, None]
-        elif nrm is normals or nrm.base is not None:
-            nrm = nrm.copy()    # already unit: kept bit for bit (renormalising moves a third of them by 1 ulp)
-
-        if isinstance(model, str):
-            models = (model,) * m
-        else:
-            try:
-                models = tuple(model)
-            except TypeError:
-                raise GraspInputError(f"model: expected a string or a sequence of strings, got {model!r}") from None
-            if len(models) != m:
-                raise GraspInputError(f"model: expected {m} entries, got {len(models)}")
-        for i, name in enumerate(models):
-            if name not in MODELS:
-                raise GraspInputError(f"model[{i}]: unknown contact model {name!r}; use one of {MODELS}")
-            if name == "soft" and d == 2:
-                raise GraspInputError(f"model[{i}]: 'soft' contacts are spatial only (planar grasp given)")
-
-        mus = _per_contact(mu, m, "mu")
-        bad = mus < 0
-        if bad.any():
-            raise GraspInputError(f"mu[{_first_bad(bad)}]: friction coefficient must be >= 0, got {mus[bad][0]}")
-        mus = np.where(mus < MU_ZERO, 0.0, mus)  # 1/mu must stay representable in the cone rows
-        tors = _per_contact(torsion, m, "torsion")
-        soft = np.array([x == "soft" for x in models])
-        bad = soft & (tors <= 0)
-        if bad.any():
-            raise GraspInputError(f"torsion[{_first_bad(bad)}]: soft contacts need torsion > 0 (metres), "
-                                  f"got {tors[bad][0]}")
-        bad = tors < 0
-        if bad.any():
-            raise GraspInputError(f"torsion[{_first_bad(bad)}]: must be >= 0, got {tors[bad][0]}")
-        tors = np.where(soft, tors, 0.0)
-
+        models = validate_models(model, m, d)
+        mus, mu2s, tors = parameters(models, m, mu, mu2, torsion)
+        tan = None if tangent is None else tangents(tangent, nrm)
         if reference is None:
             ref = pts.mean(axis=0)
             if not np.isfinite(ref).all():   # the sum overflowed (coordinates near the float limit)
@@ -270,30 +252,16 @@ class Grasp:
                 raise GraspInputError(f"reference: expected shape ({d},), got {ref.shape}")
             if not np.isfinite(ref).all():
                 raise GraspInputError("reference: contains NaN or inf")
-
-        if m > 1:
-            # in units of the extent, so that neither squares (1e-300 m apart) nor differences (1e308) leave
-            # the float range: points closer than 1e-9 of max(spread, extent) coincide
-            extent = float(np.abs(pts).max())
-            u = pts / extent if extent > 0 else pts
-            diff = u[:, None, :] - u[None, :, :]
-            dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
-            span = float(np.ptp(u, axis=0).max())
-            close = dist <= _COINCIDENT_RTOL * max(span, 1.0)
-            close[np.diag_indices(m)] = False
-            if close.any():
-                i, j = np.argwhere(close)[0]
-                raise GraspInputError(f"points[{j}]: coincides with points[{i}]")
-
+            ref = ref.copy()
+        extent, span = check_coincident(pts)
         g = object.__new__(cls)
-        g._set(pts, nrm, mus, models, tors, ref.copy())
-        if m > 1:
-            object.__setattr__(g, "_extent", extent)   # computed for the coincidence check anyway
+        g._set(pts, nrm, mus, models, tors, ref, mu2s, tan)
+        g.__dict__["extent"] = extent   # seeds the cached property (computed for the coincidence check anyway)
+        if span is not None:
             # for the normalised frame (graspopt.analysis.frame): the largest coordinate range, and a bound
             # on max |p_ij - reference_j| (the range itself for the default reference, the centroid)
-            object.__setattr__(g, "_span", span * extent)
-            reach = span * extent if reference is None else float(np.abs(pts - ref).max())
-            object.__setattr__(g, "_reach", reach)
+            g.__dict__["_span"] = span
+            g.__dict__["_reach"] = span if reference is None else float(np.abs(pts - ref).max())
         return g
 
     # ------------------------------------------------------------------ views
@@ -314,14 +282,10 @@ class Grasp:
         first = models[0]
         return first if models.count(first) == len(models) else None
 
-    @property
+    @cached_property
     def extent(self) -> float:
         """``max |p_ij|`` over the contact coordinates (a length scale for tolerances; cached)."""
-        e = self.__dict__.get("_extent")
-        if e is None:
-            e = float(np.abs(self.points).max())
-            object.__setattr__(self, "_extent", e)
-        return e
+        return float(np.abs(self.points).max())
 
     @property
     def wrench_dim(self) -> int:
@@ -331,29 +295,60 @@ class Grasp:
     @property
     def contacts(self) -> tuple[Contact, ...]:
         """The contacts as :class:`Contact` objects."""
-        return tuple(Contact(p, n, float(u), md, float(t)) for p, n, u, md, t in
-                     zip(self.points, self.normals, self.mu, self.models, self.torsion))
+        tangents = [None] * self.m if self.tangent is None else list(self.tangent)
+        return tuple(Contact(p, n, float(u), md, float(t), float(u2), tg) for p, n, u, md, t, u2, tg in
+                     zip(self.points, self.normals, self.mu, self.models, self.torsion, self.mu2, tangents))
 
-    def with_mu(self, mu: ArrayLike) -> "Grasp":
-        """The same grasp with other friction coefficients."""
-        return Grasp.from_arrays(self.points, self.normals, mu=mu, model=self.models,
-                                 torsion=self.torsion, reference=self.reference)
+    @cached_property
+    def tangent_ratio(self) -> NDArray[np.float64] | None:
+        """``mu2 / mu`` per contact (1 where ``mu = 0``), or None when every contact is isotropic (cached)."""
+        if self.mu2 is self.mu or np.array_equal(self.mu2, self.mu):
+            return None
+        out: NDArray[np.float64] = np.where(self.mu > 0, self.mu2 / np.where(self.mu > 0, self.mu, 1.0), 1.0)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def layout_cache(self) -> dict[Hashable, Any]:
+        """Per-grasp cache of the :class:`graspopt.cones.Layout` objects built for it (the grasp is immutable)."""
+        return {}
+
+    def with_mu(self, mu: ArrayLike, mu2: ArrayLike | None = None) -> "Grasp":
+        """The same grasp with other friction coefficients.
+
+        ``mu2`` (elliptic contacts) defaults to ``mu`` times the grasp's own
+        ``mu2 / mu``: scaling ``mu`` scales both coefficients together.
+        """
+        if mu2 is None and self.tangent_ratio is not None:
+            mu2 = per_contact(mu, self.m, "mu") * self.tangent_ratio
+        return Grasp.from_arrays(self.points, self.normals, mu=mu, model=self.models, torsion=self.torsion,
+                                 reference=self.reference, mu2=mu2, tangent=self.tangent)
 
     def frames(self) -> NDArray[np.float64]:
-        """Contact frames ``R_i = [-n_i, t1_i, t2_i]`` as columns, shape (m, d, d) (cached)."""
-        cached: NDArray[np.float64] | None = self.__dict__.get("_frames")
-        if cached is not None:
-            return cached
+        """Contact frames ``R_i = [-n_i, t1_i, t2_i]`` as columns, shape (m, d, d) (cached, read-only).
+
+        ``t1`` is :attr:`tangent` when given, else from :func:`tangent_basis`;
+        ``t2 = (-n) x t1``.  Planar: ``[-n_i, t_i]`` with ``t_i = (n_y, -n_x)``.
+        """
+        return self._frames
+
+    @cached_property
+    def _frames(self) -> NDArray[np.float64]:
         m, d = self.normals.shape
         if d == 2:
             R = np.empty((m, d, d))
             R[:, :, 0] = -self.normals
             R[:, 0, 1] = self.normals[:, 1]
             R[:, 1, 1] = -self.normals[:, 0]
-        else:
-            R = np.stack((-self.normals, *tangent_basis(self.normals)), axis=2)
+        else:   # filled column by column (np.stack costs more than the frames on small grasps)
+            R = np.empty((m, 3, 3))
+            np.negative(self.normals, out=R[:, :, 0])
+            if self.tangent is None:
+                R[:, :, 1], R[:, :, 2] = tangent_basis(self.normals)
+            else:
+                R[:, :, 1] = self.tangent
+                R[:, :, 2] = np.cross(R[:, :, 0], self.tangent)
         R.setflags(write=False)
-        object.__setattr__(self, "_frames", R)
         return R
 
     def grasp_map(self) -> NDArray[np.float64]:

@@ -170,12 +170,11 @@ def _normalise(grasp: Grasp) -> NormalFrame:
     exponent = int(np.frexp(spread)[1]) if spread > 0 else 0
     points = np.ldexp(rel, -exponent)
     torsion = np.ldexp(grasp.torsion, -exponent)
-    soft = np.array([md == "soft" for md in grasp.models])
-    bad = soft & (torsion < _MIN_TORSION)
+    bad = (grasp.torsion > 0) & (torsion < _MIN_TORSION)   # torsion is 0 for the models without it
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise GraspInputError(f"torsion[{i}]: {grasp.torsion[i]} m is too small next to the contact spread "
                               f"{spread:.3g} m to be represented")
     g = object.__new__(Grasp)
-    g._set(points, grasp.normals, grasp.mu, grasp.models, torsion, np.zeros(grasp.dim))
+    g._set(points, grasp.normals, grasp.mu, grasp.models, torsion, np.zeros(grasp.dim), grasp.mu2, grasp.tangent)
     return NormalFrame(g, centre, exponent, grasp.reference - centre)

@@ -84,7 +84,7 @@ def _result(layout: Layout, grasp: Grasp, mu: float, lower: float, x: NDArray[np
     if mu < RESOLUTION:  # e.g. 3e-16 from a pure squeeze whose tangential forces are rounding noise
         mu = lower = 0.0
     forces = layout.world_forces(x) if x is not None else None
-    moments = layout.torsion_moments(x) if (x is not None and "soft" in grasp.models) else None
+    moments = layout.torsion_moments(x) if (x is not None and layout.has_torsion) else None
     c = layout.unscale_wrench(cert) if cert is not None else None
     if mu == lower or mu == np.inf:
         gap = 0.0
@@ -102,7 +102,9 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
 
     All point and soft contacts get the same ``mu``; their own ``mu`` is
     ignored, frictionless contacts stay frictionless, soft contacts keep their
-    torsion.  Feasibility is monotone in ``mu`` (the cones are nested), so
+    torsion.  Elliptic contacts keep their own ratio ``mu2 / mu``: the search
+    scales both coefficients together and ``mu`` is the one along the first
+    tangent axis (``mu2 = mu * grasp.mu2 / grasp.mu`` at the optimum).  Feasibility is monotone in ``mu`` (the cones are nested), so
     ``mu*`` is an infimum over an interval.
 
     Force closure (``wrench=None``): with ``nu = 1/mu``, the margin

@@ -34,7 +34,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from ..cones import SOFT, TORSION_ONLY, Layout
+from ..cones import SOFT, TORSION_ONLY, Layout, Role
 from .common import RankInfo
 
 MU_SCALE = 0.1        # below this mu, tangential variables f_t / mu
@@ -96,9 +96,9 @@ def scaled_program(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None)
     prog_nu = np.where(small, 1.0, check_nu)
     cols = np.ones(layout.n)
     role, owner = st.role, st.contact_of
-    tangential = ((role == 1) | (role == 2)) & small[owner]
+    tangential = ((role == Role.TANGENT1) | (role == Role.TANGENT2)) & small[owner]
     cols[tangential] = 1.0 / nu_c[owner[tangential]]
-    torsional = (role == 3) & tiny[owner]
+    torsional = (role == Role.TORSION) & tiny[owner]
     cols[torsional] = gamma[owner[torsional]]
     gamma = np.where(tiny, 1.0, gamma)
     m_const = st.const_base + st.gamma_coef / gamma[st.m_contact] if st.has_gamma else layout.m_const
