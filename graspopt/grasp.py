@@ -310,7 +310,11 @@ class Grasp:
 
     @cached_property
     def layout_cache(self) -> dict[Hashable, Any]:
-        """Per-grasp cache of the :class:`graspopt.cones.Layout` objects built for it (the grasp is immutable)."""
+        """Per-grasp cache of what the analyses derive from it (the grasp is immutable).
+
+        Holds the :class:`graspopt.cones.Layout` objects built for it and its
+        normalised frame (:func:`graspopt.analysis.frame.normalise`).
+        """
         return {}
 
     def with_mu(self, mu: ArrayLike, mu2: ArrayLike | None = None) -> "Grasp":

@@ -143,11 +143,14 @@ def normalise(grasp: Grasp) -> NormalFrame:
         ``torsion[i]`` when a soft finger's torsion length is too small next to
         the contact spread to be represented (``gamma / L < 1e-300``).
     """
-    hit: NormalFrame | None = grasp.__dict__.get("_normal_frame")
+    cache = grasp.layout_cache
+    hit: NormalFrame | None = cache.get(_CACHE_KEY)
     if hit is None:
-        hit = _normalise(grasp)
-        object.__setattr__(grasp, "_normal_frame", hit)   # idempotent: two threads build equal frames
+        hit = cache[_CACHE_KEY] = _normalise(grasp)   # idempotent: two threads build equal frames
     return hit
+
+
+_CACHE_KEY = "normal frame"   # its entry in Grasp.layout_cache (layout keys are tuples)
 
 
 _MODERATE = 2.0 ** 8   # coordinate ranges within [2/_MODERATE, 2 _MODERATE] m need no rescaling
