@@ -14,6 +14,7 @@ from .errors import GraspInputError
 MU_ZERO = 1e-9  # friction coefficients below this are treated as exactly zero
 COINCIDENT_RTOL = 1e-9
 UNIT_RTOL = 1e-15      # normals all this close to unit length are kept as given (renormalising changes ulps)
+TANGENT_ATOL = 1e-12   # unit tangents this close to orthogonal are kept (t . n of a projected axis rounds to ~1e-15)
 
 
 def _first_bad(mask: NDArray[np.bool_] | np.bool_) -> int:
@@ -91,7 +92,7 @@ def tangents(tangent: ArrayLike, nrm: NDArray[np.float64]) -> NDArray[np.float64
         raise GraspInputError(f"tangent[{_first_bad(bad)}]: contains NaN or inf")
     size = np.sqrt((t * t).sum(axis=1))
     along = (t * nrm).sum(axis=1)
-    if np.abs(size - 1.0).max() <= UNIT_RTOL and np.abs(along).max() <= UNIT_RTOL:
+    if np.abs(size - 1.0).max() <= UNIT_RTOL and np.abs(along).max() <= TANGENT_ATOL:
         kept: NDArray[np.float64] = t.copy()   # unit and tangent already (e.g. a grasp's own): kept bit for bit
         return kept
     proj = t - along[:, None] * nrm

@@ -10,10 +10,11 @@ import os
 import re
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
+from ..cones.models import MODELS as _REGISTRY
 from ..errors import GraspInputError
-from ..grasp import MODELS, Grasp
+from ..grasp import MODELS, MU_ZERO, Grasp, tangent_basis
 from .fields import FieldReader, describe
 from .schema import (ANALYSIS_KEYS, CONTACT_KEYS, DEFAULT_ATOL, DEFAULT_KEYS, DEFAULT_RTOL, EXPECT_KEYS, KINDS,
                      LIMIT_KEYS, OBJECTIVES, QUANTITIES, SOURCES, TOP_KEYS, FORMAT, AnalysisSpec, Expectation,
@@ -24,12 +25,23 @@ if sys.version_info >= (3, 11):
 else:  # Python 3.10: the same parser, as a package (a core dependency there)
     import tomli as tomllib
 
-_GRASP_FIELD = re.compile(r"^(points|normals|mu|model|torsion)\[(\d+)\]: (.*)$", re.S)
-_GRASP_TO_CONTACT = {"points": "position", "normals": "normal", "mu": "mu", "model": "model", "torsion": "torsion"}
+_GRASP_FIELD = re.compile(r"^(points|normals|mu|model|torsion|mu2|tangent)\[(\d+)\]: (.*)$", re.S)
+_GRASP_TO_CONTACT = {"points": "position", "normals": "normal", "mu": "mu", "model": "model", "torsion": "torsion",
+                     "mu2": "mu2", "tangent": "tangent"}
 #: (max_normal_force, hand_jacobian, joint_torque_limits) of ``[limits]``
 _Limits = tuple[float | tuple[float, ...] | None, tuple[tuple[float, ...], ...] | None, tuple[float, ...] | None]
-#: one contact: (position, normal, mu, model, torsion)
-_Contact = tuple[tuple[float, ...], tuple[float, ...], float, str, float]
+
+
+class _Contact(NamedTuple):
+    """One ``[[contacts]]`` table, defaults applied (``tangent`` None: the default frame)."""
+
+    position: tuple[float, ...]
+    normal: tuple[float, ...]
+    mu: float
+    model: str
+    torsion: float
+    mu2: float
+    tangent: tuple[float, ...] | None
 
 
 def load_problem(path: str | os.PathLike[str]) -> Problem:
@@ -130,6 +142,8 @@ def _read_defaults(ctx: FieldReader, doc: dict[str, Any]) -> dict[str, Any]:
         ctx.string(defaults["model"], ("contact_defaults", "model"), MODELS)
     if "torsion" in defaults:
         ctx.number(defaults["torsion"], ("contact_defaults", "torsion"), minimum=0.0)
+    if "mu2" in defaults:
+        ctx.number(defaults["mu2"], ("contact_defaults", "mu2"), minimum=0.0)
     return defaults
 
 
@@ -148,10 +162,21 @@ def _read_contacts(ctx: FieldReader, contacts: Any, defaults: dict[str, Any]) ->
 
 
 def _make_grasp(ctx: FieldReader, contacts: list[_Contact], reference: tuple[float, ...] | None) -> Grasp:
-    """The :class:`Grasp`; its own checks (e.g. coinciding contacts) reported on the contact's field."""
-    pts, nrm, mus, models, tors = (list(column) for column in zip(*contacts))
+    """The :class:`Grasp`; its own checks (e.g. coinciding contacts) reported on the contact's field.
+
+    Contacts without a ``tangent`` keep their default frame (:func:`~graspopt.grasp.tangent_basis`)
+    when others give one, as in ``Grasp(contacts)``.
+    """
+    pts, nrm, mus, models, tors, mu2s = (list(column) for column in zip(*(c[:6] for c in contacts)))
     try:
-        return Grasp.from_arrays(pts, nrm, mu=mus, model=models, torsion=tors, reference=reference)
+        g = Grasp.from_arrays(pts, nrm, mu=mus, model=models, torsion=tors, reference=reference, mu2=mu2s)
+        if all(c.tangent is None for c in contacts):
+            return g
+        tangent = tangent_basis(g.normals)[0]
+        given = [i for i, c in enumerate(contacts) if c.tangent is not None]
+        tangent[given] = [contacts[i].tangent for i in given]
+        return Grasp.from_arrays(pts, nrm, mu=mus, model=models, torsion=tors, reference=reference, mu2=mu2s,
+                                 tangent=tangent)
     except GraspInputError as exc:
         msg = str(exc)
         mm = _GRASP_FIELD.match(msg)
@@ -163,7 +188,7 @@ def _make_grasp(ctx: FieldReader, contacts: list[_Contact], reference: tuple[flo
 
 
 def _read_contact(ctx: FieldReader, c: Any, i: int, dim: int, defaults: dict[str, Any]) -> _Contact:
-    """One ``[[contacts]]`` table (defaults applied): (position, normal, mu, model, torsion)."""
+    """One ``[[contacts]]`` table, defaults applied."""
     fp: FieldPath = ("contacts", i)
     ctx.table(c, fp, CONTACT_KEYS, required=("position", "normal"))
     what = " like contacts[0].position" if i else ""
@@ -172,8 +197,8 @@ def _read_contact(ctx: FieldReader, c: Any, i: int, dim: int, defaults: dict[str
     model = c.get("model", defaults.get("model", "point"))
     mfield = fp + ("model",) if "model" in c else ("contact_defaults", "model")
     ctx.string(model, mfield, MODELS)
-    if model == "soft" and dim == 2:
-        ctx.fail(mfield, "'soft' contacts are spatial only (this grasp is planar)")
+    if dim == 2 and _REGISTRY[model].planar is None:
+        ctx.fail(mfield, f"{model!r} contacts are spatial only (this grasp is planar)")
     if "mu" in c:
         mu = ctx.number(c["mu"], fp + ("mu",), minimum=0.0)
     elif "mu" in defaults:
@@ -191,7 +216,32 @@ def _read_contact(ctx: FieldReader, c: Any, i: int, dim: int, defaults: dict[str
     if model == "soft" and not tor > 0:
         ctx.fail(tfield, "soft contacts need torsion > 0 (a length in metres)"
                  + ("" if "torsion" in c or "torsion" in defaults else "; missing required field"))
-    return position, normal, mu, model, tor
+    tangent = None
+    if "tangent" in c:
+        if dim == 2:
+            ctx.fail(fp + ("tangent",), "only for spatial grasps (a planar contact has one tangent)")
+        tangent = ctx.vector(c["tangent"], fp + ("tangent",), 3, " (like position)")
+    return _Contact(position, normal, mu, model, tor, _read_mu2(ctx, c, fp, model, mu, defaults), tangent)
+
+
+def _read_mu2(ctx: FieldReader, c: dict[str, Any], fp: FieldPath, model: str, mu: float,
+              defaults: dict[str, Any]) -> float:
+    """The contact's ``mu2``: its own, else ``contact_defaults.mu2``, else ``mu``.
+
+    Only models with a second coefficient (``"elliptic"``) read it; for the others it is ignored,
+    as :meth:`graspopt.Grasp.from_arrays` does (their friction is isotropic).
+    """
+    if "mu2" in c:
+        mu2, field = ctx.number(c["mu2"], fp + ("mu2",), minimum=0.0), fp + ("mu2",)
+    elif "mu2" in defaults:
+        mu2, field = float(defaults["mu2"]), ("contact_defaults", "mu2")
+    else:
+        return mu
+    if not _REGISTRY[model].anisotropic:
+        return mu
+    if (mu >= MU_ZERO) != (mu2 >= MU_ZERO):   # a flat cone (friction along one axis only) is no ellipse
+        ctx.fail(field, f"an elliptic contact needs mu and mu2 both > 0 or both 0, got mu = {mu}, mu2 = {mu2}")
+    return mu2
 
 
 def _read_limits(ctx: FieldReader, doc: dict[str, Any], m: int, dim: int) -> _Limits:

@@ -37,8 +37,8 @@ DEFAULT_ATOL = 1e-9
 # the keys allowed in each table of a file
 TOP_KEYS = ("format", "name", "description", "reference", "wrench", "contact_defaults", "contacts", "limits",
             "analysis")
-CONTACT_KEYS = ("position", "normal", "mu", "model", "torsion")
-DEFAULT_KEYS = ("mu", "model", "torsion")
+CONTACT_KEYS = ("position", "normal", "mu", "model", "torsion", "mu2", "tangent")
+DEFAULT_KEYS = ("mu", "model", "torsion", "mu2")
 LIMIT_KEYS = ("max_normal_force", "hand_jacobian", "joint_torque_limits")
 ANALYSIS_KEYS = {
     "force_closure": ("kind", "label", "cones", "tol", "expect"),
@@ -175,9 +175,9 @@ class AnalysisSpec:
 class Problem:
     """A grasp problem: the grasp, its loads and limits, the analyses and their expected results.
 
-    Two problems are equal when every field is; unit normals are compared to
-    1e-15 (re-normalising a unit vector can move its last bit), everything
-    else exactly.  ``path`` (where it was read from) is not compared.
+    Two problems are equal when every field is; unit normals and tangent axes
+    are compared to 1e-15 (re-normalising a unit vector can move its last
+    bit), everything else exactly.  ``path`` (where it was read from) is not compared.
     """
 
     grasp: Grasp
@@ -197,12 +197,20 @@ class Problem:
         same_grasp = (a.points.shape == b.points.shape and np.array_equal(a.points, b.points)
                       and np.allclose(a.normals, b.normals, rtol=0.0, atol=1e-15)
                       and np.array_equal(a.mu, b.mu) and a.models == b.models
-                      and np.array_equal(a.torsion, b.torsion) and np.array_equal(a.reference, b.reference))
+                      and np.array_equal(a.torsion, b.torsion) and np.array_equal(a.reference, b.reference)
+                      and np.array_equal(a.mu2, b.mu2) and _same_tangents(a.tangent, b.tangent))
         return same_grasp and all(getattr(self, k) == getattr(other, k) for k in
                                   ("analyses", "name", "description", "wrench", "max_normal_force",
                                    "hand_jacobian", "joint_torque_limits"))
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def _same_tangents(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Both grasps on their default frames, or both with the same first tangent axes (to 1e-15)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.allclose(a, b, rtol=0.0, atol=1e-15))
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from ..cones.models import MODELS
 from .schema import FORMAT, AnalysisSpec, Problem
 
 
@@ -50,15 +51,27 @@ def dumps_problem(problem: Problem, header: str | None = None) -> str:
     """The text of a problem file for ``problem`` (see :func:`dump_problem`)."""
     out: list[str] = _comment_lines(header) + [""] if header else []
     out += _top_level_lines(problem) + _limit_lines(problem)
-    g = problem.grasp
-    for p, n, u, md, t in zip(g.points, g.normals, g.mu, g.models, g.torsion):
-        out += ["", "[[contacts]]", f"position = {_toml_value(p.tolist())}", f"normal = {_toml_value(n.tolist())}",
-                f"mu = {_toml_float(u)}", f"model = {_toml_str(md)}"]
-        if md == "soft":
-            out.append(f"torsion = {_toml_float(t)}")
+    for i in range(problem.grasp.m):
+        out += _contact_lines(problem, i)
     for a in problem.analyses:
         out += _analysis_lines(a)
     return "\n".join(out) + "\n"
+
+
+def _contact_lines(problem: Problem, i: int) -> list[str]:
+    """Contact ``i``'s ``[[contacts]]`` table: the parameters its model reads, and its tangent axis if any."""
+    g = problem.grasp
+    md = g.models[i]
+    out = ["", "[[contacts]]", f"position = {_toml_value(g.points[i].tolist())}",
+           f"normal = {_toml_value(g.normals[i].tolist())}", f"mu = {_toml_float(g.mu[i])}", f"model = {_toml_str(md)}"]
+    params = MODELS[md].parameters
+    if "torsion" in params:
+        out.append(f"torsion = {_toml_float(g.torsion[i])}")
+    if "mu2" in params:
+        out.append(f"mu2 = {_toml_float(g.mu2[i])}")
+    if g.tangent is not None:   # every contact's axis (the defaults included), so the frames read back exactly
+        out.append(f"tangent = {_toml_value(g.tangent[i].tolist())}")
+    return out
 
 
 def _top_level_lines(problem: Problem) -> list[str]:
