@@ -278,7 +278,7 @@ def test_analytic_suite_size_and_coverage():
     probs = [pf.load_problem(p) for p in ANALYTIC]
     assert len(probs) >= 30
     models = {m for p in probs for m in p.grasp.models}
-    assert models == {"frictionless", "point", "soft"}
+    assert models == {"frictionless", "point", "soft", "elliptic"}
     assert {p.grasp.dim for p in probs} == {2, 3}
     kinds = {a.kind for p in probs for a in p.analyses}
     assert kinds == set(pf.KINDS)

@@ -85,11 +85,12 @@ def resist(direction, *expect: Expectation, label: str = "") -> AnalysisSpec:
 
 def add(name: str, summary: str, derivation: str, points, normals, analyses, *, mu=0.5, model="point",
         torsion=0.0, reference=None, wrench=None, max_normal_force=None, hand_jacobian=None,
-        joint_torque_limits=None) -> None:
+        joint_torque_limits=None, mu2=None, tangent=None) -> None:
     pts = np.asarray(points, dtype=float)
     if reference is None:
         reference = np.zeros(pts.shape[1])
-    g = Grasp.from_arrays(pts, normals, mu=mu, model=model, torsion=torsion, reference=reference)
+    g = Grasp.from_arrays(pts, normals, mu=mu, model=model, torsion=torsion, reference=reference, mu2=mu2,
+                          tangent=tangent)
     jac = None if hand_jacobian is None else tuple(tuple(float(x) for x in row) for row in hand_jacobian)
     p = Problem(grasp=g, analyses=tuple(analyses), name=name, description=summary,
                 wrench=None if wrench is None else tuple(float(x) for x in wrench),
@@ -705,11 +706,66 @@ tangential forces, each at most mu/2: value mu = 0.5.""", [[R, 0.0], [-R, 0.0]],
         [resist((0, 1, 0), cf("resistance", 0.5, "mu * sum f_n"))], mu=0.5)
 
 
+# ================================================================ spatial, elliptic contacts
+def elliptic() -> None:
+    mu1, mu2, phi = 0.8, 0.4, 0.5
+    t1 = [0.0, math.sin(phi), math.cos(phi)]
+    n_total = W * math.hypot(math.cos(phi) / mu1, math.sin(phi) / mu2)
+    add("elliptic_pads_weight", "two opposed elliptic pads holding a weight, t1 at 0.5 rad to gravity, "
+        "mu = 0.8 along t1, mu2 = 0.4 across", f"""
+Elliptic contacts (||(f_t1/mu, f_t2/mu2)|| <= f_n, t2 = (-n) x t1) at
+(+-R, 0, 0) with normals +-x, both with first tangent axis
+t1 = (0, sin phi, cos phi), phi = {phi} rad from the vertical; mu = {mu1}
+along t1, mu2 = {mu2} along t2 = +-(0, cos phi, -sin phi).  Gravity W = {W!r} N
+along -z acts at the reference (the origin).
+* Force balance along x: f_n,1 = f_n,2 = N.  Torque about the origin:
+  R e_x x (f_t,1 - f_t,2) = 0 with f_t,i in the y-z plane, so f_t,1 = f_t,2;
+  force balance then gives f_t,i = (0, 0, W/2): components (W/2) cos phi
+  along t1 and -+(W/2) sin phi along t2.  Every admissible distribution is
+  this one with N >= (W/2) hypot(cos phi/mu, sin phi/mu2):
+  min_total_normal = W hypot(cos phi/mu, sin phi/mu2) = {n_total!r},
+  min_max_normal = half of it = {n_total / 2!r}.
+* Two contacts without torsion cannot resist a torque about the line
+  through them (the x axis): rank 5, not force closure, mu* = inf.""",
+        [[R, 0.0, 0.0], [-R, 0.0, 0.0]], [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]],
+        [dist("min_total_normal", cf("objective_value", n_total, "W hypot(cos phi/mu, sin phi/mu2)")),
+         dist("min_max_normal", cf("objective_value", n_total / 2, "(W/2) hypot(cos phi/mu, sin phi/mu2)")),
+         fc(cf("is_force_closure", False, "no torque about the contact line"), cf("rank", 5, "two pads")),
+         mf(cf("mu_star", math.inf, "rank 5 for every mu"))],
+        model="elliptic", mu=mu1, mu2=mu2, tangent=[t1, t1], wrench=GRAVITY)
+
+    a, q, psi = TILT, 0.5, 0.5
+    nrm = np.array([-math.sin(a), 0.0, -math.cos(a)])              # R_y(alpha) (0, 0, -1)
+    uphill = np.array([-math.cos(a), 0.0, math.sin(a)])            # friction direction, in the tangent plane
+    t1 = math.cos(psi) * uphill + math.sin(psi) * np.array([0.0, 1.0, 0.0])
+    mu_star = math.tan(a) * math.hypot(math.cos(psi), math.sin(psi) / q)
+    add("elliptic_slope_single_min_friction", "least friction for one elliptic contact under a weight on a 0.3 rad "
+        "slope, t1 at 0.5 rad to the slope line, mu2/mu = 0.5", f"""
+The object rests on one elliptic contact at the reference point of a plane
+inclined by alpha = {a} rad; outward normal n = R_y(alpha) (0, 0, -1) =
+(-sin alpha, 0, -cos alpha).  The contact force must be exactly (0, 0, W):
+normal part W cos alpha, tangential part W sin alpha along
+u = (-cos alpha, 0, sin alpha) (up the slope line).  The first tangent axis
+is t1 = cos psi u + sin psi e_y, psi = {psi} rad, so the tangential force has
+components W sin alpha cos psi along t1 and -+W sin alpha sin psi along
+t2 = (-n) x t1.  With mu2 = q mu, q = {q} (min_friction keeps the ratio
+and reports mu along t1), the force lies in the cone iff
+tan alpha hypot(cos psi/mu, sin psi/(q mu)) <= 1:
+mu* = tan alpha hypot(cos psi, sin psi/q) = {mu_star!r}.  With mu = 1
+(mu2 = {q}) the force is admissible, and the only one:
+min_total_normal = W cos alpha = {W * math.cos(a)!r}.""",
+        [[0.0, 0.0, 0.0]], [nrm],
+        [mf(cf("mu_star", mu_star, "tan alpha hypot(cos psi, sin psi/q)"), with_wrench=True),
+         dist("min_total_normal", cf("objective_value", W * math.cos(a), "the unique force (0, 0, W): W cos alpha"))],
+        model="elliptic", mu=1.0, mu2=q, tangent=[t1], wrench=GRAVITY)
+
+
 def build() -> list[tuple[Problem, str]]:
     PROBLEMS.clear()
     spatial_point()
     spatial_frictionless()
     soft_and_mixed()
+    elliptic()
     planar()
     names = [p.name for p, _ in PROBLEMS]
     assert len(names) == len(set(names)), "duplicate problem names"
