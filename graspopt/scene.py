@@ -19,10 +19,12 @@ fingers push, metres):
 ``<prefix>cone<i>``
     The friction cone of contact ``i``: an open cone (no base) with its apex
     at the contact, its axis along ``-normal`` (into the object, the
-    direction the finger pushes) and half-angle ``atan(mu)``; its height is
-    8 % of the object size, or of four times the grasps' spread when that is
-    smaller (``/ mu`` when ``mu > 1``, so that wide cones keep a bounded
-    radius).  Frictionless contacts (``mu = 0``) get none.
+    direction the finger pushes) and half-angle ``atan(mu)`` (elliptic
+    contacts: the elliptic cone, semi-axes ``mu`` along ``t1`` and ``mu2``
+    along ``t2`` per unit normal force); its height is 8 % of the object
+    size, or of four times the grasps' spread when that is smaller
+    (``/ max(mu, mu2)`` when that exceeds 1, so that wide cones keep a
+    bounded radius).  Frictionless contacts (``mu = 0``) get none.
 ``<prefix>normals``
     The outward normals as line segments from the contacts (a
     :class:`trimesh.path.Path3D`), 60 % of the cone height long.
@@ -51,7 +53,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import GraspInputError
 from ._numbers import as_float
-from .grasp import Grasp, tangent_basis
+from ._cone_drawing import CONE_SEGMENTS, cone_height, cone_mesh, cone_rim, drawn_coefficients, drawn_frames, \
+    fan_faces
+from .grasp import Grasp
 
 if TYPE_CHECKING:
     import trimesh
@@ -68,43 +72,9 @@ OBJECT_RGBA = (190, 190, 190, 90)
 CONE_FRACTION = 0.08      # cone height as a fraction of the symbol size (see symbol_size)
 NORMAL_FRACTION = 0.6     # normal segments as a fraction of the cone height
 TIP_FRACTION = 0.022      # fingertip radius as a fraction of the symbol size
-CONE_SEGMENTS = 32
 
 
 # =========================================================================== geometry
-def cone_mesh(apex: ArrayLike, normal: ArrayLike, mu: float, height: float,
-              segments: int = CONE_SEGMENTS) -> "trimesh.Trimesh":
-    """An open friction cone: apex at ``apex``, axis along ``-normal``, half-angle ``atan(mu)``.
-
-    Vertex 0 is the apex, vertices ``1..segments`` the rim (a circle of
-    radius ``mu * height`` at distance ``height`` from the apex along
-    ``-normal``); the faces are the fan between them, no base.
-
-    Parameters
-    ----------
-    apex, normal : array_like (3,)
-        Contact point and outward unit normal (normalised here).
-    mu : float
-        Friction coefficient (> 0).
-    height : float
-        Distance from the apex to the rim's plane.
-    segments : int
-        Rim vertices.
-    """
-    import trimesh
-
-    n = np.asarray(normal, dtype=float).reshape(1, 3)
-    n = n / np.linalg.norm(n)
-    t1, t2 = tangent_basis(n)
-    phi = 2.0 * np.pi * np.arange(segments) / segments
-    ring = np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2                   # (s, 3)
-    apex = np.asarray(apex, dtype=float).reshape(3)
-    rim = apex - height * n + (mu * height) * ring
-    i = np.arange(segments)
-    faces = np.stack([np.zeros(segments, dtype=np.int64), 1 + (i + 1) % segments, 1 + i], axis=1)
-    return trimesh.Trimesh(np.vstack([apex[None], rim]), faces, process=False)
-
-
 def _material(rgba: ArrayLike) -> Any:
     from trimesh.visual import TextureVisuals
     from trimesh.visual.material import PBRMaterial
@@ -176,18 +146,18 @@ def _object_geometry(obj: ObjectMesh) -> "trimesh.Trimesh":
 
 # =========================================================================== building blocks
 def _add_contacts(scene: trimesh.Scene, prefix: str, points: NDArray[np.float64], normals: NDArray[np.float64],
-                  mu: NDArray[np.float64], size: float,
+                  cone: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], size: float,
                   color: str) -> None:
-    """Cones and normal segments of one grasp."""
+    """Cones and normal segments of one grasp; ``cone`` is ``(frames, mu, mu2)`` of the drawn cones."""
     import trimesh
 
+    frames, mu, mu2 = cone
     length = CONE_FRACTION * size
-    height = length * np.minimum(1.0, 1.0 / np.maximum(mu, 1e-12))
-    for i in range(len(points)):   # one small mesh per contact (a handful per grasp)
-        if mu[i] > 0:
-            cone = cone_mesh(points[i], normals[i], float(mu[i]), float(height[i]))
-            cone.visual = _material(_rgba(color, 140))
-            scene.add_geometry(cone, geom_name=f"{prefix}cone{i}", node_name=f"{prefix}cone{i}")
+    rim, _ = cone_rim(points, frames, mu, mu2, cone_height(length, mu, mu2), CONE_SEGMENTS, closed=False)
+    for k in np.flatnonzero(mu > 0):   # one small mesh per contact (a handful per grasp)
+        mesh = trimesh.Trimesh(np.vstack([points[k][None], rim[k]]), fan_faces(CONE_SEGMENTS), process=False)
+        mesh.visual = _material(_rgba(color, 140))
+        scene.add_geometry(mesh, geom_name=f"{prefix}cone{k}", node_name=f"{prefix}cone{k}")
     from trimesh.path.entities import Line
 
     seg = np.stack([points, points + NORMAL_FRACTION * length * normals], axis=1)            # (m, 2, 3)
@@ -224,8 +194,7 @@ def _add_fingertips(scene: trimesh.Scene, prefix: str, points: NDArray[np.float6
 def _add_synthesized(scene: trimesh.Scene, prefix: str, g: SynthesizedGrasp, gripper: Optional[ParallelJawGripper],
                      mu: Optional[float], size: float, color: str) -> None:
     p, n = _spatial(g.grasp)
-    cmu = np.full(len(p), mu) if mu is not None else np.asarray(g.grasp.mu, dtype=float)
-    _add_contacts(scene, prefix, p, n, cmu, size, color)
+    _add_contacts(scene, prefix, p, n, (drawn_frames(g.grasp), *drawn_coefficients(g.grasp, mu)), size, color)
     if g.pose is not None and g.width is not None:
         from .synthesis.gripper import ParallelJawGripper
 
@@ -273,9 +242,9 @@ def grasp_scene(grasp: Grasp | SynthesizedGrasp, mu: Optional[float] = None,
     mu = check_mu(mu)
     obj = _check_obj(obj)
     p, n = _spatial(grasp)
-    cmu = np.full(len(p), mu) if mu is not None else np.asarray(grasp.mu, dtype=float)
     scene = _new_scene(obj)
-    _add_contacts(scene, "", p, n, cmu, symbol_size(obj.size if obj is not None else None, [p]), _color(0))
+    _add_contacts(scene, "", p, n, (drawn_frames(grasp), *drawn_coefficients(grasp, mu)),
+                  symbol_size(obj.size if obj is not None else None, [p]), _color(0))
     return scene
 
 

@@ -245,7 +245,8 @@ def test_cones_open_into_the_object():
     p = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])
     n = np.array([[0.0, 0.0, 1.0], [1.0, 1.0, 0.0]]) / np.array([[1.0], [np.sqrt(2)]])
     mu = np.array([0.5, 2.0])
-    tris, rim, base = _mesh.cone_geometry(p, n, mu, 0.1)
+    frames = go.Grasp.from_arrays(p, n, mu=mu).frames()
+    tris, rim, base = _mesh.cone_geometry(p, frames, mu, mu, 0.1)
     d = rim - p[:, None, :]
     depth = -(d * n[:, None, :]).sum(axis=2)                 # along -normal
     assert np.all(depth > 0)

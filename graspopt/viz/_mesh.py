@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..grasp import tangent_basis
+from .._cone_drawing import cone_height, cone_rim
 
 if TYPE_CHECKING:
     import trimesh
@@ -182,21 +182,19 @@ def shade(rgb: F, normals: F, light: F, ambient: float = 0.5) -> F:
     return np.clip(rgb * (ambient + (1.0 - ambient) * lam)[:, None], 0.0, 1.0)
 
 
-def cone_geometry(points: F, normals: F, mu: F, length: float,
-                   segments: int = CONE_SEGMENTS) -> tuple[F, F, F]:
+def cone_geometry(points: F, frames: F, mu: F, mu2: F, length: float,
+                  segments: int = CONE_SEGMENTS) -> tuple[F, F, F]:
     """Friction cones (apex at each contact, opening along ``-normal``), vectorised over contacts.
 
-    Returns triangles (m, segments, 3, 3), rim polylines (m, segments + 1, 3)
-    and axis end points (m, 3).  The height is ``length`` (``length / mu`` when
-    ``mu > 1``, so wide cones keep a bounded radius).
+    ``frames`` are the contact frames ``[-n, t1, t2]`` (columns, (m, 3, 3));
+    the rims are the friction ellipses of semi-axes ``mu`` along ``t1`` and
+    ``mu2`` along ``t2`` per unit normal force (circles when ``mu2 = mu``), see
+    :func:`graspopt._cone_drawing.cone_rim`.  Returns triangles
+    (m, segments, 3, 3), rim polylines (m, segments + 1, 3) and axis end
+    points (m, 3).  The height is ``length`` (``length / max(mu, mu2)`` when
+    that exceeds 1, so wide cones keep a bounded radius).
     """
-    t1, t2 = tangent_basis(normals)
-    height = length * np.minimum(1.0, 1.0 / np.maximum(mu, 1e-12))
-    radius = height * mu
-    phi = np.linspace(0.0, 2.0 * np.pi, segments + 1)
-    base = points - height[:, None] * normals                                       # (m, 3)
-    ring = (np.cos(phi)[None, :, None] * t1[:, None, :] + np.sin(phi)[None, :, None] * t2[:, None, :])
-    rim = base[:, None, :] + radius[:, None, None] * ring                           # (m, s+1, 3)
+    rim, base = cone_rim(points, frames, mu, mu2, cone_height(length, mu, mu2), segments, closed=True)
     apex = np.broadcast_to(points[:, None, :], rim[:, :-1].shape)
     tris = np.stack([apex, rim[:, :-1], rim[:, 1:]], axis=2)                       # (m, s, 3, 3)
     return tris, rim, base

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._cone_drawing import drawn_coefficients, drawn_frames
 from ..errors import GraspInputError
 from ..grasp import Grasp
 from ..scene import check_mu
@@ -49,8 +50,8 @@ def _style_axes_3d(ax: Any, lo: NDArray[np.float64], hi: NDArray[np.float64], un
 # =========================================================================== plot_grasp_analysis
 def _analysis_inputs(grasp: Any, forces: ArrayLike | None, certificate: ArrayLike | None, result: Any,
                      mu: float | None) -> tuple[Grasp, NDArray[np.float64] | None, NDArray[np.float64] | None,
-                                                NDArray[np.float64], str]:
-    """Validated ``(grasp, forces or None, certificate or None, cone mu per contact)``."""
+                                                tuple[NDArray[np.float64], NDArray[np.float64]], str]:
+    """Validated ``(grasp, forces or None, certificate or None, cone (mu, mu2) per contact, note)``."""
     from ..synthesis.results import SynthesizedGrasp
 
     if isinstance(grasp, SynthesizedGrasp):
@@ -94,8 +95,7 @@ def _analysis_inputs(grasp: Any, forces: ArrayLike | None, certificate: ArrayLik
             raise GraspInputError(f"certificate: expected a wrench of shape ({D},), got {certificate.shape}")
         if not np.isfinite(certificate).all():
             raise GraspInputError("certificate: contains NaN or inf")
-    cone_mu = np.full(m, mu) if mu is not None else np.asarray(grasp.mu, dtype=float)
-    return grasp, forces, certificate, cone_mu, cert_note
+    return grasp, forces, certificate, drawn_coefficients(grasp, mu), cert_note
 
 
 def _length_unit(points: NDArray[np.float64], reference: NDArray[np.float64]) -> tuple[float, str, float]:
@@ -116,7 +116,9 @@ def plot_grasp_analysis(grasp: Grasp | SynthesizedGrasp, path: str | os.PathLike
 
     Shows the contact points (numbered as in graspopt's messages, from 0),
     the outward normals, the friction cones (apex at the contact, opening
-    along ``-normal``, half-angle ``atan(mu)``), the torque reference point,
+    along ``-normal``, half-angle ``atan(mu)``; for elliptic contacts the
+    elliptic cone, semi-axes ``mu`` along ``t1`` and ``mu2`` along ``t2`` per
+    unit normal force), the torque reference point,
     and optionally the witness forces (arrows from the contacts, to scale,
     the largest as long as a cone) and a separating wrench: its force part
     as an arrow at the reference point and its torque part as an arrow
@@ -142,7 +144,8 @@ def plot_grasp_analysis(grasp: Grasp | SynthesizedGrasp, path: str | os.PathLike
         :class:`~graspopt.MinFrictionResult` the cones are drawn at its
         ``mu`` (where its witness lives) unless ``mu`` is given.
     mu : float, optional
-        Friction coefficient of the drawn cones; default each contact's.
+        Friction coefficient of the drawn cones (along ``t1`` for elliptic
+        contacts, which keep their ratio ``mu2 / mu``); default each contact's.
     view : (elevation, azimuth)
         Camera direction in degrees (spatial grasps).
     dpi : float
@@ -163,7 +166,7 @@ def plot_grasp_analysis(grasp: Grasp | SynthesizedGrasp, path: str | os.PathLike
         If matplotlib is not installed (an ImportError).
     """
     require_matplotlib()
-    grasp, forces, certificate, cone_mu, note = _analysis_inputs(grasp, forces, certificate, result, mu)
+    grasp, forces, certificate, (cone_mu, cone_mu2), note = _analysis_inputs(grasp, forces, certificate, result, mu)
     path = check_path(path)
     view = check_view(view, "view")
     dpi = check_positive(dpi, "dpi")
@@ -177,7 +180,8 @@ def plot_grasp_analysis(grasp: Grasp | SynthesizedGrasp, path: str | os.PathLike
         if grasp.dim == 2:
             handles = _analysis_planar(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit, note)
         else:
-            handles = _analysis_spatial(fig, grasp, pts, ref, cone_mu, L, forces, certificate, unit, view, note)
+            handles = _analysis_spatial(fig, grasp, pts, ref, (cone_mu, cone_mu2), L, forces, certificate, unit,
+                                        view, note)
         fit_to_content(fig, title=title, title_size=10, legend=dict(handles=handles, fontsize=7.5, ncol=1))
     if path is not None:
         write_figure(fig, path, dpi)
@@ -191,11 +195,13 @@ _WRENCH_RGB = "#D55E00"
 _TORQUE_RGB = "#CC79A7"
 
 
-def _caption_mu(cone_mu: NDArray[np.float64]) -> str:
+def _caption_mu(cone_mu: NDArray[np.float64], cone_mu2: NDArray[np.float64] | None = None) -> str:
     lo, hi = float(cone_mu.min()), float(cone_mu.max())
-    if hi - lo <= 1e-9 * max(1.0, hi):
-        return rf"friction cones, $\mu$ = {lo:.3g}"
-    return rf"friction cones, $\mu$ = {lo:.3g} ... {hi:.3g}"
+    text = rf"friction cones, $\mu$ = {lo:.3g}" + ("" if hi - lo <= 1e-9 * max(1.0, hi) else f" ... {hi:.3g}")
+    if cone_mu2 is not None and not np.array_equal(cone_mu2, cone_mu):
+        lo2, hi2 = float(cone_mu2.min()), float(cone_mu2.max())
+        text += rf" along $t_1$, $\mu_2$ = {lo2:.3g}" + ("" if hi2 - lo2 <= 1e-9 * max(1.0, hi2) else f" ... {hi2:.3g}")
+    return text
 
 
 def _wrench_label(c: NDArray[np.float64]) -> str:
@@ -290,7 +296,8 @@ def _analysis_planar(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: N
 
 
 def _analysis_spatial(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: NDArray[np.float64],
-                      cone_mu: NDArray[np.float64], L: float, forces: NDArray[np.float64] | None,
+                      cone: tuple[NDArray[np.float64], NDArray[np.float64]], L: float,
+                      forces: NDArray[np.float64] | None,
                       certificate: NDArray[np.float64] | None, unit: str, view: tuple[float, float],
                       note: str) -> list[Artist]:
     from matplotlib.colors import to_rgb
@@ -304,7 +311,8 @@ def _analysis_spatial(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: 
     cam = view_direction(elev, azim)
     light = _unit(cam + np.array([0.0, 0.0, 0.8]) + 0.5 * np.cross([0.0, 0.0, 1.0], cam))
     n = grasp.normals
-    tri, rim, base = cone_geometry(pts, n, cone_mu, L)
+    cone_mu, cone_mu2 = cone
+    tri, rim, base = cone_geometry(pts, drawn_frames(grasp), cone_mu, cone_mu2, L)
     layer = Layer()
     layer.add(tri.reshape(-1, 3, 3), to_rgb(_CONE_RGB), 0.35)
     ax.add_collection3d(Poly3DCollection(layer.triangles(), facecolors=layer.colors(light), edgecolors="none",
@@ -313,7 +321,8 @@ def _analysis_spatial(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: 
                                          colors=[_CONE_RGB], linewidths=0.9, zorder=2))
     ax.add_collection3d(Line3DCollection(np.stack([pts, pts + 0.5 * L * n], axis=1), colors=[_NORMAL_RGB],
                                          linewidths=1.0, zorder=2))
-    handles: list[Artist] = [Patch(facecolor=_CONE_RGB, alpha=0.35, edgecolor=_CONE_RGB, label=_caption_mu(cone_mu)),
+    handles: list[Artist] = [Patch(facecolor=_CONE_RGB, alpha=0.35, edgecolor=_CONE_RGB,
+                                   label=_caption_mu(cone_mu, cone_mu2)),
                              Line2D([], [], color=_NORMAL_RGB, lw=1.0, label="outward normal")]
     extent = [pts, ref[None], rim.reshape(-1, 3), pts + 0.8 * L * n]      # 0.8: room for the index labels
     if forces is not None:

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, Optional, Sequence, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from .._cone_drawing import drawn_coefficients, drawn_frames
 from ..errors import GraspInputError
 from ..grasp import Grasp
 from .._numbers import as_int
@@ -37,12 +38,12 @@ CONE_ALPHA = 0.55
 class _Item:
     """What plot_grasps needs of one grasp."""
 
-    def __init__(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
+    def __init__(self, points: NDArray[np.float64], normals: NDArray[np.float64], grasp: Grasp,
                  scores: dict[str, Any] | None, pose: NDArray[np.float64] | None = None,
                  width: float | None = None) -> None:
         self.points = np.asarray(points, dtype=float).reshape(-1, 3)
         self.normals = unit(np.asarray(normals, dtype=float).reshape(-1, 3))
-        self.mu = np.asarray(mu, dtype=float).reshape(-1)
+        self.grasp = grasp
         self.scores = dict(scores or {})
         self.pose = None if pose is None else np.asarray(pose, dtype=float)
         self.width = None if width is None else float(width)
@@ -76,11 +77,11 @@ def _items(result_or_grasps: Any) -> tuple[list[_Item], Optional[dict[str, Any]]
         if isinstance(g, SynthesizedGrasp):
             if g.points.shape[-1] != 3:
                 raise GraspInputError(f"result_or_grasps[{i}]: plot_grasps draws spatial grasps only")
-            items.append(_Item(g.points, g.normals, g.grasp.mu, g.scores, g.pose, g.width))
+            items.append(_Item(g.points, g.normals, g.grasp, g.scores, g.pose, g.width))
         elif isinstance(g, Grasp):
             if g.dim != 3:
                 raise GraspInputError(f"result_or_grasps[{i}]: planar grasp given; use plot_grasp_analysis")
-            items.append(_Item(g.points, g.normals, g.mu, {}))
+            items.append(_Item(g.points, g.normals, g, {}))
         else:
             raise GraspInputError(f"result_or_grasps[{i}]: expected a SynthesizedGrasp or a Grasp, "
                                   f"got {type(g).__name__}")
@@ -136,7 +137,8 @@ def caption(shown: int, total: int, mus: NDArray[np.float64]) -> list[str]:
 
 
 # =========================================================================== panels
-def _grasp_panel(rank: int, it: _Item, col: Any, cmu: NDArray[np.float64], gripper: Optional[ParallelJawGripper],
+def _grasp_panel(rank: int, it: _Item, col: Any, cone: tuple[NDArray[np.float64], NDArray[np.float64]],
+                 gripper: Optional[ParallelJawGripper],
                  cone_len: float, tip_r: float, view: NDArray[np.float64] | None) -> Panel:
     from matplotlib.colors import to_rgb
 
@@ -151,7 +153,7 @@ def _grasp_panel(rank: int, it: _Item, col: Any, cmu: NDArray[np.float64], gripp
         direction = contacts_view(it.points, it.normals)
     up_hint = pose[:3, 2] if it.is_jaw else None
     panel = Panel(panel_title(rank, it), direction, up_hint)
-    ctri, rim, base = cone_geometry(pts, it.normals, cmu, cone_len)
+    ctri, rim, base = cone_geometry(pts, drawn_frames(it.grasp), cone[0], cone[1], cone_len)
     panel.add_tri(ctri, rgb, CONE_ALPHA)
     panel.lines.append((np.stack([rim[:, :-1], rim[:, 1:]], axis=2).reshape(-1, 2, 3), col, 0.9, "solid"))
     panel.lines.append((np.stack([pts, pts + 0.6 * cone_len * it.normals], axis=1), (0.35, 0.35, 0.35), 1.0,
@@ -306,9 +308,9 @@ def plot_grasps(obj: ObjectMesh,
     mus: list[NDArray[np.float64]] = []
     panels: list[Panel] = []
     for rank, (it, col) in enumerate(zip(items, cols), start=1):
-        cmu = np.full(len(it.points), mu) if mu is not None else it.mu
-        mus.append(cmu)
-        panels.append(_grasp_panel(rank, it, col, cmu, gripper, cone_len, TIP_FRACTION * size_mm, direction))
+        cone = drawn_coefficients(it.grasp, mu)
+        mus.append(cone[0])
+        panels.append(_grasp_panel(rank, it, col, cone, gripper, cone_len, TIP_FRACTION * size_mm, direction))
     if len(panels) > 1:
         reach = (gripper.jaw_depth + gripper.palm_depth) * _MM if gripper is not None else 0.0
         panels.insert(0, _overview_panel(items, cols, reach, size_mm, direction))
