@@ -151,3 +151,18 @@ def test_plot_grasp_analysis_of_an_elliptic_grasp(tmp_path):
               for t in leg.get_texts()]
     assert any("mu_2" in s for s in labels), labels
     assert (tmp_path / "elliptic.png").stat().st_size > 0
+
+
+def test_plot_grasps_of_an_elliptic_grasp():
+    pytest.importorskip("matplotlib")
+    from graspopt import viz
+    from graspopt.mesh import primitive
+
+    box = primitive("box")
+    g = go.Grasp.from_arrays([[0.03, 0.0, 0.0], [-0.03, 0.0, 0.0]], [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], mu=0.6,
+                             model="elliptic", mu2=0.3, tangent=[[0.0, 0.0, 1.0]] * 2)
+    fig = viz.plot_grasps(box, g, dpi=40)
+    text = "\n".join(t.get_text() for t in fig.texts)
+    assert "elliptic friction cones" in text and r"$\mu_2$ = 0.3" in text
+    iso = viz.plot_grasps(box, go.Grasp.from_arrays(g.points, g.normals, mu=0.6), dpi=40)
+    assert "half-angle" in "\n".join(t.get_text() for t in iso.texts)

@@ -15,7 +15,9 @@ write it there atomically.  For an interactive 3-D view (or a GLB file) see
 
 Conventions are those of :mod:`graspopt.grasp`: outward normals, fingers
 push, so a friction cone has its apex at the contact and opens *into* the
-object along ``-normal`` with half-angle ``atan(mu)``.  Lengths are drawn in
+object along ``-normal`` with half-angle ``atan(mu)``; an elliptic contact's
+cone has semi-axes ``mu`` along its first tangent axis ``t1`` and ``mu2``
+along ``t2`` per unit normal force.  Lengths are drawn in
 millimetres (:func:`plot_grasps`) or in millimetres or metres, whichever
 reads better (:func:`plot_grasp_analysis`).
 

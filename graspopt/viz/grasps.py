@@ -120,13 +120,17 @@ def panel_title(rank: int, item: _Item) -> str:
     return "   ".join(first) + "\n" + "   ".join(second)
 
 
-def caption(shown: int, total: int, mus: NDArray[np.float64]) -> list[str]:
-    """The parts of the figure's caption: how many grasps are drawn, and the friction of the cones."""
+def caption(shown: int, total: int, mus: NDArray[np.float64], mus2: NDArray[np.float64] | None = None) -> list[str]:
+    """The parts of the figure's caption: how many grasps are drawn, and the friction of the cones
+    (``mus2``: the coefficients along ``t2``, when any differs from ``mus``)."""
     if total == 0:
         return []
     parts = [f"best {shown} of {total} grasps" if shown < total else
              (f"all {total} grasps" if total > 1 else "1 grasp")]
-    if mus.size:
+    if mus2 is not None and mus2.size and not np.array_equal(mus2, mus):
+        parts.append(rf"elliptic friction cones $\mu$ = {mus.min():.3g} ... {mus.max():.3g} along $t_1$, "
+                     rf"$\mu_2$ = {mus2.min():.3g} ... {mus2.max():.3g}")
+    elif mus.size:
         lo, hi = float(mus.min()), float(mus.max())
         if hi - lo <= 1e-9 * max(1.0, hi):
             parts.append(rf"friction cones $\mu$ = {lo:.3g} (half-angle {np.degrees(np.arctan(lo)):.1f}$\degree$)")
@@ -306,10 +310,12 @@ def plot_grasps(obj: ObjectMesh,
     sharp = feature_edges(obj.mesh) * _MM
     cols = colors(len(items))
     mus: list[NDArray[np.float64]] = []
+    mus2: list[NDArray[np.float64]] = []
     panels: list[Panel] = []
     for rank, (it, col) in enumerate(zip(items, cols), start=1):
         cone = drawn_coefficients(it.grasp, mu)
         mus.append(cone[0])
+        mus2.append(cone[1])
         panels.append(_grasp_panel(rank, it, col, cone, gripper, cone_len, TIP_FRACTION * size_mm, direction))
     if len(panels) > 1:
         reach = (gripper.jaw_depth + gripper.palm_depth) * _MM if gripper is not None else 0.0
@@ -337,7 +343,8 @@ def plot_grasps(obj: ObjectMesh,
                 region = near
         regions.append(region)
         outlines.append(outline_edges(mesh_v, mesh_f, p.frame, 0.01 * obj.size * _MM))
-    parts = caption(len(items), total, np.concatenate(mus) if mus else np.zeros(0))
+    parts = caption(len(items), total, np.concatenate(mus) if mus else np.zeros(0),
+                    np.concatenate(mus2) if mus2 else None)
     (W, H), rects, limits, lines = layout(regions, [p.overview for p in panels], bool(title), parts)
     with agg_figure(figsize=(W, H)) as fig:
         for p, rect, (lo, hi), sil, pts in zip(panels, rects, limits, outlines, contents):
