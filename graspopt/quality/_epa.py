@@ -56,6 +56,7 @@ from ..formulations.task import linf_radial_program
 from ._hull import Facets, hull_facets
 from ._model import WrenchModel, initial_z
 from ._points import Points
+from ._regions import Cap, cap_of, local_selection, virtual_points
 
 MAX_POINTS = 800          # refinement stops (converged=False) beyond this many hull points
 MAX_QUERY = 400           # support queries per round (lowest facets first)
@@ -63,6 +64,9 @@ TAU_START = 0.05          # accelerator starts: facets within this fraction of t
 MAX_STARTS = 8            # accelerator starts per round
 COARSE = 0.3              # first round: angle tolerance (rad) for the far facets' support points
 TAU_FAR = 0.05            # first round: "far" facets have h above (1 + TAU_FAR) * upper
+REGIONAL_POINTS = 60      # exact cones, L1: beyond this many points, regional hulls (graspopt.quality._regions)
+REGIONAL_TOTAL = 8000    # regional rounds: at most this many points in all the hulls together
+FALLBACK_POINTS = 400     # unconverged regional run: full-hull lower bound up to this many points
 
 
 @dataclass(frozen=True)
@@ -95,10 +99,27 @@ class _Search:
     nsoc: int = 0
     builds: int = 0
     facets: int = 0
+    caps: list[Cap] = field(default_factory=list)
+    global_lower: float | None = None                          # certified bound outside the caps
+    cap_lower: dict[int, float] = field(default_factory=dict)  # certified bounds on the caps
+    cap_rho: dict[int, float] = field(default_factory=dict)    # latest local inradius per cap
 
     @property
     def target(self) -> float:
         return (1.0 - self.rtol) * self.upper
+
+    @property
+    def level(self) -> float:
+        """What the regional parts must certify (the target, short of hull rounding)."""
+        return (1.0 - max(self.rtol, 2e-8)) * self.upper
+
+    def regional_lower(self) -> float:
+        """``min(rho_0, rho_j)`` when the global part is certified (every local inradius bounds its cap),
+        else 0; at least 0."""
+        if self.global_lower is None:
+            return 0.0
+        rhos = [self.global_lower] + [self.cap_rho.get(j, 0.0) for j in range(len(self.caps))]
+        return max(min(rhos), 0.0)
 
     def offer(self, val: NDArray[np.float64], U: NDArray[np.float64]) -> None:
         """Support values ``val`` at unit directions ``U``: keep the smallest as the upper bound."""
@@ -109,27 +130,94 @@ class _Search:
 
 
 def expanding_polytope(model: WrenchModel, norm: str, rtol: float, max_iter: int, backend: str) -> EpaOutcome:
-    """Certified bounds on epsilon by the method of the module docstring (at most ``max_iter`` hulls)."""
+    """Certified bounds on epsilon by the method of the module docstring (at most ``max_iter`` rounds)."""
     spread = float(np.clip(3.0 * np.sqrt(rtol), 0.05, 0.3))
     s = _Search(model, norm, rtol, backend, spread)
     pts = _initial_points(model, norm)
-    lower, converged = 0.0, False
+    lower, converged, regional = 0.0, False, False
     for it in range(max_iter):
-        f = hull_facets(pts.P)
-        s.builds += 1
-        s.facets += len(f.offsets)
-        lower = max(float(f.offsets.min()), 0.0)
-        # a hull of shrunk points cannot certify better than the shrink
-        if np.isfinite(s.upper) and lower >= (1.0 - max(rtol, 20.0 * f.shrink)) * s.upper:
-            converged = True
+        regional = regional or (model.V is None and norm == "L1" and len(pts.P) > REGIONAL_POINTS)
+        if regional:   # many points: a coarse global hull and small local ones (graspopt.quality._regions)
+            converged = regional_round(s, pts)
+            lower = s.regional_lower()
+        else:
+            f = _counted_hull(s, pts.P)
+            lower = max(float(f.offsets.min()), 0.0)
+            # a hull of shrunk points cannot certify better than the shrink
+            converged = bool(np.isfinite(s.upper) and lower >= (1.0 - max(rtol, 20.0 * f.shrink)) * s.upper)
+        if converged or _too_many(pts, regional):
             break
-        if len(pts.P) > MAX_POINTS:
-            break
-        _refine(s, pts, f, first=it == 0)
+        if not regional:
+            _refine(s, pts, f, first=it == 0)
+    if regional and not converged:
+        lower = _fallback_lower(s, pts)
     if s.u_best is None:  # only when no round produced a query (cannot happen for max_iter >= 1)
         raise SolverError("epsilon: no support direction was evaluated", status="internal", backend="qhull")
     return EpaOutcome(lower=lower, upper=s.upper, direction=s.u_best, rounds=s.builds, points=len(pts.P),
                       socp_solves=s.nsoc, converged=converged, hull_builds=s.builds, facets=s.facets)
+
+
+def _too_many(pts: Points, regional: bool) -> bool:
+    """The point limit: ``MAX_POINTS`` per hull (each tag is one regional hull), ``REGIONAL_TOTAL`` in all."""
+    if not regional:
+        return len(pts.P) > MAX_POINTS
+    _, per = np.unique(pts.tag, return_counts=True)
+    return bool(per.max() > MAX_POINTS or len(pts.P) > REGIONAL_TOTAL)
+
+
+def _counted_hull(s: _Search, P: NDArray[np.float64]) -> Facets:
+    f = hull_facets(P)
+    s.builds += 1
+    s.facets += len(f.offsets)
+    return f
+
+
+def regional_round(s: _Search, pts: Points) -> bool:
+    """One round of the regional bound (:mod:`graspopt.quality._regions`): the global hull (until it is
+    certified) and the hull of every cap not yet certified, each refined at its low facets.  True when
+    every part is certified at the level ``s.level``."""
+    level = s.level
+    if s.global_lower is None:
+        P = np.vstack([pts.P[pts.tag < 0], virtual_points(s.caps, level).reshape(-1, s.model.D)])
+        f = _counted_hull(s, P)
+        rho = float(f.offsets.min())
+        if rho >= level:
+            s.global_lower = rho
+        else:
+            _refine(s, pts, f, first=False)
+    scale = float(np.linalg.norm(pts.P, axis=1).max())
+    for j, cap in enumerate(s.caps):
+        if j in s.cap_lower:
+            continue
+        idx = np.flatnonzero(pts.tag == j)
+        f = _counted_hull(s, np.vstack([pts.P[idx], _center_points(s, cap), cap.far_points(scale)]))
+        rho = float(f.offsets.min())
+        s.cap_rho[j] = rho
+        if rho >= level:
+            s.cap_lower[j] = rho
+        else:
+            _refine(s, pts, f, first=False, tag=j)
+    return s.global_lower is not None and len(s.cap_lower) == len(s.caps)
+
+
+def _center_points(s: _Search, cap: Cap) -> NDArray[np.float64]:
+    """The support points of ``K`` at the cap's center (points of ``K``: they keep the local hull full
+    dimensional whatever the selection holds)."""
+    _, hc, Z = s.model.support(cap.center[None], s.norm)
+    if s.norm == "L1":
+        i = int(hc[0].argmax())
+        return s.model.contact_points(np.array([i]), Z[0, i][None])
+    return s.model.sum_points(Z, (hc > 0).astype(float))
+
+
+def _fallback_lower(s: _Search, pts: Points) -> float:
+    """A valid lower bound when the regional rounds did not converge: the regional one when the global
+    part is certified, else the inradius of the hull of all points (up to ``FALLBACK_POINTS`` points)."""
+    if s.global_lower is not None:
+        return s.regional_lower()
+    if len(pts.P) > FALLBACK_POINTS:
+        return 0.0
+    return max(float(_counted_hull(s, pts.P).offsets.min()), 0.0)
 
 
 def _initial_points(model: WrenchModel, norm: str) -> Points:
@@ -148,21 +236,26 @@ def _initial_points(model: WrenchModel, norm: str) -> Points:
     return pts
 
 
-def _refine(s: _Search, pts: Points, f: Facets, first: bool) -> None:
-    """Query ``h`` at the low facets, run the accelerator, add the support points."""
+def _refine(s: _Search, pts: Points, f: Facets, first: bool, tag: int | None = None) -> None:
+    """Query ``h`` at the low facets, run the accelerator, add the support points.
+
+    ``tag``: the cap whose local hull ``f`` is (its points get that tag; no accelerator there), or None
+    for the global hull (a point's tag is the cap containing its facet normal, -1 outside the caps)."""
     sel = np.argsort(f.offsets)[:MAX_QUERY]
     if np.isfinite(s.upper):
         sel = sel[f.offsets[sel] < s.target]
     N, off = f.normals[sel], f.offsets[sel]
     val, hc, Z = s.model.support(N, s.norm)
     s.offer(val, N)
-    _accelerate(s, pts, N, val)
+    if tag is None:
+        _accelerate(s, pts, N, val)
+    tags = cap_of(s.caps, N) if tag is None else np.full(len(N), tag, dtype=np.int64)
     keep = off < s.target
     if first:  # the coarse hull's far facets get their support point, coarsely
         far = keep & (val > (1.0 + TAU_FAR) * s.upper)
-        pts.add_support(N[far], hc[far], Z[far], COARSE, dist=0.5 * (val[far] - off[far]))
+        pts.add_support(N[far], hc[far], Z[far], COARSE, dist=0.5 * (val[far] - off[far]), tag=tags[far])
     elif keep.any():
-        _add_support_points(s, pts, N[keep], hc[keep], Z[keep], val[keep], off[keep])
+        _add_support_points(s, pts, N[keep], hc[keep], Z[keep], val[keep], off[keep], tags[keep])
 
 
 def _accelerate(s: _Search, pts: Points, N: NDArray[np.float64], val: NDArray[np.float64]) -> None:
@@ -175,17 +268,24 @@ def _accelerate(s: _Search, pts: Points, N: NDArray[np.float64], val: NDArray[np
             break
         if s.known and float(np.max(np.asarray(s.known) @ N[k])) > np.cos(0.2):
             continue
+        if cap_of(s.caps, N[k][None])[0] >= 0:
+            continue
         starts += 1
         rad = _radial(s.model, s.norm, N[k], s.backend, 4, s.rtol)
         s.nsoc += len(rad)
         for hu, uu, _ in rad:
             s.offer(np.array([hu]), uu[None])
         s.known.append(rad[-1][1] if rad else N[k])
-        pts.add_local(s.known[-1], s.spread, x=rad[-1][2] if rad else None)
+        j = int(cap_of(s.caps, s.known[-1][None])[0])
+        if j < 0:   # a new weak direction: its own cap
+            s.caps.append(Cap.around(s.known[-1]))
+            j = len(s.caps) - 1
+        pts.add_local(s.known[-1], s.spread, x=rad[-1][2] if rad else None, tag=j)
 
 
 def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDArray[np.float64],
-                        Z: NDArray[np.float64], val: NDArray[np.float64], off: NDArray[np.float64]) -> None:
+                        Z: NDArray[np.float64], val: NDArray[np.float64], off: NDArray[np.float64],
+                        tags: NDArray[np.int64]) -> None:
     """The support points of the low facets ``N`` (offsets ``off``, values ``val``), lowest facets first.
 
     L1: every contact whose support point lies beyond the facet plane, unless a point of the same
@@ -199,9 +299,9 @@ def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDA
     upper = s.upper
     if s.norm != "L1":
         P_new = s.model.sum_points(Z[:max_new], (hc[:max_new] > 0).astype(float))
-        pts.add_points(P_new, 0.5 * (val[:max_new] - off[:max_new]))
+        pts.add_points(P_new, 0.5 * (val[:max_new] - off[:max_new]), tags[:max_new])
         if len(pts.P) == before:
-            pts.add_points(P_new[:4])
+            pts.add_points(P_new[:4], tag=tags[:4])
         return
     fi, c = np.nonzero(hc > off[:, None] + 1e-12 * upper)
     order = np.lexsort((-hc[fi, c], off[fi]))[:max_new * 4]
@@ -209,11 +309,11 @@ def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDA
     R = hc[fi, c] - np.einsum("qd,qd->q", N[fi], s.model.Bn[c])
     R = np.maximum(R, 1e-12 * max(upper, 1e-300))
     tol = np.clip(np.sqrt(0.5 * np.maximum(s.rtol * upper, hc[fi, c] - upper) / R), 1e-3, COARSE)
-    pts.add_z(c, Z[fi, c], tol)
+    pts.add_z(c, Z[fi, c], tol, tags[fi])
     if len(pts.P) - before > max_new:   # keep the lowest facets' points only
         pts.truncate(before + max_new)
     if len(pts.P) == before:  # never stall: the lowest facets' support points, undeduplicated
-        pts.add_z(c[:4], Z[fi[:4], c[:4]], 1e-9)
+        pts.add_z(c[:4], Z[fi[:4], c[:4]], 1e-9, tags[fi[:4]])
 
 
 def _radial(model: WrenchModel, norm: str, c: NDArray[np.float64], backend: str, iters: int,

@@ -18,6 +18,9 @@ class Points:
     its angle tolerance of an existing ``z`` of the same contact (or of an
     earlier candidate) is dropped.  L-infinity: explicit points (sums),
     dropped when within the tolerance times their size of an existing point.
+    Every point carries a ``tag``: the index of the direction cap it was added
+    for (:mod:`graspopt.quality._regions`), or -1 for the global hull; points
+    are compared with points of the same tag only (each tag is its own set).
     """
 
     def __init__(self, model: WrenchModel, norm: str) -> None:
@@ -25,20 +28,25 @@ class Points:
         self.c = np.zeros(0, dtype=np.int64)
         self.Z = np.zeros((0, 3))
         self.P = np.zeros((0, model.D))
+        self.tag = np.zeros(0, dtype=np.int64)
+
+    def _append_tags(self, tag: int | NDArray[np.int64], n: int, keep: NDArray[np.bool_]) -> None:
+        self.tag = np.concatenate([self.tag, np.broadcast_to(np.asarray(tag, dtype=np.int64), (n,))[keep]])
 
     def subset(self, idx: NDArray[np.intp]) -> "Points":
         """A new set holding the points ``idx`` of this one."""
         out = Points(self.model, self.norm)
-        out.P = self.P[idx]
+        out.P, out.tag = self.P[idx], self.tag[idx]
         if len(self.c):
             out.c, out.Z = self.c[idx], self.Z[idx]
         return out
 
     def truncate(self, n: int) -> None:
         """Keep the first ``n`` points."""
-        self.c, self.Z, self.P = self.c[:n], self.Z[:n], self.P[:n]
+        self.c, self.Z, self.P, self.tag = self.c[:n], self.Z[:n], self.P[:n], self.tag[:n]
 
-    def add_z(self, c: NDArray[np.int64], Z: NDArray[np.float64], tol: float | NDArray[np.float64]) -> int:
+    def add_z(self, c: NDArray[np.int64], Z: NDArray[np.float64], tol: float | NDArray[np.float64],
+              tag: int | NDArray[np.int64] = -1) -> int:
         if len(c) == 0:
             return 0
         model = self.model
@@ -53,55 +61,65 @@ class Points:
         nz = np.linalg.norm(Z, axis=1)
         un = Z / np.maximum(nz, 1e-300)[:, None]
         zero = nz == 0
-        def close(a_c: NDArray[np.int64], a_un: NDArray[np.float64],
-                  a_zero: NDArray[np.bool_]) -> NDArray[np.float64]:
-            cos = np.where(c[:, None] == a_c[None, :], un @ a_un.T, -2.0)
-            return np.where(zero[:, None] & a_zero[None, :] & (c[:, None] == a_c[None, :]), 1.0, cos)
+        tg = np.broadcast_to(np.asarray(tag, dtype=np.int64), (len(c),))
+        def close(a_c: NDArray[np.int64], a_un: NDArray[np.float64], a_zero: NDArray[np.bool_],
+                  a_tag: NDArray[np.int64]) -> NDArray[np.float64]:
+            same = (c[:, None] == a_c[None, :]) & (tg[:, None] == a_tag[None, :])
+            cos = np.where(same, un @ a_un.T, -2.0)
+            return np.where(zero[:, None] & a_zero[None, :] & same, 1.0, cos)
         if len(self.c):
             en_n = np.linalg.norm(self.Z, axis=1)
-            new = (close(self.c, self.Z / np.maximum(en_n, 1e-300)[:, None], en_n == 0) < ct[:, None]).all(axis=1)
+            near = close(self.c, self.Z / np.maximum(en_n, 1e-300)[:, None], en_n == 0, self.tag) >= ct[:, None]
+            new = ~near.any(axis=1)
         else:
             new = np.ones(len(c), dtype=bool)
-        earlier = np.tril(close(c, un, zero) >= ct[:, None], -1).any(axis=1)
+        earlier = np.tril(close(c, un, zero, tg) >= ct[:, None], -1).any(axis=1)
         keep = new & ~earlier
         if not keep.any():
             return 0
+        self._append_tags(tag, len(c), keep)
         self.c = np.concatenate([self.c, c[keep]])
         self.Z = np.vstack([self.Z, Z[keep]])
         self.P = np.vstack([self.P, model.contact_points(c[keep], Z[keep])])
         return int(keep.sum())
 
-    def add_points(self, P: NDArray[np.float64], dist: float | NDArray[np.float64] = 0.0) -> int:
+    def add_points(self, P: NDArray[np.float64], dist: float | NDArray[np.float64] = 0.0,
+                   tag: int | NDArray[np.int64] = -1) -> int:
         """Add the points that are not duplicates of existing ones and lie farther than their ``dist``
         (absolute, per candidate) from every earlier kept candidate."""
         if len(P) == 0:
             return 0
         size = np.maximum(np.linalg.norm(P, axis=1), 1e-300)
+        tg = np.broadcast_to(np.asarray(tag, dtype=np.int64), (len(P),))
         if len(self.P):
-            d = np.linalg.norm(P[:, None, :] - self.P[None, :, :], axis=2).min(axis=1)
-            new = d > 1e-11 * size
+            dist_all = np.linalg.norm(P[:, None, :] - self.P[None, :, :], axis=2)
+            dist_all = np.where(tg[:, None] == self.tag[None, :], dist_all, np.inf)
+            new = dist_all.min(axis=1) > 1e-11 * size
         else:
             new = np.ones(len(P), dtype=bool)
         lim = np.maximum(np.broadcast_to(np.asarray(dist, dtype=float), (len(P),)), 1e-11 * size)
         dd = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2)
+        dd = np.where(tg[:, None] == tg[None, :], dd, np.inf)
         earlier = np.tril(dd <= lim[:, None], -1).any(axis=1)
         keep = new & ~earlier
+        self._append_tags(tag, len(P), keep)
         self.P = np.vstack([self.P, P[keep]])
         return int(keep.sum())
 
     def add_support(self, U: NDArray[np.float64], hc: NDArray[np.float64], Z: NDArray[np.float64],
-                    tol: float | NDArray[np.float64], dist: float | NDArray[np.float64] = 0.0) -> int:
+                    tol: float | NDArray[np.float64], dist: float | NDArray[np.float64] = 0.0,
+                    tag: int | NDArray[np.int64] = -1) -> int:
         """The support points of directions ``U`` (``hc`` (q, m), ``Z`` (q, m, 3) from the model).
 
         L1: dropped within the angle ``tol`` of a point of the same contact; L-infinity: within ``dist``.
         """
         if self.norm == "L1":
             i = hc.argmax(axis=1)
-            return self.add_z(i, Z[np.arange(len(i)), i], tol)
-        return self.add_points(self.model.sum_points(Z, (hc > 0).astype(float)), dist)
+            return self.add_z(i, Z[np.arange(len(i)), i], tol, tag)
+        return self.add_points(self.model.sum_points(Z, (hc > 0).astype(float)), dist, tag)
 
     def add_local(self, u: NDArray[np.float64], delta: float, frac: float = 0.9,
-                  x: NDArray[np.float64] | None = None, dist: float = 0.0) -> int:
+                  x: NDArray[np.float64] | None = None, dist: float = 0.0, tag: int = -1) -> int:
         """Points around the touching points of the direction ``u``: every contact within ``frac`` of the
         maximum (L1) or every active contact (L-infinity), its maximiser and neighbours at angle ``delta``
         (for pyramids: the next-best vertices)."""
@@ -139,7 +157,7 @@ class Points:
             cs = np.repeat(act, top.shape[1])[ok.ravel()]
             zz = model.V[cs, top.ravel()[ok.ravel()]]
         if self.norm == "L1":
-            return self.add_z(cs, zz, 0.3 * delta)
+            return self.add_z(cs, zz, 0.3 * delta, tag)
         # L-infinity: vary one contact at a time around the support configuration
         on = (hc > 0).astype(float)
         base = np.repeat(Z[None], len(cs), axis=0)
@@ -152,4 +170,4 @@ class Points:
             tog = np.repeat(on[None], len(near0), axis=0)
             tog[np.arange(len(near0)), near0] = 1.0 - tog[np.arange(len(near0)), near0]
             P.append(model.sum_points(np.repeat(Z[None], len(near0), axis=0), tog))
-        return self.add_points(np.vstack(P), dist)
+        return self.add_points(np.vstack(P), dist, tag)
