@@ -67,10 +67,12 @@ class Points:
             same = (c[:, None] == a_c[None, :]) & (tg[:, None] == a_tag[None, :])
             cos = np.where(same, un @ a_un.T, -2.0)
             return np.where(zero[:, None] & a_zero[None, :] & same, 1.0, cos)
-        if len(self.c):
-            en_n = np.linalg.norm(self.Z, axis=1)
-            near = close(self.c, self.Z / np.maximum(en_n, 1e-300)[:, None], en_n == 0, self.tag) >= ct[:, None]
-            new = ~near.any(axis=1)
+        rows = np.flatnonzero(np.isin(self.tag, tg))   # only points of the candidates' tags can match
+        if len(rows):
+            en = self.Z[rows]
+            en_n = np.linalg.norm(en, axis=1)
+            near = close(self.c[rows], en / np.maximum(en_n, 1e-300)[:, None], en_n == 0, self.tag[rows])
+            new = ~(near >= ct[:, None]).any(axis=1)
         else:
             new = np.ones(len(c), dtype=bool)
         earlier = np.tril(close(c, un, zero, tg) >= ct[:, None], -1).any(axis=1)

@@ -1,0 +1,87 @@
+"""The regional lower bound of the exact epsilon (graspopt.quality._regions) on symmetric grasps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import graspopt as go
+from graspopt.quality import _epa
+from graspopt.quality._regions import Cap, cap_of, virtual_points
+
+
+def ring(m: int, mu: float = 0.5, a: float = 0.05) -> go.Grasp:
+    """m point contacts evenly on a circle of radius a in the xy-plane, normals radial."""
+    ang = 2 * np.pi * np.arange(m) / m
+    n = np.stack([np.cos(ang), np.sin(ang), np.zeros(m)], axis=1)
+    return go.Grasp.from_arrays(a * n, n, mu=mu)
+
+
+def test_ring_120_is_certified_with_few_facets():
+    """Three fingers at 120 degrees: 12 equally weak directions.  One hull of all the samples needed about
+    750 000 facets over its rounds; the regional hulls stay far below.  The bracket must contain the
+    exact value, which lies between the k = 64 inscribed and circumscribed pyramid values (inner <= exact
+    <= outer, both exact polytope values from the full hull)."""
+    g = ring(3)
+    q = go.quality.epsilon(g, rtol=1e-3)
+    inner = go.quality.epsilon(g, cones=("inner", 64), method="hull").value
+    outer = go.quality.epsilon(g, cones=("outer", 64), method="hull").value
+    assert q.converged and q.lower <= q.upper and q.upper - q.lower <= 1e-3 * q.upper
+    assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
+    assert q.facets < 300_000
+
+
+@pytest.mark.parametrize("m", [5, 6])
+def test_larger_rings_converge(m):
+    q = go.quality.epsilon(ring(m), rtol=1e-3)
+    inner = go.quality.epsilon(ring(m), cones=("inner", 48), method="hull").value
+    outer = go.quality.epsilon(ring(m), cones=("outer", 48), method="hull").value
+    assert q.converged and q.upper - q.lower <= 1e-3 * q.upper
+    assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
+
+
+def _random_grasps(n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        m = int(rng.integers(3, 6))
+        p = rng.normal(size=(m, 3))
+        p /= np.linalg.norm(p, axis=1, keepdims=True)
+        g = go.Grasp.from_arrays(0.05 * p, p + 0.25 * rng.normal(size=(m, 3)), mu=0.5)
+        if go.force_closure(g).is_force_closure:
+            out.append(g)
+    return out
+
+
+def test_regional_and_single_hull_brackets_agree(monkeypatch):
+    """The same random grasps with the regional bound forced from the start and with one hull of all
+    points throughout (the single-hull method): both are certified brackets, so they must overlap."""
+    grasps = _random_grasps(12, seed=5)
+    monkeypatch.setattr(_epa, "REGIONAL_POINTS", 10**9)
+    single = [go.quality.epsilon(g, rtol=1e-3) for g in grasps]
+    monkeypatch.setattr(_epa, "REGIONAL_POINTS", 0)
+    regional = [go.quality.epsilon(g, rtol=1e-3) for g in grasps]
+    for a, b in zip(single, regional):
+        assert b.converged and b.upper - b.lower <= 1e-3 * b.upper
+        assert a.upper >= b.lower * (1 - 1e-9) and b.upper >= a.lower * (1 - 1e-9)
+
+
+def test_cap_points_bound_the_support_where_they_must():
+    """Far points: support <= 0 on the cap; virtual points: support < s outside every cap, >= s inside."""
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=6)
+    cap = Cap.around(v, 0.25)
+    assert np.allclose(cap.frame @ cap.frame.T, np.eye(5)) and np.allclose(cap.frame @ cap.center, 0)
+    U = rng.normal(size=(20000, 6))
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    # directions in the cap: rotate towards the centre
+    t = rng.uniform(0, 0.25, size=len(U))
+    W = U - (U @ cap.center)[:, None] * cap.center
+    W /= np.linalg.norm(W, axis=1, keepdims=True)
+    inside = np.cos(t)[:, None] * cap.center + np.sin(t)[:, None] * W
+    F = cap.far_points(1.0)
+    assert (inside @ F.T).max() <= 1e-12
+    s = 0.3
+    V = virtual_points([cap], s)
+    outside = U[cap_of([cap], U) < 0]
+    assert (outside @ V.T).max() < s and (inside @ V.T).min() >= s * (1 - 1e-12)
