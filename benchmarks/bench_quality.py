@@ -13,10 +13,16 @@ timed separately).  In the same run and on the same grasps:
   force-closure check, with the pyramids);
 * how far the classic value is from the exact one.
 
+With ``--rings``: symmetric grasps (m = 3, 5, 6 point contacts evenly on a
+circle, normals radial, mu = 0.5; many equally weak directions), exact L1
+epsilon at rtol 1e-3 with the regional lower bound (the default) and with
+one hull of all points throughout (``_epa.REGIONAL_POINTS`` set out of
+reach), in the same run.
+
 Prints a Markdown table and writes it to ``benchmarks/results/bench_quality.md``.
 
     PYTHONPATH=. python benchmarks/bench_quality.py              # 250 force-closure grasps per case
-    PYTHONPATH=. python benchmarks/bench_quality.py --n 50 --extra
+    PYTHONPATH=. python benchmarks/bench_quality.py --n 50 --extra --rings
 """
 
 from __future__ import annotations
@@ -61,12 +67,49 @@ def timed(fn, grasps, repeat: int = 1):
     return out, np.array(wall) * 1e3, np.array(cpu) * 1e3
 
 
+def ring(m: int, mu: float = 0.5, a: float = 0.05):
+    """m point contacts evenly on a circle of radius a, normals radial."""
+    ang = 2 * np.pi * np.arange(m) / m
+    n = np.stack([np.cos(ang), np.sin(ang), np.zeros(m)], axis=1)
+    return go.Grasp.from_arrays(a * n, n, mu=mu)
+
+
+def ring_rows(rtol: float, repeat: int) -> list[str]:
+    """Markdown rows: ring grasps, regional bound versus one hull of all points (same run)."""
+    from graspopt.quality import _epa
+
+    lines = ["", f"Symmetric rings (exact L1, rtol = {rtol:g}; fastest of {repeat} calls, wall / CPU time):", "",
+             "| grasp | regional: wall / CPU [s] | hulls / facets / points | single hull: wall / CPU [s] "
+             "| hulls / facets / points | regional bracket | single-hull bracket |",
+             "|---|---|---|---|---|---|---|"]
+    default = _epa.REGIONAL_POINTS
+    for m in (3, 5, 6):
+        g = ring(m)
+        res = {}
+        for name, limit in (("regional", default), ("single", 10**9)):
+            _epa.REGIONAL_POINTS = limit
+            try:
+                (q,), wall, cpu = timed(lambda g: go.quality.epsilon(g, rtol=rtol), [g], repeat)
+            finally:
+                _epa.REGIONAL_POINTS = default
+            res[name] = (q, wall[0] / 1e3, cpu[0] / 1e3)
+        cells = []
+        for name in ("regional", "single"):
+            q, w, c = res[name]
+            cells.append(f"{w:.3f} / {c:.3f} | {q.hull_builds} / {q.facets:,} / {q.points}")
+        brackets = [f"[{res[k][0].lower:.6f}, {res[k][0].upper:.6f}]" for k in ("regional", "single")]
+        lines.append(f"| {m} fingers at {360 // m} deg | " + " | ".join(cells) + " | " + " | ".join(brackets) + " |")
+        print(lines[-1])
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=250, help="force-closure grasps per case (default 250)")
     ap.add_argument("--rtol", type=float, default=1e-3)
     ap.add_argument("--repeat", type=int, default=3, help="calls per grasp, the fastest counts (default 3)")
     ap.add_argument("--extra", action="store_true", help="also m = 5, two soft fingers and L-infinity (m = 3)")
+    ap.add_argument("--rings", action="store_true", help="also the symmetric ring grasps (m = 3, 5, 6)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_quality.md"))
     args = ap.parse_args()
 
@@ -121,7 +164,10 @@ def main() -> None:
             f"| {r['conv']}/{r['n']} (max gap {r['gap_max']:.1e}) "
             f"| {r['builds']:.0f} / {r['points']:.0f} / {r['socp']:.0f} "
             f"| {100 * r['rel_med']:.1f}% / {100 * r['rel_max']:.1f}% | {r['k8_zero']} | {r['nfc_med']:.2f} |")
+    if args.rings:
+        lines += ring_rows(args.rtol, args.repeat)
     lines += ["", "Command: `PYTHONPATH=. python benchmarks/bench_quality.py" + (" --extra" if args.extra else "")
+              + (" --rings" if args.rings else "")
               + (f" --n {args.n}" if args.n != 250 else "") + (f" --repeat {args.repeat}" if args.repeat != 3 else "")
               + "`"]
     text = "\n".join(lines) + "\n"

@@ -6,8 +6,6 @@ import numpy as np
 import pytest
 
 import graspopt as go
-from graspopt.quality import _epa
-from graspopt.quality._regions import Cap, cap_of, virtual_points
 
 
 def ring(m: int, mu: float = 0.5, a: float = 0.05) -> go.Grasp:
@@ -32,12 +30,13 @@ def test_ring_120_is_certified_with_few_facets():
 
 
 @pytest.mark.parametrize("m", [5, 6])
-def test_larger_rings_converge(m):
+def test_larger_rings_converge_with_few_facets(m):
     q = go.quality.epsilon(ring(m), rtol=1e-3)
     inner = go.quality.epsilon(ring(m), cones=("inner", 48), method="hull").value
     outer = go.quality.epsilon(ring(m), cones=("outer", 48), method="hull").value
     assert q.converged and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
+    assert q.facets < 500_000      # one hull of all points: about 800 000
 
 
 def _random_grasps(n: int, seed: int):
@@ -56,6 +55,8 @@ def _random_grasps(n: int, seed: int):
 def test_regional_and_single_hull_brackets_agree(monkeypatch):
     """The same random grasps with the regional bound forced from the start and with one hull of all
     points throughout (the single-hull method): both are certified brackets, so they must overlap."""
+    from graspopt.quality import _epa
+
     grasps = _random_grasps(12, seed=5)
     monkeypatch.setattr(_epa, "REGIONAL_POINTS", 10**9)
     single = [go.quality.epsilon(g, rtol=1e-3) for g in grasps]
@@ -68,6 +69,8 @@ def test_regional_and_single_hull_brackets_agree(monkeypatch):
 
 def test_cap_points_bound_the_support_where_they_must():
     """Far points: support <= 0 on the cap; virtual points: support < s outside every cap, >= s inside."""
+    from graspopt.quality._regions import Cap, cap_of, virtual_points
+
     rng = np.random.default_rng(3)
     v = rng.normal(size=6)
     cap = Cap.around(v, 0.25)

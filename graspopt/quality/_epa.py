@@ -6,7 +6,12 @@ points of the contact wrench sets ``S_i`` (L1) or sums of one point of each
 
 * **Lower bound.**  ``conv(P)`` lies inside ``K``, so the smallest facet
   offset of ``conv(P)`` (qhull) is at most epsilon (0 while the origin is
-  not inside ``conv(P)``).
+  not inside ``conv(P)``).  With exact cones and the L1 norm, beyond
+  ``REGIONAL_POINTS`` points the sphere of directions is split into caps
+  around the weak directions the accelerator found and the rest, and each
+  part gets its own (small) hull (:mod:`graspopt.quality._regions`): one hull
+  of all points has about the product of the samples per contact as facets,
+  which is what made grasps with many equally weak directions slow.
 * **Upper bound.**  ``h(u) >= epsilon`` for every unit ``u``, so the smallest
   support value found is an upper bound; ``h`` is evaluated in closed form,
   for many directions at once.
@@ -36,10 +41,13 @@ points of the contact wrench sets ``S_i`` (L1) or sums of one point of each
   contacts and their neighbours at the angle ``3 sqrt(rtol)`` are added.
 
 Both bounds hold after any number of rounds; every hull is checked in numpy
-before its offsets are used (:mod:`graspopt.quality._hull`).  The facets of
-one hull of sample points of ``m`` contact sets number about the product of
-the samples per contact, so grasps with many equally weak directions (the
-symmetric ones) build hulls of 10^5 facets.
+before its offsets are used (:mod:`graspopt.quality._hull`).  Each point
+belongs to one part (its ``tag``): support points go to the cap containing
+their facet normal (global hull) or to the cap whose hull asked for them,
+the accelerator's points to the cap of its minimum.  When the regional
+rounds stop unconverged, the lower bound is the regional one if the global
+part was certified, else the inradius of the hull of all points (0 beyond
+``FALLBACK_POINTS`` points).
 """
 
 from __future__ import annotations
@@ -56,7 +64,7 @@ from ..formulations.task import linf_radial_program
 from ._hull import Facets, hull_facets
 from ._model import WrenchModel, initial_z
 from ._points import Points
-from ._regions import Cap, cap_of, local_selection, virtual_points
+from ._regions import Cap, cap_of, virtual_points
 
 MAX_POINTS = 800          # refinement stops (converged=False) beyond this many hull points
 MAX_QUERY = 400           # support queries per round (lowest facets first)
@@ -109,6 +117,12 @@ class _Search:
         return (1.0 - self.rtol) * self.upper
 
     @property
+    def regional_ok(self) -> bool:
+        """Whether the regional bound applies (exact cones, L1, ``REGIONAL_POINTS`` below ``MAX_POINTS``);
+        else every point stays global (one hull of all points, throughout)."""
+        return self.model.V is None and self.norm == "L1" and REGIONAL_POINTS < MAX_POINTS
+
+    @property
     def level(self) -> float:
         """What the regional parts must certify (the target, short of hull rounding)."""
         return (1.0 - max(self.rtol, 2e-8)) * self.upper
@@ -136,9 +150,12 @@ def expanding_polytope(model: WrenchModel, norm: str, rtol: float, max_iter: int
     pts = _initial_points(model, norm)
     lower, converged, regional = 0.0, False, False
     for it in range(max_iter):
-        regional = regional or (model.V is None and norm == "L1" and len(pts.P) > REGIONAL_POINTS)
+        if not regional and s.regional_ok and len(pts.P) > REGIONAL_POINTS:
+            regional = pts.by_tag = True
+            for j, cap in enumerate(s.caps):   # points a cap lost to duplicates of other caps' ones
+                pts.add_local(cap.center, s.spread, tag=j)
         if regional:   # many points: a coarse global hull and small local ones (graspopt.quality._regions)
-            converged = regional_round(s, pts)
+            converged = _regional_round(s, pts)
             lower = s.regional_lower()
         else:
             f = _counted_hull(s, pts.P)
@@ -172,7 +189,7 @@ def _counted_hull(s: _Search, P: NDArray[np.float64]) -> Facets:
     return f
 
 
-def regional_round(s: _Search, pts: Points) -> bool:
+def _regional_round(s: _Search, pts: Points) -> bool:
     """One round of the regional bound (:mod:`graspopt.quality._regions`): the global hull (until it is
     certified) and the hull of every cap not yet certified, each refined at its low facets.  True when
     every part is certified at the level ``s.level``."""
@@ -201,13 +218,11 @@ def regional_round(s: _Search, pts: Points) -> bool:
 
 
 def _center_points(s: _Search, cap: Cap) -> NDArray[np.float64]:
-    """The support points of ``K`` at the cap's center (points of ``K``: they keep the local hull full
-    dimensional whatever the selection holds)."""
+    """The L1 support point of ``K`` at the cap's center (a point of ``K``: it keeps the local hull full
+    dimensional whatever the cap's own points are)."""
     _, hc, Z = s.model.support(cap.center[None], s.norm)
-    if s.norm == "L1":
-        i = int(hc[0].argmax())
-        return s.model.contact_points(np.array([i]), Z[0, i][None])
-    return s.model.sum_points(Z, (hc > 0).astype(float))
+    i = int(hc[0].argmax())
+    return s.model.contact_points(np.array([i]), Z[0, i][None])
 
 
 def _fallback_lower(s: _Search, pts: Points) -> float:
@@ -277,7 +292,7 @@ def _accelerate(s: _Search, pts: Points, N: NDArray[np.float64], val: NDArray[np
             s.offer(np.array([hu]), uu[None])
         s.known.append(rad[-1][1] if rad else N[k])
         j = int(cap_of(s.caps, s.known[-1][None])[0])
-        if j < 0:   # a new weak direction: its own cap
+        if j < 0 and s.regional_ok:   # a new weak direction: its own cap
             s.caps.append(Cap.around(s.known[-1]))
             j = len(s.caps) - 1
         pts.add_local(s.known[-1], s.spread, x=rad[-1][2] if rad else None, tag=j)

@@ -17,14 +17,14 @@ exact polytope value) or the classic full hull of all primitive wrenches.
 Cost.  A generic grasp with 3-4 point contacts needs 2 hull builds of
 20-40 points and about 3 radial programs (a few milliseconds, see
 ``benchmarks/bench_quality.py``).  Grasps with many equally weak directions
-need many more points, because each of them must be resolved to ``rtol``,
-and the facets of a hull of sample points of ``m`` contact sets number about
-the product of the samples per contact: three fingers at 120 degrees (12
-symmetric minima) build hulls of 10^5 facets and take seconds at
-``rtol=1e-3`` (0.1 s at ``1e-2``); two antipodal soft fingers (a continuum of
-minima, by rotational symmetry) several seconds at ``1e-3``.  The L-infinity
-space, a Minkowski sum, also needs more points (0.1-1 s).  ``facets`` in the
-result counts the work.
+need many more points, because each of them must be resolved to ``rtol``;
+one hull of sample points of ``m`` contact sets has about the product of the
+samples per contact as facets, so (L1, exact cones) the lower bound then
+switches to one coarse global hull and one small hull per weak direction
+(:mod:`graspopt.quality._regions`): three fingers at 120 degrees (a dozen
+weak directions) take a few tenths of a second at ``rtol=1e-3``, 5-6 fingers
+about a second.  The L-infinity space, a Minkowski sum, also needs more
+points (0.1-1 s).  ``facets`` in the result counts the work.
 """
 
 from __future__ import annotations
@@ -101,7 +101,7 @@ class EpsilonResult:
         False when ``max_iter`` rounds (or the point limit) were reached
         first; the bounds are still valid.
     iterations : int
-        Hull builds (refinement rounds).
+        Hull builds (one per refinement round, or per part of a regional round).
     points : int
         Points in the last hull.
     socp_solves : int
@@ -184,7 +184,8 @@ def epsilon(grasp: Grasp, *, norm: str = "L1", cones: ConeSpec = "exact", torque
         ``"auto"``: ``"epa"`` for exact cones; for pyramids ``"hull"`` when it
         needs at most 100 points, else ``"epa"``.
     max_iter : int
-        Maximum number of hull builds.
+        Maximum number of refinement rounds (one hull build each; with the
+        regional lower bound, one per part not yet certified).
     backend : str, optional
         Backend for the force-closure check and the accelerator's radial programs.
     tol : float, optional

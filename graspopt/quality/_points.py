@@ -19,8 +19,9 @@ class Points:
     earlier candidate) is dropped.  L-infinity: explicit points (sums),
     dropped when within the tolerance times their size of an existing point.
     Every point carries a ``tag``: the index of the direction cap it was added
-    for (:mod:`graspopt.quality._regions`), or -1 for the global hull; points
-    are compared with points of the same tag only (each tag is its own set).
+    for (:mod:`graspopt.quality._regions`), or -1 for the global hull.  With
+    ``by_tag`` (regional rounds) candidates are compared with points of their
+    own tag only: each tag is its own hull's set.
     """
 
     def __init__(self, model: WrenchModel, norm: str) -> None:
@@ -29,6 +30,7 @@ class Points:
         self.Z = np.zeros((0, 3))
         self.P = np.zeros((0, model.D))
         self.tag = np.zeros(0, dtype=np.int64)
+        self.by_tag = False   # compare candidates with points of their own tag only (regional rounds)
 
     def _append_tags(self, tag: int | NDArray[np.int64], n: int, keep: NDArray[np.bool_]) -> None:
         self.tag = np.concatenate([self.tag, np.broadcast_to(np.asarray(tag, dtype=np.int64), (n,))[keep]])
@@ -62,21 +64,25 @@ class Points:
         un = Z / np.maximum(nz, 1e-300)[:, None]
         zero = nz == 0
         tg = np.broadcast_to(np.asarray(tag, dtype=np.int64), (len(c),))
+        if not self.by_tag:
+            tg = np.zeros(len(c), dtype=np.int64)
         def close(a_c: NDArray[np.int64], a_un: NDArray[np.float64], a_zero: NDArray[np.bool_],
                   a_tag: NDArray[np.int64]) -> NDArray[np.float64]:
             same = (c[:, None] == a_c[None, :]) & (tg[:, None] == a_tag[None, :])
             cos = np.where(same, un @ a_un.T, -2.0)
             return np.where(zero[:, None] & a_zero[None, :] & same, 1.0, cos)
-        rows = np.flatnonzero(np.isin(self.tag, tg))   # only points of the candidates' tags can match
+        # only points of the candidates' tags can match
+        rows = np.flatnonzero(np.isin(self.tag, tg)) if self.by_tag else np.arange(len(self.c))
         if len(rows):
             en = self.Z[rows]
             en_n = np.linalg.norm(en, axis=1)
-            near = close(self.c[rows], en / np.maximum(en_n, 1e-300)[:, None], en_n == 0, self.tag[rows])
+            near = close(self.c[rows], en / np.maximum(en_n, 1e-300)[:, None], en_n == 0,
+                         self.tag[rows] if self.by_tag else np.zeros(len(rows), dtype=np.int64))
             new = ~(near >= ct[:, None]).any(axis=1)
         else:
             new = np.ones(len(c), dtype=bool)
         earlier = np.tril(close(c, un, zero, tg) >= ct[:, None], -1).any(axis=1)
-        keep = new & ~earlier
+        keep: NDArray[np.bool_] = np.asarray(new & ~earlier, dtype=bool)
         if not keep.any():
             return 0
         self._append_tags(tag, len(c), keep)
@@ -92,10 +98,11 @@ class Points:
         if len(P) == 0:
             return 0
         size = np.maximum(np.linalg.norm(P, axis=1), 1e-300)
-        tg = np.broadcast_to(np.asarray(tag, dtype=np.int64), (len(P),))
+        tg = np.broadcast_to(np.asarray(tag, dtype=np.int64), (len(P),)) if self.by_tag else np.zeros(len(P), np.int64)
         if len(self.P):
             dist_all = np.linalg.norm(P[:, None, :] - self.P[None, :, :], axis=2)
-            dist_all = np.where(tg[:, None] == self.tag[None, :], dist_all, np.inf)
+            if self.by_tag:
+                dist_all = np.where(tg[:, None] == self.tag[None, :], dist_all, np.inf)
             new = dist_all.min(axis=1) > 1e-11 * size
         else:
             new = np.ones(len(P), dtype=bool)
@@ -103,7 +110,7 @@ class Points:
         dd = np.linalg.norm(P[:, None, :] - P[None, :, :], axis=2)
         dd = np.where(tg[:, None] == tg[None, :], dd, np.inf)
         earlier = np.tril(dd <= lim[:, None], -1).any(axis=1)
-        keep = new & ~earlier
+        keep: NDArray[np.bool_] = np.asarray(new & ~earlier, dtype=bool)
         self._append_tags(tag, len(P), keep)
         self.P = np.vstack([self.P, P[keep]])
         return int(keep.sum())

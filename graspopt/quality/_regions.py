@@ -12,18 +12,19 @@ directions ``v_j`` and the rest ``R_0``, and each part gets its own hull:
   ``s`` on ``R_0`` (there ``u . v_j < cos r_j``), so if the hull's inradius
   ``rho_0`` is at least ``s``, then ``h_K(u) >= h_{Q_0}(u) >= rho_0`` on ``R_0``.
   The virtual points need not lie in ``K``.
-* **Local part j.**  Points of ``P`` that can support directions near
-  ``v_j`` plus *far* points ``beta (-tan(r_j) v_j +- e_k)`` (``e_k`` an
-  orthonormal basis of ``v_j``'s complement, and the ``2^(D-1)`` diagonals
-  ``(+-e_1 +- ... +- e_{D-1}) / sqrt(D-1)`` for ``e_k``).  Their support is
-  ``<= 0`` on the cone ``{e . u <= tan(r_j) u . v_j for every such e}``, which
-  contains ``C_j``, so a positive inradius ``rho_j`` gives ``h_K >= rho_j``
-  on ``C_j``.
+* **Local part j.**  The points added for cap ``j`` (tag ``j``), the support
+  points of ``K`` at ``v_j``, and *far* points ``beta (-tan(r_j) v_j +- e_k)``
+  (``e_k`` an orthonormal basis of ``v_j``'s complement).  Their support is
+  ``<= 0`` on the cone ``{|u . e_k| <= tan(r_j) u . v_j}``, which contains
+  ``C_j``, so a positive inradius ``rho_j`` of this hull gives
+  ``h_K >= rho_j`` on ``C_j`` (there the far points support nothing).
 
-The parts cover the sphere, so ``epsilon >= min(rho_0, rho_1, ...)``.  Only
-``Q_j`` subset of ``K`` matters for validity: which points go into which hull
-decides only how tight the bounds are.  A cap's bound, once found, stays
-valid when points are added or the upper bound drops.
+The parts cover the sphere, so ``epsilon >= min(rho_0, rho_1, ...)``.  For
+validity only ``Q_j`` subset of ``K`` matters: which points go into which hull
+decides how tight the bounds are, not whether they hold.  A part's bound,
+once found, stays valid when points are added or the upper bound drops.
+Each hull has only the points of its part, so its facets number about the
+product of that part's samples per contact, not of all of them.
 """
 
 from __future__ import annotations
@@ -34,10 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 CAP_RADIUS = 0.25      # rad: angular radius of the cap around a weak direction
-BAND = 0.05            # rad: margin beyond the local cone for the choice of local points
 FAR = 20.0             # far points at this multiple of the largest point norm
-SELECT = 0.995         # local points: those whose support over the region reaches this fraction of s
-DIAGONALS = False      # far points also along the diagonals (a rounder cone, more far points)
 
 
 @dataclass(frozen=True)
@@ -51,30 +49,17 @@ class Cap:
     @classmethod
     def around(cls, v: NDArray[np.float64], radius: float = CAP_RADIUS) -> "Cap":
         v = v / np.linalg.norm(v)
-        # the complement: the last D - 1 left singular vectors of v (orthonormal)
+        # QR of [v, I]: the columns after the first are an orthonormal basis of the complement of v
         Q, _ = np.linalg.qr(np.column_stack([v, np.eye(len(v))]))
         return cls(center=v, radius=radius, frame=Q[:, 1:len(v)].T.copy())
 
     def far_points(self, scale: float) -> NDArray[np.float64]:
-        """Points whose support is ``<= 0`` on the cone around the cap: ``2 (D - 1) + 2^(D - 1)`` rows."""
-        t = np.tan(self.radius)
-        n = len(self.frame)
-        signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * n, indexing="ij")).reshape(n, -1).T   # (2^n, n)
-        E = np.vstack([self.frame, -self.frame] + ([signs @ self.frame / np.sqrt(n)] if DIAGONALS else []))
-        d = E - t * self.center[None, :]
+        """Points whose support is ``<= 0`` on the cone around the cap: ``2 (D - 1)`` rows, ``scale`` the
+        largest norm of the sample points (far points far out keep the cone's boundary band thin)."""
+        E = np.vstack([self.frame, -self.frame])
+        d = E - np.tan(self.radius) * self.center[None, :]
         out: NDArray[np.float64] = FAR * scale * d / np.linalg.norm(d, axis=1, keepdims=True)
         return out
-
-    def reach(self) -> float:
-        """Angle (rad) of the region whose points are offered to the local hull: the cone's corners plus
-        :data:`BAND`.
-
-        The cone's section at ``u . v = 1`` is the cube ``|y_k| <= t`` cut by the cross-polytope
-        ``sum |y_k| <= sqrt(n) t`` (``t = tan r``, ``n = D - 1``); its farthest points from the centre
-        have ``floor(sqrt n)`` coordinates ``t`` and one the rest."""
-        n = len(self.frame)
-        full, rest = divmod(np.sqrt(n), 1.0)
-        return float(np.arctan(np.sqrt(full + rest * rest) * np.tan(self.radius))) + BAND
 
 
 def virtual_points(caps: list[Cap], s: float) -> NDArray[np.float64]:
@@ -94,13 +79,3 @@ def cap_of(caps: list[Cap], U: NDArray[np.float64]) -> NDArray[np.int64]:
     hit = inside.any(axis=1)
     out[hit] = inside[hit].argmax(axis=1)
     return out
-
-
-def local_selection(P: NDArray[np.float64], cap: Cap, s: float) -> NDArray[np.intp]:
-    """Indices of the points of ``P`` whose largest support over the directions within
-    :meth:`Cap.reach` of the center is at least ``SELECT * s`` (the ones that can be on a low facet there)."""
-    nrm = np.linalg.norm(P, axis=1)
-    cos_a = np.clip(P @ cap.center / np.maximum(nrm, 1e-300), -1.0, 1.0)
-    gap = np.maximum(np.arccos(cos_a) - cap.reach(), 0.0)
-    best = nrm * np.cos(np.minimum(gap, np.pi))
-    return np.flatnonzero(best >= SELECT * s)
