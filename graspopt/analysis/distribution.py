@@ -17,6 +17,7 @@ from ..formulations import distribution_program, resistance_program
 from ..formulations.distribution import OBJECTIVES, force_map
 from ..grasp import Grasp
 from ..program import ConicProgram, ConicSolution
+from .frame import normalise
 from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
 from .validate import as_float_array, positive_per_contact, wrench_vector
 
@@ -87,6 +88,11 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
     wrench applied to the object (e.g. gravity ``(0, 0, -m g, 0, 0, 0)``
     about a reference at the centre of mass), torques about
     ``grasp.reference``; the answer depends on that point.  SI units.
+    The program is built in the grasp's normalised frame
+    (:func:`graspopt.analysis.frame.normalise`, the wrench mapped in), so the
+    forces, objective and verdict do not depend on rigid motions or on the
+    scale of the grasp, for the correspondingly moved and scaled wrench
+    (``(f, t)`` at scale 1 is ``(f, s t)`` at scale ``s``).
 
     Parameters
     ----------
@@ -114,18 +120,21 @@ def distribute_forces(grasp: Grasp, wrench: ArrayLike, *, objective: str = "min_
     name, spec, _ = resolve(grasp, backend, cones, None)
     if objective not in OBJECTIVES:
         raise GraspInputError(f"objective: unknown {objective!r}; use one of {OBJECTIVES}")
-    layout = build_layout(grasp, spec)
-    w_s = layout.scale_wrench(wrench_vector(wrench, layout))
+    frame = normalise(grasp)
+    layout = build_layout(frame.grasp, spec)
+    w_s = layout.scale_wrench(frame.wrench_to_frame(wrench_vector(wrench, layout)))
     lim = _limits(layout, objective, max_normal_force, hand_jacobian, joint_torque_limits)
     stats = Attempts()
     x, resid, cert = _solve(layout, w_s, objective, lim, name, stats)
     if x is None:
+        cert = None if cert is None else frame.dual_to_world(cert)
         return DistributionResult(False, None, None, None, float("nan"), float("nan"), None, cert, objective,
                                   stats.status, stats.backend, time.perf_counter() - t0, spec)
     forces = layout.world_forces(x)
     return DistributionResult(
         feasible=True, forces=forces, normal_forces=x[layout.normal_idx].copy(),
-        torsion_moments=layout.torsion_moments(x) if "soft" in grasp.models else None, residual=resid,
+        torsion_moments=frame.torsion_to_world(layout.torsion_moments(x)) if "soft" in grasp.models else None,
+        residual=resid,
         objective_value=_objective_value(layout, x, objective),
         joint_torques=None if lim.jacobian is None else lim.jacobian.T @ forces.ravel(), certificate=None,
         objective=objective, status=stats.status, backend=stats.backend, solve_time=time.perf_counter() - t0,
@@ -324,17 +333,22 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
     ``max alpha s.t. G f + alpha u = 0, sum f_n <= 1, forces in cones`` with
     ``u = direction / ||direction||`` (an external wrench on the object,
     torques about ``grasp.reference``, SI).  Zero when the grasp cannot
-    resist that wrench at all.  Depends on the reference point.
+    resist that wrench at all.  Depends on the reference point.  Built in
+    the grasp's normalised frame (:func:`graspopt.analysis.frame.normalise`)
+    like :func:`distribute_forces`.
     """
     t0 = time.perf_counter()
     name, spec, _ = resolve(grasp, backend, cones, None)
-    layout = build_layout(grasp, spec)
+    frame = normalise(grasp)
+    layout = build_layout(frame.grasp, spec)
     u = wrench_vector(direction, layout, "direction")
     norm = float(np.linalg.norm(u))
     if norm == 0:
         raise GraspInputError("direction: zero wrench direction")
-    u = u / norm
-    u_s = layout.scale_wrench(u)
+    # the unit world direction u is u_s / k in the program's units: alpha = alpha_s / k
+    u_s = layout.scale_wrench(frame.wrench_to_frame(u / norm))
+    k = float(np.linalg.norm(u_s))
+    u_s /= k
     program = resistance_program(layout, u_s)
     ri = rank_info(layout)
     n = layout.n
@@ -355,7 +369,7 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
         return alpha, x, float(program.b @ sol.z)  # min -alpha = max -b'z, so alpha* = b'z
 
     alpha, x, bound = solve_checked(program, name, check, stats)
-    return ResistanceResult(value=alpha, forces=layout.world_forces(x),
-                            torsion_moments=layout.torsion_moments(x) if "soft" in grasp.models else None,
-                            dual_bound=bound, status=stats.status, backend=stats.backend,
+    moments = frame.torsion_to_world(layout.torsion_moments(x)) if "soft" in grasp.models else None
+    return ResistanceResult(value=alpha / k, forces=layout.world_forces(x), torsion_moments=moments,
+                            dual_bound=bound / k, status=stats.status, backend=stats.backend,
                             solve_time=time.perf_counter() - t0, cones=spec)

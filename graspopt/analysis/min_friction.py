@@ -15,6 +15,7 @@ from ..errors import SolverError
 from ..grasp import Grasp
 from .common import Attempts, rank_info, resolve
 from .force_closure import evaluate_margin
+from .frame import normalise
 from .validate import wrench_vector
 from ._friction_probes import Bracket, nu_vector
 from ._friction_search import NU_CAP, REL_GAP, certified_bisection, first_probe, search
@@ -81,11 +82,15 @@ def _nu_vector(layout: Layout, nu: float) -> NDArray[np.float64]:
 
 def _result(layout: Layout, grasp: Grasp, mu: float, lower: float, x: NDArray[np.float64] | None,
             cert: NDArray[np.float64] | None, stats: Attempts, t0: float, spec: tuple[str, int]) -> MinFrictionResult:
+    """The result in world units from an answer on ``layout``, built for ``normalise(grasp).grasp``."""
     if mu < RESOLUTION:  # e.g. 3e-16 from a pure squeeze whose tangential forces are rounding noise
         mu = lower = 0.0
     forces = layout.world_forces(x) if x is not None else None
     moments = layout.torsion_moments(x) if (x is not None and "soft" in grasp.models) else None
     c = layout.unscale_wrench(cert) if cert is not None else None
+    frame = normalise(grasp)   # cached on the grasp
+    moments = None if moments is None else frame.torsion_to_world(moments)
+    c = None if c is None else frame.dual_to_world(c)
     if mu == lower or mu == np.inf:
         gap = 0.0
     else:
@@ -133,6 +138,12 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     :class:`~graspopt.errors.SolverError` means a solver failure only.
     ``rank G < D`` (e.g. two hard fingers in 3-D) gives ``inf`` with no solve.
 
+    ``mu``, its bracket and the forces do not depend on rigid motions, on
+    the torque reference point (for force closure) or on the scale of the
+    grasp (torsion lengths scaling with it): the programs are built in the
+    grasp's normalised frame (:func:`graspopt.analysis.frame.normalise`);
+    the certificate's torque part is about ``grasp.reference``.
+
     Wrench (``wrench=w``, the external wrench on the object, torques about
     ``grasp.reference``): bisection on ``log mu`` between witnesses
     (``G f = -w``, forces in their cones, checked in numpy) and Farkas
@@ -159,10 +170,12 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     """
     t0 = time.perf_counter()
     name, spec, tol = resolve(grasp, backend, cones, tol)
-    layout = build_layout(grasp, spec, common_friction=True)
+    frame = normalise(grasp)
+    layout = build_layout(frame.grasp, spec, common_friction=True)
     stats = Attempts()
     if wrench is not None:
-        end = wrench_search(grasp, layout, wrench_vector(wrench, layout), name, stats, spec)
+        w = frame.wrench_to_frame(wrench_vector(wrench, layout))
+        end = wrench_search(frame.grasp, layout, w, name, stats, spec)
         return _result(end.layout, grasp, end.mu, end.lower, end.forces, end.certificate, stats, t0, spec)
     ri = rank_info(layout)
     if ri.rank < layout.basis.shape[0]:
@@ -197,7 +210,7 @@ def _frictionless_end(grasp: Grasp, layout: Layout, br: Bracket, backend: str, t
     Force closure without friction gives ``mu = lower = 0``; otherwise the
     result is the certified bracket ``[0, 1/root]`` (``gap = inf``).
     """
-    zero = build_layout(grasp.with_mu(0.0), spec)
+    zero = build_layout(normalise(grasp).grasp.with_mu(0.0), spec)
     ri0 = rank_info(zero)
     if ri0.rank == zero.basis.shape[0]:
         ev = evaluate_margin(zero, ri0, None, backend, tol, stats)
