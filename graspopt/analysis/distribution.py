@@ -342,11 +342,12 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
     frame = normalise(grasp)
     layout = build_layout(frame.grasp, spec)
     u = wrench_vector(direction, layout, "direction")
-    norm = float(np.linalg.norm(u))
-    if norm == 0:
+    big = float(np.abs(u).max())
+    if big == 0:
         raise GraspInputError("direction: zero wrench direction")
+    u = u / big   # before the norm, whose squares may overflow
     # the unit world direction u is u_s / k in the program's units: alpha = alpha_s / k
-    u_s = layout.scale_wrench(frame.wrench_to_frame(u / norm))
+    u_s = layout.scale_wrench(frame.wrench_to_frame(u / np.sqrt(u @ u)))
     k = float(np.linalg.norm(u_s))
     u_s /= k
     program = resistance_program(layout, u_s)
