@@ -196,3 +196,41 @@ def test_soft_torsion_moments_scale() -> None:
         if fc1.torsion_moments is not None:
             assert fc.torsion_moments is not None
             assert np.abs(fc.torsion_moments).max() <= 10 * s
+
+
+def test_quality_metrics_invariant() -> None:
+    """Metrics measuring torques per torque scale: the default scale follows the grasp down to 1e-160 m."""
+    from graspopt import quality as q
+
+    p, n = _base()
+    g1 = go.Grasp.from_arrays(p, n, mu=MU)
+    metrics = [lambda g: q.epsilon(g).value, lambda g: q.epsilon(g, norm="Linf").value,
+               lambda g: q.volume(g).value, lambda g: q.isotropy(g).value,
+               lambda g: q.min_singular_value(g).value, lambda g: q.min_weight(g).value]
+    ref = [f(g1) for f in metrics]
+    assert min(ref) > 0.05
+    for s in (1e-13, 1e-160, 1e150):
+        g = go.Grasp.from_arrays(s * p, n, mu=MU)
+        assert q.default_torque_scale(g) == pytest.approx(s * q.default_torque_scale(g1), rel=1e-12)
+        assert [f(g) for f in metrics] == pytest.approx(ref, rel=1e-6), s
+
+
+def test_task_resistance_invariant() -> None:
+    """Task polytopes and ellipsoids whose torques scale with the grasp (about a moved reference)."""
+    from graspopt import quality as q
+
+    p, n = _base()
+    V = np.vstack([np.eye(6), -np.eye(6)[:3]]) * np.array([1, 1, 1, 0.1, 0.1, 0.1])
+    A = np.diag([1.0, 0.5, 0.5, 0.05, 0.05, 0.1])
+    c0 = np.array([0, 0, -0.5, 0.01, 0, 0])
+    g1 = go.Grasp.from_arrays(p, n, mu=MU)
+    ref_v = q.task_resistance(g1, V).value
+    ref_e = q.task_resistance(g1, q.TaskEllipsoid(c0, A)).value
+    assert ref_v > 0.05 and ref_e > 0.05
+    for k, move in enumerate(MOVES):
+        g, R, _, s = _moved(p, n, move, k)
+        Vw = np.array([_world_wrench(R, s, v, move[2], g) for v in V])
+        cw = _world_wrench(R, s, c0, move[2], g)
+        Aw = np.array([_world_wrench(R, s, a, move[2], g) for a in A.T]).T   # the map is linear
+        assert q.task_resistance(g, Vw).value == pytest.approx(ref_v, rel=1e-6), move
+        assert q.task_resistance(g, q.TaskEllipsoid(cw, Aw)).value == pytest.approx(ref_e, rel=1e-6), move

@@ -79,8 +79,13 @@ def default_torque_scale(grasp: Grasp) -> float:
     This is also the conditioning length of :class:`graspopt.cones.Layout`.
     """
     r = grasp.points - grasp.reference
-    L = float(np.sqrt((r * r).sum(axis=1).max()))
-    if not L > 1e-12 * max(1.0, float(np.abs(grasp.points).max())):
+    big = float(np.abs(r).max())
+    if not big > 0:
+        return 1.0
+    r = r / big   # the squares of tiny or huge lever arms would underflow or overflow
+    L = big * float(np.sqrt((r * r).sum(axis=1).max()))
+    # relative to the coordinates (not to 1 m): lever arms at rounding level mean the contacts sit on it
+    if not L > 1e-12 * float(np.abs(grasp.points).max()):
         L = 1.0
     return L
 

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._blas import pinned
+from ..analysis.frame import NormalFrame, normalise
 from ..analysis.common import Attempts, CheckFailed, RankInfo, project_kernel, rank_info, resolve, solve_checked
 from ..certificates import duality_gap
 from ..cones import ConeSpec, Layout, build_layout, cone_margins
@@ -135,10 +136,24 @@ def _world(layout: Layout, X: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def _torsion(layout: Layout, X: NDArray[np.float64]) -> NDArray[np.float64]:
+def _torsion(layout: Layout, X: NDArray[np.float64], frame: NormalFrame) -> NDArray[np.float64]:
+    """World torsional moments (..., m), N m, of stacked local variables X (..., n) of ``frame.grasp``."""
     sel = layout.role == 3
     out = np.zeros(X.shape[:-1] + (layout.m,))
     out[..., layout.contact_of[sel]] = X[..., sel]
+    return frame.torsion_to_world(out)
+
+
+def _to_frame(frame: NormalFrame, W: NDArray[np.float64], length: float) -> NDArray[np.float64]:
+    """World wrenches (rows of ``W``) in the scaled basis of ``frame.grasp``'s layout (torques / ``length``).
+
+    :meth:`~graspopt.analysis.frame.NormalFrame.wrench_to_frame` row by row, vectorised.
+    """
+    h = 3 if W.shape[1] == 6 else 2
+    f, t = W[:, :h], W[:, h:]
+    off = frame.offset
+    arm = np.cross(off, f) if h == 3 else (off[0] * f[:, 1] - off[1] * f[:, 0])[:, None]
+    out: NDArray[np.float64] = np.concatenate([f, np.ldexp(t + arm, -frame.exponent) / length], axis=1)
     return out
 
 
@@ -251,10 +266,15 @@ def task_resistance(grasp: Grasp, task: ArrayLike | TaskEllipsoid, *, cones: Con
     -------
     TaskResult
         ``value`` (1/N, see the module docstring), witness forces and bounds.
+
+    Built in the grasp's normalised frame (:func:`graspopt.analysis.frame.normalise`,
+    the task wrenches mapped in), so the value does not depend on rigid motions or on
+    the scale of the grasp, for the correspondingly moved and scaled task wrenches.
     """
     t0 = time.perf_counter()
     name, spec, _ = resolve(grasp, backend, cones, None)
-    layout = build_layout(grasp, spec)
+    frame = normalise(grasp)
+    layout = build_layout(frame.grasp, spec)
     D = layout.basis.shape[0]
     stats = Attempts()
     soft = "soft" in grasp.models
@@ -262,21 +282,19 @@ def task_resistance(grasp: Grasp, task: ArrayLike | TaskEllipsoid, *, cones: Con
         if task.center.shape[0] != D:
             raise GraspInputError(f"task: the ellipsoid has dimension {task.center.shape[0]}, the grasp's "
                                   f"wrenches {D}")
-        c_s = layout.scale_wrench(task.center)
-        A_s = task.matrix.copy()
-        A_s[3 if D == 6 else 2:] /= layout.length
+        c_s = _to_frame(frame, task.center[None, :], layout.length)[0]
+        A_s = _to_frame(frame, task.matrix.T, layout.length).T
         t, x0, X = _solve_ellipsoid(layout, c_s, A_s, name, stats)
         Vin = np.vstack([c_s + A_s.T, c_s - A_s.T])
         t_up, _, _ = solve_polytope(layout, Vin, name, stats)
         gain = np.moveaxis(_world(layout, X.T), 0, -1)       # (m, d, r)
         return TaskResult(value=t, upper=max(t_up, t), kind="ellipsoid", forces=_world(layout, x0),
-                          force_gain=gain, torsion_moments=_torsion(layout, x0) if soft else None,
-                          torsion_gain=_torsion(layout, X.T).T if soft else None, status=stats.status,
+                          force_gain=gain, torsion_moments=_torsion(layout, x0, frame) if soft else None,
+                          torsion_gain=_torsion(layout, X.T, frame).T if soft else None, status=stats.status,
                           backend=stats.backend, solve_time=time.perf_counter() - t0, cones=spec)
     V = _task_array(task, D)
-    V_s = V.copy()
-    V_s[:, 3 if D == 6 else 2:] /= layout.length
+    V_s = _to_frame(frame, V, layout.length)
     t, X, bound = solve_polytope(layout, V_s, name, stats)
     return TaskResult(value=t, upper=max(bound, t), kind="polytope", forces=_world(layout, X), force_gain=None,
-                      torsion_moments=_torsion(layout, X) if soft else None, torsion_gain=None,
+                      torsion_moments=_torsion(layout, X, frame) if soft else None, torsion_gain=None,
                       status=stats.status, backend=stats.backend, solve_time=time.perf_counter() - t0, cones=spec)
