@@ -342,14 +342,18 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
     frame = normalise(grasp)
     layout = build_layout(frame.grasp, spec)
     u = wrench_vector(direction, layout, "direction")
-    big = float(np.abs(u).max())
-    if big == 0:
-        raise GraspInputError("direction: zero wrench direction")
-    u = u / big   # before the norm, whose squares may overflow
-    # the unit world direction u is u_s / k in the program's units: alpha = alpha_s / k
-    u_s = layout.scale_wrench(frame.wrench_to_frame(u / np.sqrt(u @ u)))
-    k = float(np.linalg.norm(u_s))
-    u_s /= k
+    norm = float(np.sqrt(u @ u))
+    if not 0 < norm < np.inf:   # zero, or squares that underflow or overflow
+        big = float(np.abs(u).max())
+        if big == 0:
+            raise GraspInputError("direction: zero wrench direction")
+        u = u / big
+        norm = float(np.sqrt(u @ u))
+    u_s = layout.scale_wrench(frame.wrench_to_frame(u / norm))
+    k = 1.0
+    if not frame.grasp_is_world:   # mapped, the unit world direction is k u_s with u_s a unit vector
+        k = float(np.linalg.norm(u_s))
+        u_s /= k
     program = resistance_program(layout, u_s)
     ri = rank_info(layout)
     n = layout.n

@@ -117,6 +117,8 @@ class NormalFrame:
 
     def wrench_to_frame(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
         """A world wrench (torque about ``reference``) in the normalised frame: ``(f, (t + offset x f) / L)``."""
+        if self.grasp_is_world:
+            return np.asarray(w, dtype=float)
         d = len(self.centre)
         half = 3 if d == 3 else 2
         f, t = np.asarray(w[:half], dtype=float), np.asarray(w[half:], dtype=float)
@@ -125,6 +127,8 @@ class NormalFrame:
 
     def torsion_to_world(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
         """Torsional moments of the normalised frame in N m (``tau' * L``)."""
+        if self.grasp_is_world:
+            return tau
         out: NDArray[np.float64] = np.ldexp(tau, self.exponent)
         return out
 
