@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Optional, cast
@@ -342,13 +343,12 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
     frame = normalise(grasp)
     layout = build_layout(frame.grasp, spec)
     u = wrench_vector(direction, layout, "direction")
-    norm = float(np.sqrt(u @ u))
-    if not 0 < norm < np.inf:   # zero, or squares that underflow or overflow
-        big = float(np.abs(u).max())
-        if big == 0:
-            raise GraspInputError("direction: zero wrench direction")
-        u = u / big
-        norm = float(np.sqrt(u @ u))
+    norm = math.hypot(*u.tolist())   # its squares neither underflow nor overflow
+    if norm == 0:
+        raise GraspInputError("direction: zero wrench direction")
+    if norm == np.inf:
+        u = u / float(np.abs(u).max())
+        norm = math.hypot(*u.tolist())
     u_s = layout.scale_wrench(frame.wrench_to_frame(u / norm))
     k = 1.0
     if not frame.grasp_is_world:   # mapped, the unit world direction is k u_s with u_s a unit vector

@@ -4,7 +4,9 @@ Floating point represents a grasp at any scale and position, but the
 programs do not: a wrench basis built from contacts 5e-13 m apart, or
 1e158 m apart (whose squared distances overflow), or with torques taken
 about a point 1e9 m away, is numerically rank-deficient or not finite.
-:func:`graspopt.force_closure` and
+:func:`graspopt.force_closure`, :func:`graspopt.min_friction`,
+:func:`graspopt.distribute_forces`, :func:`graspopt.wrench_resistance`,
+:func:`graspopt.quality.task_resistance` and
 :func:`graspopt.analysis.sensitivity.margin_gradient` therefore build their
 programs for :func:`normalise`'s grasp:
 
@@ -26,7 +28,7 @@ A grasp whose largest coordinate range is already within ``[1/128, 512]``
 m and whose reference lies within four such ranges of every contact is
 its own normalised grasp (``NormalFrame.grasp_is_world``): the
 programs take torques about the reference divided by the largest lever
-arm, which is as well conditioned, and nothing needs mapping back.
+arm, which is as well conditioned, and the maps return their argument.
 
 An analysis uses it as :func:`graspopt.force_closure` does: build the
 layout of ``frame.grasp``, map external wrenches in with
