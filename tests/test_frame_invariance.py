@@ -234,3 +234,19 @@ def test_task_resistance_invariant() -> None:
         Aw = np.array([_world_wrench(R, s, a, move[2], g) for a in A.T]).T   # the map is linear
         assert q.task_resistance(g, Vw).value == pytest.approx(ref_v, rel=1e-6), move
         assert q.task_resistance(g, q.TaskEllipsoid(cw, Aw)).value == pytest.approx(ref_e, rel=1e-6), move
+
+
+def test_planar_invariant() -> None:
+    """Planar grasps: the torque is a scalar, scaling with s; translated by 2 s."""
+    p = np.array([[1.0, 0.1], [-0.9, 0.2], [0.1, -1.0]])
+    n = p / np.linalg.norm(p, axis=1, keepdims=True) + np.array([[0, 0.2], [0.1, 0], [0.2, 0]])
+    w = np.array([0.1, -1.0, 0.05])
+    g1 = go.Grasp.from_arrays(p, n, mu=0.4)
+    ref = (go.distribute_forces(g1, w).objective_value, go.min_friction(g1).mu, go.wrench_resistance(g1, w).value)
+    for s in (1e-13, 1e-200, 1e150):
+        g = go.Grasp.from_arrays(s * p + 2 * s, n, mu=0.4)
+        ws = np.array([w[0], w[1], s * w[2]])
+        ratio = np.hypot(np.hypot(ws[0], ws[1]), ws[2]) / np.linalg.norm(w)
+        got = (go.distribute_forces(g, ws).objective_value, go.min_friction(g).mu,
+               go.wrench_resistance(g, ws).value / ratio)
+        assert got == pytest.approx(ref, rel=2e-6), s
