@@ -194,9 +194,8 @@ def next_probe(lo: float, hi: float, newton: float | None, stalled: int, last: f
     degenerate optimum is too inaccurate to tighten a root), the next trial
     moves through the bracket instead (:data:`STALL_FRACTIONS`).  A Newton
     step from ``last`` (the last trial) shorter than :data:`FINAL_STEP` means
-    the estimate is already at the solvers' accuracy (measured on 600 random
-    three-contact grasps: median error 2e-7 for steps of 3e-4..1e-3, 5e-8
-    below): the final approach.
+    the estimate is already at the solvers' accuracy (a Newton step that
+    short lands within a few 1e-7 of the root): the final approach.
     """
     if hi == np.inf and not (newton is not None and lo < newton < NEWTON_REACH * lo and not stalled):
         return 2.0 ** (1 + stalled) * lo
