@@ -116,7 +116,7 @@ def cone_mesh(apex: ArrayLike, normal: ArrayLike, mu: float, height: float,
         Friction coefficient along ``t2 = (-n) x t1`` (default ``mu``: a round cone).
     tangent : array_like (3,), optional
         First tangent axis ``t1`` (projected onto the tangent plane); default
-        that of :func:`~graspopt.grasp.tangent_basis`.
+        that of ``graspopt.grasp.tangent_basis``.
     """
     import trimesh
 

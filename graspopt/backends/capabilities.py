@@ -65,7 +65,7 @@ class BackendInfo:
     detects_infeasibility: bool
     tolerances: Mapping[str, float]
     certificate_tolerances: Mapping[str, float]
-    #: whether it takes second-order cones (exact friction cones): ``"soc" in cones``
+    # whether it takes second-order cones (exact friction cones), documented above
     supports_soc: bool = field(init=False)
 
     def __post_init__(self) -> None:

@@ -29,7 +29,7 @@ documentation); a minimal file::
 :class:`ProblemFileError` naming the file, the line and the field),
 :func:`dump_problem` writes one, :func:`run_problem` runs the analyses and
 checks the expectations, and :func:`run_files` runs many files and returns
-the rows that ``graspopt solve`` (:mod:`graspopt.cli`) prints.
+the rows that ``graspopt solve`` (``graspopt.cli``) prints.
 
 The sampled suites (``problems/sampled/<class>.jsonl``, one JSON object per
 line) are read by :func:`load_sampled`.
@@ -38,13 +38,13 @@ Conventions are those of :mod:`graspopt.grasp`: outward normals, pushing
 fingers, SI units, wrenches ``(force, torque)`` with torques about the
 reference point; ``wrench`` is the external wrench on the object.
 
-The modules: :mod:`~graspopt.problemfile.schema` (names and data classes),
-:mod:`~graspopt.problemfile.reader` (reading and validation, with
-:mod:`~graspopt.problemfile.fields` and :mod:`~graspopt.problemfile.locate`
+The modules: ``schema`` (names and data classes),
+``reader`` (reading and validation, with
+``fields`` and ``locate``
 for the field checks and their line numbers),
-:mod:`~graspopt.problemfile.writer`, :mod:`~graspopt.problemfile.runner`,
-:mod:`~graspopt.problemfile.solve` (many files) and
-:mod:`~graspopt.problemfile.sampled`.
+``writer``, ``runner``,
+``solve`` (many files) and
+``sampled``.
 """
 
 from __future__ import annotations

@@ -164,7 +164,7 @@ def _read_contacts(ctx: FieldReader, contacts: Any, defaults: dict[str, Any]) ->
 def _make_grasp(ctx: FieldReader, contacts: list[_Contact], reference: tuple[float, ...] | None) -> Grasp:
     """The :class:`Grasp`; its own checks (e.g. coinciding contacts) reported on the contact's field.
 
-    Contacts without a ``tangent`` keep their default frame (:func:`~graspopt.grasp.tangent_basis`)
+    Contacts without a ``tangent`` keep their default frame (``graspopt.grasp.tangent_basis``)
     when others give one, as in ``Grasp(contacts)``.
     """
     pts, nrm, mus, models, tors, mu2s = (list(column) for column in zip(*(c[:6] for c in contacts)))

@@ -159,7 +159,7 @@ def run_files(paths: Sequence[str], backend: str | None = None) -> SolveReport:
     ------
     ProblemFileError
         A file is missing or malformed (nothing has run then).
-    graspopt.BackendUnavailable
+    graspopt.errors.BackendUnavailable
         ``backend`` is unknown or not installed (checked first).
     """
     from .. import backends

@@ -1,4 +1,4 @@
-"""Parallel-jaw gripper geometry (the collision checks are in :mod:`graspopt.synthesis.collision`).
+"""Parallel-jaw gripper geometry (the collision checks are in ``graspopt.synthesis.collision``).
 
 Gripper frame (``pose`` maps it to the object frame):
 
