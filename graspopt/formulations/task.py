@@ -155,6 +155,94 @@ def ellipsoid_blocks(layout: Layout) -> tuple[NDArray[np.int64], NDArray[np.int6
     return np.sort(cat(nn_rows)), cat(heads)[order], cat(sizes)[order]
 
 
+class _Triplets:
+    """The (row, column, value) triplets of a constraint matrix, collected in order by the program's phases."""
+
+    def __init__(self) -> None:
+        self.rows: list[NDArray[np.int64]] = []
+        self.cols: list[NDArray[np.int64]] = []
+        self.vals: list[NDArray[np.float64]] = []
+
+    def put(self, rr: ArrayLike, cc: ArrayLike, vv: ArrayLike) -> None:
+        self.rows.append(np.asarray(rr, dtype=np.int64).ravel())
+        self.cols.append(np.asarray(cc, dtype=np.int64).ravel())
+        self.vals.append(np.asarray(vv, dtype=float).ravel())
+
+    def arrays(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        """Rows, columns and values, concatenated in the order they were put."""
+        return np.concatenate(self.rows), np.concatenate(self.cols), np.concatenate(self.vals)
+
+
+def _put_balance(t: _Triplets, layout: Layout, c: NDArray[np.float64], A: NDArray[np.float64]) -> int:
+    """Puts the zero rows ``W x0 + t c = 0``, ``W X_k + t A_k = 0``; returns their number."""
+    d, n = layout.basis.shape
+    r = A.shape[1]
+    tcol = n * (1 + r)
+    er, ec, ev = equilibrium_rows(layout)
+    for k in range(r + 1):
+        t.put(er + d * k, ec + n * k, ev)
+    t.put(np.arange(d * (r + 1)), np.full(d * (r + 1), tcol), np.concatenate([c, A.T.ravel()]))
+    return d * (r + 1)
+
+
+def _put_block_sums(t: _Triplets, layout: Layout, heads: NDArray[np.int64], row: int, aux0: int) -> int:
+    """Puts the nonnegative rows ``M_h x0 - s1 - s2 - s3 >= 0`` of every soc block; returns their number."""
+    mr, mc, mv = layout.m_rows, layout.m_cols, layout.cone_values()
+    nb = len(heads)
+    head_of = {int(h): i for i, h in enumerate(heads)}
+    sel = np.isin(mr, heads)
+    hr = np.array([head_of[int(x)] for x in mr[sel]], dtype=np.int64)
+    t.put(row + hr, mc[sel], -mv[sel])
+    t.put(np.repeat(row + np.arange(nb), 3), aux0 + np.arange(3 * nb), np.ones(3 * nb))
+    return nb
+
+
+def _put_budget(t: _Triplets, layout: Layout, row: int, r: int) -> NDArray[np.float64]:
+    """Puts the budget cone ``(1 - a'x0, a'X_0, ..., a'X_{r-1})``; returns its right-hand side."""
+    m, n = layout.m, layout.basis.shape[1]
+    t.put(np.full(m, row), layout.normal_idx, np.ones(m))
+    t.put(np.repeat(row + 1 + np.arange(r), m),
+          (layout.normal_idx[None, :] + n * (1 + np.arange(r))[:, None]).ravel(), -np.ones(r * m))
+    bb = np.zeros(1 + r)
+    bb[0] = 1.0
+    return bb
+
+
+def _put_row_cones(t: _Triplets, layout: Layout, nn_rows: NDArray[np.int64], row: int, r: int) -> list[int]:
+    """Puts ``(M_rho x0, M_rho X_0, ..., M_rho X_{r-1})`` for every nonnegative cone row; returns the cone sizes."""
+    mr, mc, mv = layout.m_rows, layout.m_cols, layout.cone_values()
+    n = layout.basis.shape[1]
+    for rho in nn_rows:
+        e = mr == rho
+        for k in range(r + 1):
+            t.put(np.full(int(e.sum()), row + k), mc[e] + n * k, -mv[e])
+        row += 1 + r
+    return [1 + r] * len(nn_rows)
+
+
+def _put_soc_block(t: _Triplets, layout: Layout, h: int, nr: int, aux: int, row: int, r: int) -> list[int]:
+    """Puts ``(s1, M_T x0)``, ``(s2, vec M_T X)``, ``(s3, M_h X)`` of one soc block; returns the cone sizes."""
+    mr, mc, mv = layout.m_rows, layout.m_cols, layout.cone_values()
+    n = layout.basis.shape[1]
+    q_ = nr - 1
+    e = np.isin(mr, np.arange(h + 1, h + nr))
+    # (s1, M_T x0)
+    t.put([row], [aux], [-1.0])
+    t.put(row + 1 + (mr[e] - h - 1), mc[e], -mv[e])
+    row += 1 + q_
+    # (s2, vec(M_T X)) ordered k-major
+    t.put([row], [aux + 1], [-1.0])
+    for k in range(r):
+        t.put(row + 1 + k * q_ + (mr[e] - h - 1), mc[e] + n * (1 + k), -mv[e])
+    row += 1 + q_ * r
+    # (s3, M_h X_0, ..., M_h X_{r-1})
+    t.put([row], [aux + 2], [-1.0])
+    e = mr == h
+    for k in range(r):
+        t.put(np.full(int(e.sum()), row + 1 + k), mc[e] + n * (1 + k), -mv[e])
+    return [1 + q_, 1 + q_ * r, 1 + r]
+
+
 def task_ellipsoid_program(layout: Layout, center_scaled: NDArray[np.float64],
                            matrix_scaled: NDArray[np.float64]) -> ConicProgram:
     """The ellipsoid program of the module docstring.
@@ -164,84 +252,26 @@ def task_ellipsoid_program(layout: Layout, center_scaled: NDArray[np.float64],
     """
     c = np.asarray(center_scaled, dtype=float)
     A = np.asarray(matrix_scaled, dtype=float)
-    d, n = layout.basis.shape
+    n = layout.basis.shape[1]
     r = A.shape[1]
     nn_rows, heads, sizes = ellipsoid_blocks(layout)
-    nb = len(heads)
     tcol = n * (1 + r)
     aux0 = tcol + 1
-    nvar = aux0 + 3 * nb
-    mr, mc, mv = layout.m_rows, layout.m_cols, layout.cone_values()
-    R, C, Vv = [], [], []
-
-    def put(rr: ArrayLike, cc: ArrayLike, vv: ArrayLike) -> None:
-        R.append(np.asarray(rr, dtype=np.int64).ravel())
-        C.append(np.asarray(cc, dtype=np.int64).ravel())
-        Vv.append(np.asarray(vv, dtype=float).ravel())
-
-    er, ec, ev = equilibrium_rows(layout)
-    # zero rows: W x0 + t c = 0, then W X_k + t A_k = 0
-    for k in range(r + 1):
-        put(er + d * k, ec + n * k, ev)
-    put(np.arange(d * (r + 1)), np.full(d * (r + 1), tcol), np.concatenate([c, A.T.ravel()]))
-    row = d * (r + 1)
-    n_zero = row
-    # nonneg rows: M_h x0 - s1 - s2 - s3 >= 0 for every soc block
-    head_of = {int(h): i for i, h in enumerate(heads)}
-    sel = np.isin(mr, heads)
-    hr = np.array([head_of[int(x)] for x in mr[sel]], dtype=np.int64)
-    put(row + hr, mc[sel], -mv[sel])
-    put(np.repeat(row + np.arange(nb), 3), aux0 + np.arange(3 * nb), np.ones(3 * nb))
-    row += nb
-    n_nonneg = nb
-    soc_dims = []
-    b_parts = [np.zeros(n_zero + n_nonneg)]
-    # budget cone (1 - a'x0, a'X_0, ..., a'X_{r-1})
-    m = layout.m
-    put(np.full(m, row), layout.normal_idx, np.ones(m))
-    put(np.repeat(row + 1 + np.arange(r), m), (layout.normal_idx[None, :] + n * (1 + np.arange(r))[:, None]).ravel(),
-        -np.ones(r * m))
-    bb = np.zeros(1 + r)
-    bb[0] = 1.0
-    b_parts.append(bb)
-    soc_dims.append(1 + r)
+    nvar = aux0 + 3 * len(heads)
+    t = _Triplets()
+    n_zero = _put_balance(t, layout, c, A)
+    n_nonneg = _put_block_sums(t, layout, heads, n_zero, aux0)
+    row = n_zero + n_nonneg
+    budget_b = _put_budget(t, layout, row, r)
     row += 1 + r
-    # every nonnegative cone row rho: (M_rho x0, M_rho X_0, ..., M_rho X_{r-1})
-    for rho in nn_rows:
-        e = mr == rho
-        for k in range(r + 1):
-            put(np.full(int(e.sum()), row + k), mc[e] + n * k, -mv[e])
-        b_parts.append(np.zeros(1 + r))
-        soc_dims.append(1 + r)
-        row += 1 + r
-    # every soc block: (s1, M_T x0), (s2, vec M_T X), (s3, M_h X)
+    soc_dims = [1 + r] + _put_row_cones(t, layout, nn_rows, row, r)
+    row += (1 + r) * len(nn_rows)
     for bi, (h, nr) in enumerate(zip(heads, sizes)):
-        tail = np.arange(h + 1, h + nr)
-        q_ = nr - 1
-        # (s1, M_T x0)
-        put([row], [aux0 + 3 * bi], [-1.0])
-        e = np.isin(mr, tail)
-        put(row + 1 + (mr[e] - h - 1), mc[e], -mv[e])
-        b_parts.append(np.zeros(1 + q_))
-        soc_dims.append(1 + q_)
-        row += 1 + q_
-        # (s2, vec(M_T X)) ordered k-major
-        put([row], [aux0 + 3 * bi + 1], [-1.0])
-        for k in range(r):
-            put(row + 1 + k * q_ + (mr[e] - h - 1), mc[e] + n * (1 + k), -mv[e])
-        b_parts.append(np.zeros(1 + q_ * r))
-        soc_dims.append(1 + q_ * r)
-        row += 1 + q_ * r
-        # (s3, M_h X_0, ..., M_h X_{r-1})
-        put([row], [aux0 + 3 * bi + 2], [-1.0])
-        e = mr == h
-        for k in range(r):
-            put(np.full(int(e.sum()), row + 1 + k), mc[e] + n * (1 + k), -mv[e])
-        b_parts.append(np.zeros(1 + r))
-        soc_dims.append(1 + r)
-        row += 1 + r
-    rows, cols, vals = np.concatenate(R), np.concatenate(C), np.concatenate(Vv)
-    b = np.concatenate(b_parts)
+        dims = _put_soc_block(t, layout, int(h), int(nr), aux0 + 3 * bi, row, r)
+        soc_dims += dims
+        row += sum(dims)
+    rows, cols, vals = t.arrays()
+    b = np.concatenate([np.zeros(n_zero + n_nonneg), budget_b, np.zeros(sum(soc_dims) - (1 + r))])
     q = np.zeros(nvar)
     q[tcol] = -1.0
     cones = merge_cones((("zero", n_zero), ("nonneg", n_nonneg)) + tuple(("soc", s) for s in soc_dims))
