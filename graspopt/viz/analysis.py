@@ -19,6 +19,7 @@ from ._mesh import Layer, cone_geometry, unit as _unit, view_direction
 
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from ..synthesis.results import SynthesizedGrasp
@@ -208,13 +209,12 @@ def _wrench_label(c: NDArray[np.float64]) -> str:
     return "unresisted wrench c = (" + ", ".join(_fmt(v) for v in c) + ")"
 
 
-def _analysis_planar(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: NDArray[np.float64],
-                     cone_mu: NDArray[np.float64], L: float, forces: NDArray[np.float64] | None,
-                     certificate: NDArray[np.float64] | None, unit: str, note: str) -> list[Artist]:
+def _planar_cones(ax: Axes, grasp: Grasp, pts: NDArray[np.float64], cone_mu: NDArray[np.float64],
+                  L: float) -> tuple[list[Artist], list[NDArray[np.float64]]]:
+    """Draws the friction wedges, outward normals and contact numbers; returns legend handles and extent points."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import FancyArrowPatch, Patch, Polygon
 
-    ax = fig.add_subplot(1, 1, 1)
     n = grasp.normals
     t = np.stack([n[:, 1], -n[:, 0]], axis=1)
     height = L * np.minimum(1.0, 1.0 / np.maximum(cone_mu, 1e-12))
@@ -223,7 +223,6 @@ def _analysis_planar(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: N
     wedges = np.stack([pts, base + side, base - side], axis=1)        # (m, 3, 2)
     handles: list[Artist] = [Patch(facecolor=_CONE_RGB, alpha=0.35, edgecolor=_CONE_RGB, label=_caption_mu(cone_mu)),
                              Line2D([], [], color=_NORMAL_RGB, lw=1.0, label="outward normal")]
-    extent = [pts, ref[None], wedges.reshape(-1, 2), pts + 0.5 * L * n]
     for i in range(grasp.m):
         ax.add_patch(Polygon(wedges[i], closed=True, facecolor=_CONE_RGB, alpha=0.3, edgecolor="none", zorder=1))
         ax.plot(wedges[i, [1, 0, 2], 0], wedges[i, [1, 0, 2], 1], color=_CONE_RGB, lw=1.0, zorder=2)
@@ -231,47 +230,61 @@ def _analysis_planar(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: N
                                      color=_NORMAL_RGB, lw=1.0, zorder=2))
         off = -0.12 * L * n[i] + 0.12 * L * t[i]
         ax.annotate(str(i), pts[i], xytext=pts[i] - off, fontsize=8, ha="center", va="center", zorder=5)
-    if forces is not None:
-        f = forces * (L / max(float(np.linalg.norm(forces, axis=1).max()), 1e-300))
-        for i in range(grasp.m):
-            if np.linalg.norm(f[i]) > 1e-9 * L:
-                ax.add_patch(FancyArrowPatch(pts[i], pts[i] + f[i], arrowstyle="-|>", mutation_scale=11,
-                                             color=_FORCE_RGB, lw=1.6, zorder=4))
-        extent.append(pts + f)
-        handles.append(Line2D([], [], color=_FORCE_RGB, lw=1.6, marker=">", markersize=5,
-                              label="contact forces (to scale)"))
-    if certificate is not None:
-        c = certificate
-        tiny = 1e-6 * max(float(np.linalg.norm(c)), 1e-300)   # parts below this are solver round-off
-        fpart = c[:2]
-        if np.linalg.norm(fpart) > tiny:
-            tip = ref + 1.2 * L * fpart / np.linalg.norm(fpart)
-            ax.add_patch(FancyArrowPatch(ref, tip,  # type: ignore[arg-type]  # (stubs want tuples; any pair works)
-                                         arrowstyle="-|>", mutation_scale=12, color=_WRENCH_RGB,
-                                         lw=2.0, zorder=4))
-            extent.append(tip[None])
-            handles.append(Line2D([], [], color=_WRENCH_RGB, lw=2.0, marker=">", markersize=5,
-                                  label=f"force part of c (direction), |f| = {_fmt(np.linalg.norm(fpart))} N"))
-        if abs(c[2]) > tiny:
-            r = 0.4 * L
-            ccw = c[2] > 0
-            phi = np.radians(np.linspace(-60.0, 210.0, 60))
-            if not ccw:
-                phi = phi[::-1]
-            arc = ref + r * np.stack([np.cos(phi), np.sin(phi)], axis=1)
-            ax.plot(arc[:-3, 0], arc[:-3, 1], color=_TORQUE_RGB, lw=1.8, zorder=4)
-            ax.add_patch(FancyArrowPatch(arc[-5], arc[-1], arrowstyle="-|>", mutation_scale=12, color=_TORQUE_RGB,
-                                         lw=1.8, zorder=4))
-            extent.append(arc)
-            handles.append(Line2D([], [], color=_TORQUE_RGB, lw=1.8,
-                                  label=f"torque part of c, \u03c4 = {_fmt(c[2])} N m "
-                                        + ("(counter-clockwise)" if ccw else "(clockwise)")))
-        handles.append(Line2D([], [], linestyle="none", label=_wrench_label(c) + note))
-    ax.plot(*ref, marker="+", color="black", markersize=9, mew=1.4, zorder=5, linestyle="none")
-    handles.append(Line2D([], [], color="black", marker="+", markersize=8, mew=1.4, linestyle="none",
-                          label="torque reference"))
-    ax.scatter(pts[:, 0], pts[:, 1], s=30, c="white", edgecolors="black", linewidths=1.0, zorder=6)
-    allp = np.concatenate(extent)
+    return handles, [wedges.reshape(-1, 2), pts + 0.5 * L * n]
+
+
+def _planar_forces(ax: Axes, pts: NDArray[np.float64], forces: NDArray[np.float64],
+                   L: float) -> tuple[Artist, NDArray[np.float64]]:
+    """Draws the contact forces to scale; returns their legend handle and the arrow tips."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import FancyArrowPatch
+
+    f = forces * (L / max(float(np.linalg.norm(forces, axis=1).max()), 1e-300))
+    for i in range(len(pts)):
+        if np.linalg.norm(f[i]) > 1e-9 * L:
+            ax.add_patch(FancyArrowPatch(pts[i], pts[i] + f[i], arrowstyle="-|>", mutation_scale=11,
+                                         color=_FORCE_RGB, lw=1.6, zorder=4))
+    return Line2D([], [], color=_FORCE_RGB, lw=1.6, marker=">", markersize=5, label="contact forces (to scale)"), pts + f
+
+
+def _planar_certificate(ax: Axes, ref: NDArray[np.float64], c: NDArray[np.float64], L: float,
+                        note: str) -> tuple[list[Artist], list[NDArray[np.float64]]]:
+    """Draws the unresisted wrench's force direction and torque arc; returns legend handles and extent points."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import FancyArrowPatch
+
+    handles: list[Artist] = []
+    extent: list[NDArray[np.float64]] = []
+    tiny = 1e-6 * max(float(np.linalg.norm(c)), 1e-300)   # parts below this are solver round-off
+    fpart = c[:2]
+    if np.linalg.norm(fpart) > tiny:
+        tip = ref + 1.2 * L * fpart / np.linalg.norm(fpart)
+        ax.add_patch(FancyArrowPatch(ref, tip,  # type: ignore[arg-type]  # (stubs want tuples; any pair works)
+                                     arrowstyle="-|>", mutation_scale=12, color=_WRENCH_RGB,
+                                     lw=2.0, zorder=4))
+        extent.append(tip[None])
+        handles.append(Line2D([], [], color=_WRENCH_RGB, lw=2.0, marker=">", markersize=5,
+                              label=f"force part of c (direction), |f| = {_fmt(np.linalg.norm(fpart))} N"))
+    if abs(c[2]) > tiny:
+        r = 0.4 * L
+        ccw = c[2] > 0
+        phi = np.radians(np.linspace(-60.0, 210.0, 60))
+        if not ccw:
+            phi = phi[::-1]
+        arc = ref + r * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        ax.plot(arc[:-3, 0], arc[:-3, 1], color=_TORQUE_RGB, lw=1.8, zorder=4)
+        ax.add_patch(FancyArrowPatch(arc[-5], arc[-1], arrowstyle="-|>", mutation_scale=12, color=_TORQUE_RGB,
+                                     lw=1.8, zorder=4))
+        extent.append(arc)
+        handles.append(Line2D([], [], color=_TORQUE_RGB, lw=1.8,
+                              label=f"torque part of c, \u03c4 = {_fmt(c[2])} N m "
+                                    + ("(counter-clockwise)" if ccw else "(clockwise)")))
+    handles.append(Line2D([], [], linestyle="none", label=_wrench_label(c) + note))
+    return handles, extent
+
+
+def _fit_planar_axes(fig: Figure, ax: Axes, allp: NDArray[np.float64], unit: str) -> None:
+    """Sets equal-scale limits around ``allp``, sizes the figure to match and labels the axes; returns nothing."""
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     pad = 0.08 * max(float((hi - lo).max()), 1e-12)
     lo, hi = lo - pad, hi + pad
@@ -292,6 +305,29 @@ def _analysis_planar(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: N
     ax.tick_params(labelsize=7)
     ax.grid(True, color=(0.9, 0.9, 0.9), lw=0.5)
     ax.set_axisbelow(True)
+
+
+def _analysis_planar(fig: Figure, grasp: Grasp, pts: NDArray[np.float64], ref: NDArray[np.float64],
+                     cone_mu: NDArray[np.float64], L: float, forces: NDArray[np.float64] | None,
+                     certificate: NDArray[np.float64] | None, unit: str, note: str) -> list[Artist]:
+    from matplotlib.lines import Line2D
+
+    ax = fig.add_subplot(1, 1, 1)
+    handles, cone_extent = _planar_cones(ax, grasp, pts, cone_mu, L)
+    extent = [pts, ref[None]] + cone_extent
+    if forces is not None:
+        force_handle, tips = _planar_forces(ax, pts, forces, L)
+        extent.append(tips)
+        handles.append(force_handle)
+    if certificate is not None:
+        cert_handles, cert_extent = _planar_certificate(ax, ref, certificate, L, note)
+        extent += cert_extent
+        handles += cert_handles
+    ax.plot(*ref, marker="+", color="black", markersize=9, mew=1.4, zorder=5, linestyle="none")
+    handles.append(Line2D([], [], color="black", marker="+", markersize=8, mew=1.4, linestyle="none",
+                          label="torque reference"))
+    ax.scatter(pts[:, 0], pts[:, 1], s=30, c="white", edgecolors="black", linewidths=1.0, zorder=6)
+    _fit_planar_axes(fig, ax, np.concatenate(extent), unit)
     return handles
 
 
