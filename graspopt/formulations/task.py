@@ -182,7 +182,7 @@ def _put_balance(t: _Triplets, layout: Layout, c: NDArray[np.float64], A: NDArra
     for k in range(r + 1):
         t.put(er + d * k, ec + n * k, ev)
     t.put(np.arange(d * (r + 1)), np.full(d * (r + 1), tcol), np.concatenate([c, A.T.ravel()]))
-    return d * (r + 1)
+    return int(d * (r + 1))
 
 
 def _put_block_sums(t: _Triplets, layout: Layout, heads: NDArray[np.int64], row: int, aux0: int) -> int:

@@ -209,6 +209,59 @@ def _overview_panel(items: list[_Item], cols: list[Any], reach: float, size: flo
     return panel
 
 # =========================================================================== plot_grasps
+def _panels(items: list[_Item], cols: list[Any], gripper: Optional[ParallelJawGripper], mu: float | None,
+            size_mm: float, direction: NDArray[np.float64] | None
+            ) -> tuple[list[Panel], list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """Returns the panels (an overview first when there are several grasps) and each grasp's drawn coefficients."""
+    cone_len = CONE_FRACTION * size_mm
+    mus: list[NDArray[np.float64]] = []
+    mus2: list[NDArray[np.float64]] = []
+    panels: list[Panel] = []
+    for rank, (it, col) in enumerate(zip(items, cols), start=1):
+        cone = drawn_coefficients(it.grasp, mu)
+        mus.append(cone[0])
+        mus2.append(cone[1])
+        panels.append(_grasp_panel(rank, it, col, cone, gripper, cone_len, TIP_FRACTION * size_mm, direction))
+    if len(panels) > 1:
+        reach = (gripper.jaw_depth + gripper.palm_depth) * _MM if gripper is not None else 0.0
+        panels.insert(0, _overview_panel(items, cols, reach, size_mm, direction))
+    return panels, mus, mus2
+
+
+def _panel_regions(panels: list[Panel], mesh_v: NDArray[np.float64]
+                   ) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+    """Returns each panel's drawn region (lower and upper corner in its view) and its projected focus points."""
+    # With an overview, grasp panels zoom in on their grasp (gripper, cones, fingertips) when the
+    # object is much larger; they share one scale, the overview has its own.
+    zoom = any(p.overview for p in panels)
+    regions: list[NDArray[np.float64]] = []
+    contents: list[NDArray[np.float64]] = []
+    for p in panels:
+        body = p.project(mesh_v)[:, :2]
+        focus = p.project(np.concatenate(p.focus))[:, :2] if p.focus else np.zeros((0, 2))
+        contents.append(focus)
+        both = np.concatenate([body, focus])
+        region = np.stack([both.min(axis=0), both.max(axis=0)])
+        if zoom and not p.overview and len(focus):
+            pad = ZOOM_PAD * float(np.ptp(focus, axis=0).max())
+            near = np.stack([focus.min(axis=0) - pad, focus.max(axis=0) + pad])
+            if float(np.ptp(body, axis=0).max()) > ZOOM_RATIO * float((near[1] - near[0]).max()):
+                region = near
+        regions.append(region)
+    return regions, contents
+
+
+def _figure_text(fig: Figure, H: float, title: str | None, lines: list[str]) -> None:
+    """Writes the title and the caption lines at the top of a figure ``H`` inches tall; returns nothing."""
+    y = 1.0 - 0.06 / H
+    if title:
+        fig.text(0.5, y, title, fontsize=11, ha="center", va="top")
+        y -= 0.32 / H
+    for line in lines:
+        fig.text(0.5, y, line, fontsize=CAPTION_SIZE, ha="center", va="top")
+        y -= CAPTION_LINE / H
+
+
 def plot_grasps(obj: ObjectMesh,
                 result_or_grasps: SynthesisResult | SynthesizedGrasp | Grasp | Sequence[SynthesizedGrasp | Grasp],
                 path: str | os.PathLike[str] | None = None, *, gripper: Optional[ParallelJawGripper] = None,
@@ -303,46 +356,17 @@ def plot_grasps(obj: ObjectMesh,
         gripper = _resolve_gripper(gripper, gripper_params)
 
     size_mm = symbol_size(obj.size, [it.points for it in items]) * _MM
-    cone_len = CONE_FRACTION * size_mm
     mesh_v, mesh_f = display_mesh(obj.mesh)
     mesh_v = mesh_v * _MM
     mesh_tri = mesh_v[mesh_f]
     sharp = feature_edges(obj.mesh) * _MM
     cols = colors(len(items))
-    mus: list[NDArray[np.float64]] = []
-    mus2: list[NDArray[np.float64]] = []
-    panels: list[Panel] = []
-    for rank, (it, col) in enumerate(zip(items, cols), start=1):
-        cone = drawn_coefficients(it.grasp, mu)
-        mus.append(cone[0])
-        mus2.append(cone[1])
-        panels.append(_grasp_panel(rank, it, col, cone, gripper, cone_len, TIP_FRACTION * size_mm, direction))
-    if len(panels) > 1:
-        reach = (gripper.jaw_depth + gripper.palm_depth) * _MM if gripper is not None else 0.0
-        panels.insert(0, _overview_panel(items, cols, reach, size_mm, direction))
+    panels, mus, mus2 = _panels(items, cols, gripper, mu, size_mm, direction)
     if not panels:
         panels.append(Panel("no grasps" + (f": {reason}" if reason else ""),
                              direction if direction is not None else view_direction(20.0, -60.0)))
-
-    # With an overview, grasp panels zoom in on their grasp (gripper, cones, fingertips) when the
-    # object is much larger; they share one scale, the overview has its own.
-    zoom = any(p.overview for p in panels)
-    regions: list[NDArray[np.float64]] = []
-    outlines: list[NDArray[np.float64]] = []
-    contents: list[NDArray[np.float64]] = []
-    for p in panels:
-        body = p.project(mesh_v)[:, :2]
-        focus = p.project(np.concatenate(p.focus))[:, :2] if p.focus else np.zeros((0, 2))
-        contents.append(focus)
-        both = np.concatenate([body, focus])
-        region = np.stack([both.min(axis=0), both.max(axis=0)])
-        if zoom and not p.overview and len(focus):
-            pad = ZOOM_PAD * float(np.ptp(focus, axis=0).max())
-            near = np.stack([focus.min(axis=0) - pad, focus.max(axis=0) + pad])
-            if float(np.ptp(body, axis=0).max()) > ZOOM_RATIO * float((near[1] - near[0]).max()):
-                region = near
-        regions.append(region)
-        outlines.append(outline_edges(mesh_v, mesh_f, p.frame, 0.01 * obj.size * _MM))
+    regions, contents = _panel_regions(panels, mesh_v)
+    outlines = [outline_edges(mesh_v, mesh_f, p.frame, 0.01 * obj.size * _MM) for p in panels]
     parts = caption(len(items), total, np.concatenate(mus) if mus else np.zeros(0),
                     np.concatenate(mus2) if mus2 else None)
     (W, H), rects, limits, lines = layout(regions, [p.overview for p in panels], bool(title), parts)
@@ -350,13 +374,7 @@ def plot_grasps(obj: ObjectMesh,
         for p, rect, (lo, hi), sil, pts in zip(panels, rects, limits, outlines, contents):
             ax = fig.add_axes(rect)
             draw_panel(ax, p, mesh_tri, sharp, sil, lo, hi, pts)
-        y = 1.0 - 0.06 / H
-        if title:
-            fig.text(0.5, y, title, fontsize=11, ha="center", va="top")
-            y -= 0.32 / H
-        for line in lines:
-            fig.text(0.5, y, line, fontsize=CAPTION_SIZE, ha="center", va="top")
-            y -= CAPTION_LINE / H
+        _figure_text(fig, H, title, lines)
     if path is not None:
         write_figure(fig, path, dpi)
     return fig
