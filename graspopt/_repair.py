@@ -85,6 +85,88 @@ def fill_holes(vertices: NDArray[np.float64], faces: NDArray[np.int64]
     return np.vstack(new_v), np.vstack(new_f), [len(loop) for loop in loops]
 
 
+def _checked_copy(mesh: Any) -> Any:
+    """Returns a copy of ``mesh`` after checking that it has faces and finite vertices."""
+    m = mesh.copy()
+    if len(m.faces) == 0 or len(m.vertices) == 0:
+        raise MeshError("mesh: it has no faces")
+    if not np.isfinite(m.vertices).all():
+        raise MeshError("mesh: vertices contain NaN or inf")
+    return m
+
+
+def _merge_and_clean(m: Any) -> list[str]:
+    """Merges split vertices and drops degenerate and duplicate faces of ``m`` in place; returns the notes."""
+    notes: list[str] = []
+    nv = len(m.vertices)
+    m.merge_vertices(merge_tex=True, merge_norm=True)
+    if len(m.vertices) < nv:
+        notes.append(f"merged {nv - len(m.vertices)} duplicate vertices (UV seams)")
+    nf = len(m.faces)
+    m.update_faces(m.nondegenerate_faces())
+    m.update_faces(m.unique_faces())
+    m.remove_unreferenced_vertices()
+    if len(m.faces) == 0:
+        raise MeshError("mesh: every face is degenerate")
+    if len(m.faces) < nf:
+        notes.append(f"dropped {nf - len(m.faces)} degenerate or duplicate faces")
+    return notes
+
+
+def _largest_part(m: Any) -> tuple[Any, str | None]:
+    """Returns the connected part of ``m`` with the largest area and a note when other parts were dropped."""
+    parts = m.split(only_watertight=False)
+    if len(parts) <= 1:
+        return m, None
+    areas = np.array([p.area for p in parts])
+    best = int(np.argmax(areas))
+    msg = (f"kept the largest of {len(parts)} separate parts ({100 * areas[best] / areas.sum():.1f}% of "
+           f"the surface area, {len(parts[best].faces)} of {len(m.faces)} faces)")
+    return parts[best], msg
+
+
+def _wind_consistently(m: Any) -> int:
+    """Makes the winding of ``m`` consistent in place; returns how many faces it flipped."""
+    import trimesh
+
+    before = m.faces.copy()
+    trimesh.repair.fix_winding(m)
+    flipped = int((m.faces != before).any(axis=1).sum())
+    if not m.is_winding_consistent:
+        raise MeshError("mesh: its faces cannot be wound consistently (a non-orientable or non-manifold surface)")
+    return flipped
+
+
+def _close_holes(m: Any) -> tuple[Any, str | None]:
+    """Returns ``m`` closed (its holes filled) and a note when holes were filled."""
+    import trimesh
+
+    if m.is_watertight:
+        return m, None
+    filled = fill_holes(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64))
+    if filled is None:
+        raise MeshError("mesh: it is open and its holes are not simple loops (non-manifold edges); "
+                        "graspopt needs a closed surface")
+    v, f, sizes = filled
+    m = trimesh.Trimesh(vertices=v, faces=f, process=False)
+    if not m.is_watertight:
+        raise MeshError("mesh: still open after filling its holes; graspopt needs a closed surface")
+    msg = (f"closed {len(sizes)} hole{'s' if len(sizes) > 1 else ''} "
+           f"({', '.join(str(s) for s in sizes[:5])}{', ...' if len(sizes) > 5 else ''} boundary edges)")
+    return m, msg
+
+
+def _orient_outward(m: Any, flipped: int) -> tuple[float, int]:
+    """Inverts ``m`` in place when it is wound inward; returns its volume and the faces flipped in all."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        volume = float(m.volume)
+    if volume < 0:
+        m.invert()
+        volume = -volume
+        flipped = len(m.faces) - flipped
+    return volume, flipped
+
+
 def repair(mesh: Any) -> tuple[Any, list[str], list[str]]:
     """Repair a copy of ``mesh`` (a ``trimesh.Trimesh`` in metres).
 
@@ -108,58 +190,19 @@ def repair(mesh: Any) -> tuple[Any, list[str], list[str]]:
     """
     import trimesh
 
-    m = mesh.copy()
-    notes: list[str] = []
+    m = _checked_copy(mesh)
+    notes = _merge_and_clean(m)
     warn: list[str] = []
-    if len(m.faces) == 0 or len(m.vertices) == 0:
-        raise MeshError("mesh: it has no faces")
-    if not np.isfinite(m.vertices).all():
-        raise MeshError("mesh: vertices contain NaN or inf")
-    nv = len(m.vertices)
-    m.merge_vertices(merge_tex=True, merge_norm=True)
-    if len(m.vertices) < nv:
-        notes.append(f"merged {nv - len(m.vertices)} duplicate vertices (UV seams)")
-    nf = len(m.faces)
-    m.update_faces(m.nondegenerate_faces())
-    m.update_faces(m.unique_faces())
-    m.remove_unreferenced_vertices()
-    if len(m.faces) == 0:
-        raise MeshError("mesh: every face is degenerate")
-    if len(m.faces) < nf:
-        notes.append(f"dropped {nf - len(m.faces)} degenerate or duplicate faces")
-    parts = m.split(only_watertight=False)
-    if len(parts) > 1:
-        areas = np.array([p.area for p in parts])
-        best = int(np.argmax(areas))
-        msg = (f"kept the largest of {len(parts)} separate parts ({100 * areas[best] / areas.sum():.1f}% of "
-               f"the surface area, {len(parts[best].faces)} of {len(m.faces)} faces)")
+    m, msg = _largest_part(m)
+    if msg:
         notes.append(msg)
         warn.append(msg)
-        m = parts[best]
-    before = m.faces.copy()
-    trimesh.repair.fix_winding(m)
-    flipped = int((m.faces != before).any(axis=1).sum())
-    if not m.is_winding_consistent:
-        raise MeshError("mesh: its faces cannot be wound consistently (a non-orientable or non-manifold surface)")
-    if not m.is_watertight:
-        filled = fill_holes(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64))
-        if filled is None:
-            raise MeshError("mesh: it is open and its holes are not simple loops (non-manifold edges); "
-                            "graspopt needs a closed surface")
-        v, f, sizes = filled
-        m = trimesh.Trimesh(vertices=v, faces=f, process=False)
-        if not m.is_watertight:
-            raise MeshError("mesh: still open after filling its holes; graspopt needs a closed surface")
-        msg = (f"closed {len(sizes)} hole{'s' if len(sizes) > 1 else ''} "
-               f"({', '.join(str(s) for s in sizes[:5])}{', ...' if len(sizes) > 5 else ''} boundary edges)")
+    flipped = _wind_consistently(m)
+    m, msg = _close_holes(m)
+    if msg:
         notes.append(msg)
         warn.append(msg)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        volume = float(m.volume)
-    if volume < 0:
-        m.invert()
-        volume = -volume
-        flipped = len(m.faces) - flipped
+    volume, flipped = _orient_outward(m, flipped)
     if flipped:
         msg = f"flipped {flipped} of {len(m.faces)} faces to point outward"
         notes.append(msg)
