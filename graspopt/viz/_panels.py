@@ -124,10 +124,9 @@ def _nice_length(span: float) -> float:
     return float(10 ** k)
 
 
-def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F,
-                lo: F, hi: F, content: F) -> None:
-    from matplotlib.collections import LineCollection, PolyCollection
-    from matplotlib.patches import Circle
+def _draw_surfaces(ax: Axes, panel: Panel, mesh_tri: F) -> F:
+    """Draws the mesh and the panel's shaded triangles far first; returns all triangles in screen + depth."""
+    from matplotlib.collections import PolyCollection
 
     R = panel.frame
     light = unit(R[2] + 0.6 * R[1] + 0.3 * R[0])
@@ -140,12 +139,27 @@ def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F
     face = np.concatenate([shade(rgb, triangle_normals(tri), light), alpha[:, None]], axis=1)
     ax.add_collection(PolyCollection(q[order, :, :2], facecolors=face[order], edgecolors="none",
                                      linewidths=0.0, antialiased=False, zorder=1))
-    label_pts: list[tuple[Any, Any] | F] = []
+    return cast(F, q)
+
+
+def _draw_lines(ax: Axes, panel: Panel, mesh_sharp: F, silhouette: F) -> None:
+    """Draws the object's outline and sharp edges, then the panel's line segments; returns nothing."""
+    from matplotlib.collections import LineCollection
+
+    R = panel.frame
     outline = [silhouette] + ([mesh_sharp] if len(mesh_sharp) else [])
     ax.add_collection(LineCollection(np.concatenate(outline)[..., :] @ R[:2].T, colors=[(0.45, 0.45, 0.45, 0.7)],
                                      linewidths=0.6, zorder=2))
     for seg, col, lw, ls in panel.lines:
         ax.add_collection(LineCollection(seg @ R[:2].T, colors=[col], linewidths=lw, linestyles=ls, zorder=3))
+
+
+def _draw_circles(ax: Axes, panel: Panel) -> list[tuple[Any, Any] | F]:
+    """Draws the fingertip discs and their numbers (set outward); returns where the numbers are."""
+    from matplotlib.patches import Circle
+
+    R = panel.frame
+    label_pts: list[tuple[Any, Any] | F] = []
     tips_from = cast(F, panel.tips_from)   # set whenever there are circles
     for centres, r, col, labels in panel.circles:
         c2 = panel.project(centres)[:, :2]
@@ -157,6 +171,11 @@ def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F
             ax.text(x + 1.9 * r * a[0], y + 1.9 * r * a[1], lab, fontsize=6.5, ha="center", va="center",
                     color="black", zorder=6)
             label_pts.append((x + 1.9 * r * a[0], y + 1.9 * r * a[1]))
+    return label_pts
+
+
+def _draw_marks(ax: Axes, panel: Panel) -> None:
+    """Draws the panel's dots and arrows; returns nothing."""
     for p, col, s in panel.dots:
         p2 = panel.project(p)
         ax.scatter(p2[:, 0], p2[:, 1], s=s, c=[col], edgecolors="black", linewidths=0.7, zorder=5)
@@ -165,6 +184,10 @@ def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F
         # matplotlib's stubs want tuples for xy/xytext; any pair of numbers works
         ax.annotate("", xy=h2, xytext=t2, zorder=5,  # type: ignore[arg-type]
                     arrowprops=dict(arrowstyle="-|>", color=col, lw=1.4, mutation_scale=9, shrinkA=0, shrinkB=0))
+
+
+def _draw_texts(ax: Axes, panel: Panel, lo: F, hi: F) -> list[F]:
+    """Draws the panel's texts (ranks), moving overlapping ones apart; returns where they are."""
     placed: list[F] = []
     step = 0.075 * float((hi - lo).max())
     for anchor, text, col in panel.texts:   # ranks of grasps at the same place are set side by side
@@ -174,7 +197,11 @@ def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F
         placed.append(a2)
         ax.text(a2[0], a2[1], text, fontsize=7.5, color=col, ha="center", va="center", fontweight="bold",
                 zorder=6)
-        label_pts.append(a2)
+    return placed
+
+
+def _frame_axes(ax: Axes, panel: Panel, lo: F, hi: F) -> None:
+    """Sets equal-scale limits, light spines without ticks and the panel's title; returns nothing."""
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal", adjustable="box")
@@ -185,8 +212,19 @@ def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F
         sp.set_linewidth(0.6)
     if panel.title:
         ax.set_title(panel.title, fontsize=7.5, pad=3, linespacing=1.3)
+
+
+def draw_panel(ax: Axes, panel: Panel, mesh_tri: F, mesh_sharp: F, silhouette: F,
+               lo: F, hi: F, content: F) -> None:
+    """Draw one panel on ``ax``: surfaces, lines, discs, marks, texts, then the triad and scale bar."""
+    q = _draw_surfaces(ax, panel, mesh_tri)
+    _draw_lines(ax, panel, mesh_sharp, silhouette)
+    label_pts = _draw_circles(ax, panel)
+    _draw_marks(ax, panel)
+    label_pts += _draw_texts(ax, panel, lo, hi)
+    _frame_axes(ax, panel, lo, hi)
     content = np.concatenate([content.reshape(-1, 2), np.reshape(label_pts, (-1, 2))])
-    _decorations(ax, R, lo, hi, q[:, :, :2], content)
+    _decorations(ax, panel.frame, lo, hi, q[:, :, :2], content)
 
 
 def _corners_by_emptiness(tri2: F, points: F, lo: F, hi: F,
