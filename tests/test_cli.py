@@ -238,6 +238,7 @@ def test_os_error_exits_2_naming_the_file(monkeypatch, tmp_path, capsys):
     assert not out.exists()
 
 
+@FCL
 def test_warnings_are_one_line_each(tmp_path, capsys):
     import warnings
 

@@ -13,6 +13,7 @@ from scipy.optimize import linprog
 
 import graspopt as go
 from graspopt import backends
+from needs import needs
 
 CERT_TOL = 1e-7
 
@@ -467,6 +468,7 @@ def test_erratum9_lp_qp_backends_refuse_exact_cones(name):
     assert res.margin == pytest.approx(ref.margin, abs=1e-5)
 
 
+@needs("highspy")
 def test_erratum9_exact_cones_never_reach_an_lp_solver(monkeypatch):
     """Registered LP-only backends are refused before any solve (a fake 'highs' that must not run)."""
     def fake_solve(program, **kwargs):

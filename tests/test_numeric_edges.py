@@ -19,6 +19,7 @@ import graspopt as go
 from graspopt.analysis.sensitivity import margin_gradient
 
 from test_force_closure import cone_samples, random_grasp, random_rotation, transformed, wrench
+from needs import needs
 
 
 # =========================================================================== scale-free checks
@@ -103,6 +104,7 @@ def box_grasp(rng: np.random.Generator, m: int) -> tuple[np.ndarray, np.ndarray]
     return pts, nrm
 
 
+@needs("ecos", "qoco")
 def test_small_common_mu_on_box_grasps_agrees_across_backends():
     """A small common mu on box grasps: Clarabel, ECOS and QOCO margins within 1e-6, monotone in mu.
 
@@ -138,6 +140,7 @@ def near_collinear(rng: np.random.Generator) -> go.Grasp:
     return go.Grasp.from_arrays(pts, nrm, mu=mu)
 
 
+@needs("ecos", "qoco")
 def test_near_collinear_grasps_agree_across_backends():
     """Torque about the contact line is resisted through lever arms of 1e-7..1e-4: the basis is
     ill-conditioned and the full form's projected witnesses lost up to 0.06 of margin."""
