@@ -1,13 +1,15 @@
-"""Same-run A/B of bench_core.py between two source trees of graspopt.
+"""Same-process A/B of two graspopt source trees on bench_core.py's cases, interleaved grasp by grasp.
 
-Runs ``bench_core.py`` (of tree A; the script only calls the public API)
-alternately with ``PYTHONPATH`` pointing at tree A and tree B, one round per
-run, so that a slow spell of this shared machine hits both trees alike.  Each
-run appends to its tree's CSV; the table shows, per case, the best of the
-per-round medians of each tree and their ratio B/A (below 1: B is faster).
+Both trees are imported into one process (their modules swapped in and out of
+``sys.modules``); for every grasp, each tree's call runs ``--reps`` times in
+alternation (order swapped each repetition), so a slow spell of this shared
+machine hits both alike.  A tree builds its own ``Grasp`` from the same arrays
+before timing (as bench_core.py does).  The table gives, per case, the median
+over grasps of each tree's per-grasp best time and the median of the
+per-grasp ratio B/A (below 1: B is faster).
 
-    python benchmarks/bench_ab.py OLD_TREE NEW_TREE --rounds 3 --n 400 --backends clarabel
-    git worktree add /tmp/old <commit>   # a tree of an earlier version to compare against
+    git worktree add /tmp/old <commit>          # the earlier version to compare against
+    python benchmarks/bench_ab.py /tmp/old . --n 200 --reps 3
 
 The markdown table is written to ``--out`` (default ``benchmarks/results/bench_ab.md``).
 """
@@ -15,79 +17,96 @@ The markdown table is written to ``--out`` (default ``benchmarks/results/bench_a
 from __future__ import annotations
 
 import argparse
-import csv
-import os
-import subprocess
 import sys
-import tempfile
-from collections import defaultdict
+import time
 from pathlib import Path
+from typing import Any, Callable
 
 import numpy as np
+from tqdm import tqdm
 
 HERE = Path(__file__).resolve().parent
+CASES = [(2, "soft"), (3, "point"), (4, "point"), (5, "point")]
+GRAVITY = np.array([0, 0, -9.81 * 0.2, 0, 0, 0])
 
 
-def run_round(tree: Path, csv_path: Path, args: argparse.Namespace) -> None:
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    cmd = [sys.executable, str(HERE / "bench_core.py"), "--rounds", "1", "--n", str(args.n),
-           "--n-cvxpy", str(args.n_cvxpy), "--out", str(csv_path)]
-    if args.backends:
-        cmd += ["--backends", args.backends]
-    subprocess.run(cmd, env=env, check=True, cwd=tempfile.gettempdir(), stdout=subprocess.DEVNULL)
+def load(tree: Path) -> tuple[Any, dict[str, Any]]:
+    """Import graspopt from ``tree``; its modules, to swap in before each of its calls."""
+    for k in [k for k in sys.modules if k == "graspopt" or k.startswith("graspopt.")]:
+        del sys.modules[k]
+    sys.path.insert(0, str(tree))
+    import graspopt
+    sys.path.remove(str(tree))
+    assert graspopt.__file__.startswith(str(tree)), graspopt.__file__
+    g = graspopt.Grasp.from_arrays([[0.05, 0, 0], [-0.05, 0, 0]], [[1, 0, 0], [-1, 0, 0]], mu=0.5, model="soft",
+                                   torsion=0.005)
+    for call in analyses(graspopt).values():   # every lazy import happens now, inside this tree
+        call(g)
+    return graspopt, {k: v for k, v in sys.modules.items() if k == "graspopt" or k.startswith("graspopt.")}
 
 
-def best_medians(csv_path: Path) -> dict[tuple[str, str, int], float]:
-    """Per (analysis, backend, m): the best of the per-run medians (seconds)."""
-    per: dict[tuple[str, str, int, str], list[float]] = defaultdict(list)
-    with open(csv_path, newline="") as fh:
-        for row in csv.DictReader(fh):
-            per[(row["analysis"], row["backend"], int(row["m"]), row["run"])].append(float(row["seconds"]))
-    best: dict[tuple[str, str, int], float] = {}
-    for (a, b, m, _), t in per.items():
-        med = float(np.median(t))
-        best[(a, b, m)] = min(best.get((a, b, m), np.inf), med)
-    return best
+def use(mods: dict[str, Any]) -> None:
+    """Make ``mods`` (one tree's modules) the graspopt that imports see."""
+    for k in [k for k in sys.modules if k == "graspopt" or k.startswith("graspopt.")]:
+        del sys.modules[k]
+    sys.modules.update(mods)
 
 
-def tag_runs(csv_path: Path, run: int) -> None:
-    """Mark the rows the last run appended with its run number (bench_core numbers rounds from 0 each run)."""
-    with open(csv_path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    head, body = rows[0], rows[1:]
-    if "run" not in head:
-        head = head + ["run"]
-    body = [r if len(r) == len(head) else r + [str(run)] for r in body]
-    with open(csv_path, "w", newline="") as fh:
-        csv.writer(fh).writerows([head] + body)
+def analyses(go: Any) -> dict[str, Callable[[Any], Any]]:
+    return {"force_closure": go.force_closure,
+            "min_friction": go.min_friction,
+            "distribute_forces": lambda g: go.distribute_forces(g, GRAVITY, objective="min_total_normal",
+                                                                max_normal_force=20.0)}
+
+
+def time_case(trees: list[tuple[Any, dict[str, Any]]], name: str, m: int, model: str, n: int,
+              reps: int) -> tuple[float, float, float]:
+    """(median A, median B, median ratio B/A) in seconds over ``n`` grasps."""
+    from bench_core import random_grasps   # the same grasps as bench_core.py (built with tree B's graspopt)
+
+    arrays = [(g.points, g.normals) for g in random_grasps(m, n, seed=m, model=model)]
+    per: list[list[float]] = [[], []]
+    ratios = []
+    for p, nrm in arrays:
+        best = [np.inf, np.inf]
+        grasps, calls = [], []
+        for go, mods in trees:
+            use(mods)
+            grasps.append(go.Grasp.from_arrays(p, nrm, mu=0.5, model=model, torsion=0.005))
+            calls.append(analyses(go)[name])
+        for r in range(reps + 1):
+            for i in ((0, 1) if r % 2 == 0 else (1, 0)):
+                use(trees[i][1])
+                t0 = time.perf_counter()
+                calls[i](grasps[i])
+                if r:   # the first pass warms both trees' caches for this grasp's structure
+                    best[i] = min(best[i], time.perf_counter() - t0)
+        per[0].append(best[0])
+        per[1].append(best[1])
+        ratios.append(best[1] / best[0])
+    return float(np.median(per[0])), float(np.median(per[1])), float(np.median(ratios))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("tree_a", type=Path, help="source tree A (the baseline)")
     ap.add_argument("tree_b", type=Path, help="source tree B")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--n", type=int, default=400)
-    ap.add_argument("--n-cvxpy", type=int, default=20)
-    ap.add_argument("--backends", default="clarabel")
+    ap.add_argument("--n", type=int, default=200, help="grasps per case (default 200)")
+    ap.add_argument("--reps", type=int, default=3, help="timed calls per grasp and tree, the fastest counts")
     ap.add_argument("--out", type=Path, default=HERE / "results" / "bench_ab.md")
     args = ap.parse_args()
-    work = Path(tempfile.mkdtemp(prefix="bench_ab_"))
-    csvs = {"A": work / "a.csv", "B": work / "b.csv"}
-    trees = {"A": args.tree_a.resolve(), "B": args.tree_b.resolve()}
-    for r in range(args.rounds):
-        for t in ("A", "B") if r % 2 == 0 else ("B", "A"):
-            run_round(trees[t], csvs[t], args)
-            tag_runs(csvs[t], r)
-            print(f"round {r + 1}/{args.rounds}: tree {t} done", flush=True)
-    a, b = best_medians(csvs["A"]), best_medians(csvs["B"])
-    lines = [f"A = `{trees['A']}`, B = `{trees['B']}`; best of {args.rounds} alternated runs of bench_core.py "
-             f"(--n {args.n}), per-call medians in microseconds.", "",
-             "| analysis | backend | m | A | B | B/A |", "|---|---|---|---|---|---|"]
-    for key in sorted(a.keys() & b.keys(), key=lambda k: (k[1], k[0], k[2])):
-        lines.append(f"| {key[0]} | {key[1]} | {key[2]} | {a[key] * 1e6:.0f} | {b[key] * 1e6:.0f} | "
-                     f"{b[key] / a[key]:.2f} |")
-    text = "\n".join(lines) + "\n"
+    trees = [load(args.tree_a.resolve()), load(args.tree_b.resolve())]
+    sys.path.insert(0, str(HERE))
+    rows = []
+    jobs = [(a, m, md) for m, md in CASES for a in ("force_closure", "min_friction", "distribute_forces")]
+    for a, m, md in tqdm(jobs, desc="cases"):
+        ta, tb, ratio = time_case(trees, a, m, md, args.n, args.reps)
+        rows.append(f"| {a} | {m} ({md}) | {ta * 1e6:.0f} | {tb * 1e6:.0f} | {ratio:.3f} |")
+    head = [f"A = `{args.tree_a}`, B = `{args.tree_b}`: `python benchmarks/bench_ab.py A B --n {args.n} "
+            f"--reps {args.reps}` (clarabel; per-grasp best of {args.reps} interleaved calls; medians over "
+            f"{args.n} grasps, in microseconds).", "",
+            "| analysis | m | A | B | B/A (median per grasp) |", "|---|---|---|---|---|"]
+    text = "\n".join(head + rows) + "\n"
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
     print(text)

@@ -226,7 +226,7 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     (:func:`graspopt.analysis.frame.normalise`), over the whole float range.
     ``margin`` is dimensionless (forces per unit total normal force).  The
     certificate's torque part is about ``grasp.reference``.  Friction
-    coefficients below 0.1 and torsion lengths below a tenth of the grasp
+    coefficients below 0.1 and torsion lengths below a hundredth of the grasp
     size are solved in scaled variables, and ``mu > 1e9`` counts as infinite
     friction (:mod:`graspopt.analysis.scaling`); witnesses are measured at
     the given ``mu``.

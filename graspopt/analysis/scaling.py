@@ -38,7 +38,8 @@ from ..cones import SOFT, TORSION_ONLY, Layout, Role
 from .common import RankInfo
 
 MU_SCALE = 0.1        # below this mu, tangential variables f_t / mu
-GAMMA_SCALE = 0.1     # below this torsion length (times the torque scale), torsional variables tau / gamma
+GAMMA_SCALE = 0.01    # below this torsion length (times the torque scale), torsional variables tau / gamma
+#                       (above it the unscaled margin is within 1e-8 of the scaled one: no need to pay for scaling)
 NU_INFINITE = 1e-9    # 1/mu below this: infinite friction
 
 
