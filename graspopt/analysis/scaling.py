@@ -76,8 +76,9 @@ def scaled_program(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None)
     """
     st = layout.structure
     nu_c = layout.nu if nu is None else nu
-    if st.all_frictional and not st.has_gamma:   # the common case, in two reductions
-        if np.maximum.reduce(nu_c) <= 1.0 / MU_SCALE and np.minimum.reduce(nu_c) >= NU_INFINITE:
+    if st.all_frictional:   # the common case, in two or three reductions
+        if (np.maximum.reduce(nu_c) <= 1.0 / MU_SCALE and np.minimum.reduce(nu_c) >= NU_INFINITE
+                and (not st.has_gamma or np.minimum.reduce(layout.gamma) >= GAMMA_SCALE * layout.length)):
             return None
     fr = st.frictional
     finite = np.isfinite(nu_c)
