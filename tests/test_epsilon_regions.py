@@ -26,17 +26,19 @@ def test_ring_120_is_certified_with_few_facets():
     outer = go.quality.epsilon(g, cones=("outer", 64), method="hull").value
     assert q.converged and q.lower <= q.upper and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
-    assert q.facets < 300_000
+    assert q.facets < 120_000      # about 105 000
 
 
-@pytest.mark.parametrize("m", [5, 6])
-def test_larger_rings_converge_with_few_facets(m):
+@pytest.mark.parametrize("m, max_facets", [(5, 220_000), (6, 270_000)])
+def test_larger_rings_converge_with_few_facets(m, max_facets):
     q = go.quality.epsilon(ring(m), rtol=1e-3)
     inner = go.quality.epsilon(ring(m), cones=("inner", 48), method="hull").value
     outer = go.quality.epsilon(ring(m), cones=("outer", 48), method="hull").value
     assert q.converged and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
-    assert q.facets < 500_000      # one hull of all points: about 800 000
+    # one hull of all points: about 800 000; regional with each cap's points deduplicated within the cap
+    # from the first round: about 180 000 (m = 5) and 240 000 (m = 6), 350 000 and 280 000 without
+    assert q.facets < max_facets
 
 
 def _random_grasps(n: int, seed: int):

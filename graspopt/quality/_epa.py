@@ -75,6 +75,7 @@ TAU_FAR = 0.05            # first round: "far" facets have h above (1 + TAU_FAR)
 REGIONAL_POINTS = 60      # exact cones, L1: beyond this many points, regional hulls (graspopt.quality._regions)
 REGIONAL_TOTAL = 8000    # regional rounds: at most this many points in all the hulls together
 FALLBACK_POINTS = 400     # unconverged regional run: full-hull lower bound up to this many points
+TAG_CAPS = 4              # this many caps (weak directions): each cap's points deduplicated within the cap
 
 
 @dataclass(frozen=True)
@@ -264,6 +265,9 @@ def _refine(s: _Search, pts: Points, f: Facets, first: bool, tag: int | None = N
     s.offer(val, N)
     if tag is None:
         _accelerate(s, pts, N, val)
+        # many weak directions (symmetric grasps): the run is about to go regional, so from now on a cap keeps the
+        # points it needs even when another cap or the global hull has a close one (its hull lacks them)
+        pts.by_tag = pts.by_tag or len(s.caps) >= TAG_CAPS
     tags = cap_of(s.caps, N) if tag is None else np.full(len(N), tag, dtype=np.int64)
     keep = off < s.target
     if first:  # the coarse hull's far facets get their support point, coarsely
