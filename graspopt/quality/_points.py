@@ -20,8 +20,8 @@ class Points:
     dropped when within the tolerance times their size of an existing point.
     Every point carries a ``tag``: the index of the direction cap it was added
     for (:mod:`graspopt.quality._regions`), or -1 for the global hull.  With
-    ``by_tag`` (regional rounds) candidates are compared with points of their
-    own tag only: each tag is its own hull's set.
+    ``by_tag`` (regional rounds, and earlier once several caps exist) candidates
+    are compared with points of their own tag only: each tag is its own hull's set.
     """
 
     def __init__(self, model: WrenchModel, norm: str) -> None:
@@ -30,7 +30,7 @@ class Points:
         self.Z = np.zeros((0, 3))
         self.P = np.zeros((0, model.D))
         self.tag = np.zeros(0, dtype=np.int64)
-        self.by_tag = False   # compare candidates with points of their own tag only (regional rounds)
+        self.by_tag = False   # compare candidates with points of their own tag only (see the class docstring)
 
     def _append_tags(self, tag: int | NDArray[np.int64], n: int, keep: NDArray[np.bool_]) -> None:
         self.tag = np.concatenate([self.tag, np.broadcast_to(np.asarray(tag, dtype=np.int64), (n,))[keep]])
