@@ -72,7 +72,7 @@ def test_soft_pair_coplanar_closed_form():
 
 
 def test_soft_pair_skew_below_antipodal_value():
-    """Seed erratum 8: for a skew soft pair torsion lets the squeeze tilt: mu* < max(tan)."""
+    """For a skew soft pair torsion lets the squeeze tilt: mu* < max(tan)."""
     t1, t2, skew = 0.4, 0.4, 1.2
     g = _soft_pair(t1, t2, skew)
     r = go.min_friction(g)

@@ -1,6 +1,6 @@
 """One test per common mistake of textbook grasp-analysis code that graspopt could repeat.
 
-Where useful, the mistaken version is re-implemented here (``seed_*``) and shown
+Where useful, the mistaken version is re-implemented here (``textbook_*``) and shown
 to give the wrong answer on the example, while graspopt gives the right one:
 each test would fail if graspopt made the same mistake.
 """
@@ -56,7 +56,7 @@ def pyramid_wrenches(grasp: go.Grasp, k: int, mu_scale: float = 1.0) -> np.ndarr
     Contact ``i`` gets the unit-normal-force edges
     ``-n_i + mu_i (cos th_j t1 + sin th_j t2)``, ``th_j = 2 pi j / k`` (planar:
     the two edges ``-n_i +- mu_i t``; frictionless: ``-n_i`` alone).  This is the
-    seed's Section 5 construction.
+    textbook construction.
     """
     cols = []
     for p, n, mu, model in zip(grasp.points, grasp.normals, grasp.mu * mu_scale, grasp.models):
@@ -75,7 +75,7 @@ def pyramid_wrenches(grasp: go.Grasp, k: int, mu_scale: float = 1.0) -> np.ndarr
 def interior_lp(W: np.ndarray) -> tuple[float, int]:
     """``max t s.t. W lam = 0, 1'lam = 1, lam >= t`` (linprog) and ``rank W``.
 
-    The corrected criterion (erratum 5): the origin is interior to conv(W),
+    The correct criterion: the origin is interior to conv(W),
     i.e. the columns positively span R^D, iff ``t* > 0`` and ``rank W = D``.
     """
     D, N = W.shape
@@ -89,8 +89,8 @@ def interior_lp(W: np.ndarray) -> tuple[float, int]:
     return (float(res.x[-1]) if res.status == 0 else -np.inf), int(np.linalg.matrix_rank(W, tol=1e-9))
 
 
-def seed_section7_lp_accepts(W: np.ndarray) -> bool:
-    """The seed's Section 7 test: is ``W lam = 0, 1'lam = 1, lam >= 0`` feasible?
+def textbook_lp_accepts(W: np.ndarray) -> bool:
+    """The textbook test: is ``W lam = 0, 1'lam = 1, lam >= 0`` feasible?
 
     That is ``0 in conv(W)`` -- true on the boundary as well as in the interior.
     """
@@ -101,8 +101,8 @@ def seed_section7_lp_accepts(W: np.ndarray) -> bool:
     return res.status == 0
 
 
-def seed_section5_criterion(W: np.ndarray) -> bool:
-    """The seed's Section 5 criterion: weights >= 0 summing to one, combination zero,
+def textbook_positive_weights_criterion(W: np.ndarray) -> bool:
+    """The textbook criterion: weights >= 0 summing to one, combination zero,
     and at least 6 of them strictly positive.
 
     Checked here through its strongest case: a zero combination with *every*
@@ -151,22 +151,22 @@ def check_witness(grasp: go.Grasp, res) -> None:
         assert tang < fn[i]
 
 
-# The seed's example box (Section 8): contacts at +-0.05 m on the x axis.
+# The textbook example box : contacts at +-0.05 m on the x axis.
 # Its normals pointed *into* the box; outward normals are the convention.
 P1, P2 = np.array([0.05, 0.0, 0.0]), np.array([-0.05, 0.0, 0.0])
 N1_OUT, N2_OUT = np.array([1.0, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0])
 
 
 def antipodal_pair(model: str, mu: float = 0.5, d: int = 3) -> go.Grasp:
-    """The seed's example box pair with outward normals (planar: first two coordinates)."""
+    """The textbook example box pair with outward normals (planar: first two coordinates)."""
     pts = np.stack([P1, P2])[:, :d]
     nrm = np.stack([N1_OUT, N2_OUT])[:, :d]
     return go.Grasp.from_arrays(pts, nrm, mu=mu, model=model, torsion=0.01 if model == "soft" else 0.0)
 
 
-# =========================================================================== erratum 1
-def seed_pulling_cone_contains(force, normal, mu) -> bool:
-    """Seed Section 1: ``f = f_n n + f_t``, ``f_n >= 0`` with the *outward* n -- a pulling force."""
+# =========================================================================== fingers push
+def textbook_pulling_cone_contains(force, normal, mu) -> bool:
+    """The textbook version: ``f = f_n n + f_t``, ``f_n >= 0`` with the *outward* n -- a pulling force."""
     return angle(normal, force) <= np.arctan(mu)
 
 
@@ -176,7 +176,7 @@ def pushing_cone_contains(force, normal, mu) -> bool:
 
 
 @pytest.mark.parametrize("model", ["point", "soft"])
-def test_erratum1_fingers_push(model):
+def test_fingers_push(model):
     """A squeeze is an internal force of pushing fingers, not of pulling ones."""
     d = 2 if model == "point" else 3
     g = antipodal_pair(model, d=d)
@@ -189,10 +189,10 @@ def test_erratum1_fingers_push(model):
     for f, n in zip(res.forces, g.normals):
         assert -n @ f > 0                                  # pushes: along -n
         assert pushing_cone_contains(f, n, 0.5)
-        assert not seed_pulling_cone_contains(f, n, 0.5)   # the seed's cone rejects the squeeze
+        assert not textbook_pulling_cone_contains(f, n, 0.5)   # the textbook cone rejects the squeeze
 
 
-def test_erratum1_certificate_sign_table_top():
+def test_certificate_sign_table_top():
     """Three fingers pushing up on the bottom face of an object (outward normal -z).
 
     They can hold the object against gravity (external force -z), but cannot
@@ -220,9 +220,9 @@ def test_erratum1_certificate_sign_table_top():
     assert flipped.certificate @ gravity > 1e-3
 
 
-# =========================================================================== erratum 2
-def seed_is_antipodal(p1, n1, p2, n2, mu, tol=1e-3) -> bool:
-    """The seed's Section 8 antipodal test, as printed (re-implemented).
+# =========================================================================== textbook antipodal code rejects perfect pair
+def textbook_is_antipodal(p1, n1, p2, n2, mu, tol=1e-3) -> bool:
+    """The textbook antipodal test, as printed (re-implemented).
 
     It checks ``angle(-n1, d)``, then ``angle(n2, -d)`` -- the theorem says
     ``angle(n2, d)`` -- and an opposition filter ``angle(n1, -n2) >= pi - 0.3``.
@@ -235,17 +235,17 @@ def seed_is_antipodal(p1, n1, p2, n2, mu, tol=1e-3) -> bool:
 
 
 def theorem_is_antipodal(p1, n1, p2, n2, mu) -> bool:
-    """The seed's own theorem (Section 2): ``angle(-n1, d) <= phi`` and ``angle(n2, d) <= phi``."""
+    """The textbook's own theorem: ``angle(-n1, d) <= phi`` and ``angle(n2, d) <= phi``."""
     d = unit(np.asarray(p2, float) - np.asarray(p1, float))
     phi = np.arctan(mu)
     return bool(angle(-np.asarray(n1, float), d) <= phi and angle(n2, d) <= phi)
 
 
-def test_erratum2_seed_antipodal_code_rejects_perfect_pair():
+def test_textbook_antipodal_code_rejects_perfect_pair():
     mu = 0.5
     # as printed (normals into the box) and with outward normals: False both times
-    assert seed_is_antipodal(P1, -N1_OUT, P2, -N2_OUT, mu) is False
-    assert seed_is_antipodal(P1, N1_OUT, P2, N2_OUT, mu) is False
+    assert textbook_is_antipodal(P1, -N1_OUT, P2, -N2_OUT, mu) is False
+    assert textbook_is_antipodal(P1, N1_OUT, P2, N2_OUT, mu) is False
     # the theorem itself accepts the perfect pair
     assert theorem_is_antipodal(P1, N1_OUT, P2, N2_OUT, mu)
     # graspopt: the same pair with soft fingers is force closure (and planar point fingers too)
@@ -255,8 +255,8 @@ def test_erratum2_seed_antipodal_code_rejects_perfect_pair():
         check_witness(g, res)
 
 
-# =========================================================================== erratum 3
-def test_erratum3_no_opposition_filter():
+# =========================================================================== no opposition filter
+def test_no_opposition_filter():
     """A high-friction pair whose normals are 100 degrees apart is still force closure.
 
     ``-n1`` is 40 degrees off the contact line one way, ``-n2`` 40 degrees off
@@ -269,7 +269,7 @@ def test_erratum3_no_opposition_filter():
     in1 = np.array([np.cos(a), np.sin(a)])      # -n1, 40 deg from d
     in2 = np.array([-np.cos(a), np.sin(a)])     # -n2, 40 deg from -d, mirrored
     n1, n2 = -in1, -in2
-    assert angle(n1, n2) < np.pi - 0.3          # the seed's filter (intended form) rejects it
+    assert angle(n1, n2) < np.pi - 0.3          # the textbook filter (intended form) rejects it
     assert angle(-n1, d) < np.arctan(1.5) and angle(-n2, -d) < np.arctan(1.5)
     pts = np.array([[0.0, 0.0], [1.0, 0.0]])
     g = go.Grasp.from_arrays(pts, np.stack([n1, n2]), mu=1.5)
@@ -282,9 +282,9 @@ def test_erratum3_no_opposition_filter():
     assert go.force_closure(g3).is_force_closure
 
 
-# =========================================================================== erratum 4
+# =========================================================================== two hard fingers never fc
 @pytest.mark.parametrize("mu", [0.5, 10.0, 1e3])
-def test_erratum4_two_hard_fingers_never_fc(mu):
+def test_two_hard_fingers_never_fc(mu):
     """Antipodal (by the theorem) yet not force closure with point contacts, at any mu.
 
     Forces at p1 and p2 have no moment about the line through them, so the
@@ -305,20 +305,20 @@ def test_erratum4_two_hard_fingers_never_fc(mu):
     assert go.force_closure(antipodal_pair("soft", mu=mu)).is_force_closure
 
 
-# =========================================================================== erratum 5
-def test_erratum5_positive_weights_on_a_5d_set():
+# =========================================================================== positive weights on a 5d set
+def test_positive_weights_on_a_5d_set():
     """Eight primitive wrenches (4-edge pyramids on the antipodal pair) span only 5-D.
 
     With equal weights they sum to zero (the edges of each pyramid sum to
     4(-n_i), the two normals cancel, and every force at p_i has zero moment
-    about the centroid on the same line), so the seed's criterion -- at least
+    about the centroid on the same line), so the textbook criterion -- at least
     6 strictly positive weights -- says "force closure".  The rank is 5: it is not.
     """
     g = antipodal_pair("point", mu=0.5)
     W = pyramid_wrenches(g, 4)
     assert W.shape == (6, 8)
     np.testing.assert_allclose(W @ np.full(8, 1 / 8), 0.0, atol=1e-15)
-    assert seed_section5_criterion(W)                 # the seed says yes
+    assert textbook_positive_weights_criterion(W)                 # the textbook criterion says yes
     t, rank = interior_lp(W)
     assert t > 0 and rank == 5                        # positive kernel, but rank 5: no
     for cones in ("exact", ("inner", 4), ("outer", 4)):
@@ -326,7 +326,7 @@ def test_erratum5_positive_weights_on_a_5d_set():
         assert not res.is_force_closure and res.rank == 5
 
 
-def test_erratum5_section7_lp_accepts_boundary():
+def test_lp_accepts_boundary():
     """``lam >= 0`` accepts a grasp with 0 on the boundary of conv(W).
 
     Planar pair, mu = 1: ``-n1`` is exactly 45 degrees off the contact line, so
@@ -336,7 +336,7 @@ def test_erratum5_section7_lp_accepts_boundary():
     """
     g = go.Grasp.from_arrays([[0.0, 0.0], [1.0, 0.0]], [[-1.0, -1.0], [1.0, 0.0]], mu=1.0)
     W = pyramid_wrenches(g, 2)
-    assert seed_section7_lp_accepts(W)                # the seed's LP: yes
+    assert textbook_lp_accepts(W)                # the textbook LP: yes
     t, rank = interior_lp(W)
     assert rank == 3 and abs(t) <= 1e-9               # 0 on the boundary: t* = 0
     res = go.force_closure(g)
@@ -345,11 +345,11 @@ def test_erratum5_section7_lp_accepts_boundary():
     assert abs(res.margin) <= res.tol
 
 
-# =========================================================================== erratum 6
-def test_erratum6_three_frictionless_planar_contacts_never_fc():
+# =========================================================================== three frictionless planar contacts never fc
+def test_three_frictionless_planar_contacts_never_fc():
     """Three vectors cannot positively span R^3 (the planar wrench space); four can.
 
-    Includes the seed's "well-placed" triangle: fingers pushing on the
+    Includes the textbook "well-placed" triangle: fingers pushing on the
     mid-edges of an equilateral triangle, offset along the edges as a
     pinwheel so that their wrenches are linearly independent.
     """
@@ -377,9 +377,9 @@ def test_erratum6_three_frictionless_planar_contacts_never_fc():
     check_witness(sq, res)
 
 
-# =========================================================================== erratum 7
-def seed_grasp_map(points: np.ndarray) -> np.ndarray:
-    """The seed's grasp map: blocks ``[I; [p_i]x]`` with the *absolute* positions."""
+# =========================================================================== torques about the reference point
+def textbook_grasp_map(points: np.ndarray) -> np.ndarray:
+    """The textbook grasp map: blocks ``[I; [p_i]x]`` with the *absolute* positions."""
     cols = []
     for p in points:
         S = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
@@ -387,7 +387,7 @@ def seed_grasp_map(points: np.ndarray) -> np.ndarray:
     return np.hstack(cols)
 
 
-def test_erratum7_torques_about_the_reference_point():
+def test_torques_about_the_reference_point():
     """The grasp map takes positions relative to one torque reference, in the force frame.
 
     Force closure does not depend on that point (nor on where the object frame
@@ -401,7 +401,7 @@ def test_erratum7_torques_about_the_reference_point():
     f = rng.normal(size=(4, 3))
     w = g.grasp_map() @ f.ravel()
     np.testing.assert_allclose(w[3:], np.cross(pts - ref, f).sum(axis=0), atol=1e-10)
-    assert np.abs(seed_grasp_map(pts) @ f.ravel() - w).max() > 1.0   # the seed's map: about the origin
+    assert np.abs(textbook_grasp_map(pts) @ f.ravel() - w).max() > 1.0   # the textbook map: about the origin
     # the verdict and margin do not depend on the reference or on translating the object
     base = go.force_closure(g)
     for h in (go.Grasp.from_arrays(pts, nrm, mu=0.8),
@@ -411,20 +411,20 @@ def test_erratum7_torques_about_the_reference_point():
         assert res.margin == pytest.approx(base.margin, abs=1e-6)
 
 
-# =========================================================================== erratum 8
-def seed_problem5_mu(theta1, theta2):
-    """The seed's Problem 5: mu_min = tan(theta) (symmetric case), extended as max(tan)."""
+# =========================================================================== min friction for pairs
+def textbook_problem5_mu(theta1, theta2):
+    """The textbook Problem 5: mu_min = tan(theta) (symmetric case), extended as max(tan)."""
     return max(np.tan(theta1), np.tan(theta2))
 
 
-def test_erratum8_min_friction_for_pairs():
-    """Erratum 8: max(tan theta1, tan theta2) is only the antipodal (squeeze) value.
+def test_min_friction_for_pairs():
+    """max(tan theta1, tan theta2) is only the antipodal (squeeze) value.
 
     - Planar pairs, asymmetric angles: mu* = max(tan) exactly, not tan of one angle.
     - Two hard fingers in 3-D: the pair becomes antipodal at that value, but force
       closure never comes (rank 5): mu* = inf.
     - Two soft fingers with normals skew to the contact line: torsion lets the internal
-      force tilt, so strictly less friction suffices than the seed's value.
+      force tilt, so strictly less friction suffices than the textbook value.
     """
     t1, t2 = 0.5, 0.2
     d = np.array([1.0, 0.0])
@@ -432,8 +432,8 @@ def test_erratum8_min_friction_for_pairs():
     n2 = np.array([np.cos(t2), np.sin(t2)])           # outward normal at the right contact
     g = go.Grasp.from_arrays([[-0.05, 0], [0.05, 0]], [n1, n2], mu=1.0)
     r = go.min_friction(g)
-    assert r.mu == pytest.approx(seed_problem5_mu(t1, t2), rel=2e-6)
-    assert r.mu > np.tan(t2) * 1.5                    # the seed's single-contact value is not enough
+    assert r.mu == pytest.approx(textbook_problem5_mu(t1, t2), rel=2e-6)
+    assert r.mu > np.tan(t2) * 1.5                    # the textbook single-contact value is not enough
 
     hard = go.Grasp.from_arrays([[0.05, 0, 0], [-0.05, 0, 0]], [[1, 0, 0], [-1, 0, 0]], mu=1.0)
     assert go.min_friction(hard).mu == np.inf
@@ -443,16 +443,16 @@ def test_erratum8_min_friction_for_pairs():
     n2 = np.array([-np.cos(0.4), np.sin(0.4) * np.cos(skew), np.sin(0.4) * np.sin(skew)])
     soft = go.Grasp.from_arrays([[0.05, 0, 0], [-0.05, 0, 0]], [n1, n2], mu=1.0, model="soft", torsion=0.01)
     rs = go.min_friction(soft)
-    assert rs.mu < seed_problem5_mu(0.4, 0.4) * (1 - 1e-3)
+    assert rs.mu < textbook_problem5_mu(0.4, 0.4) * (1 - 1e-3)
     assert go.force_closure(soft.with_mu(rs.mu * (1 + 1e-4)), tol=1e-9).is_force_closure
 
 
-# =========================================================================== erratum 9
+# =========================================================================== lp qp backends refuse exact cones
 LP_ONLY = ["highs", "qpsolvers:osqp", "qpsolvers:daqp", "qpsolvers:highs"]
 
 
 @pytest.mark.parametrize("name", LP_ONLY)
-def test_erratum9_lp_qp_backends_refuse_exact_cones(name):
+def test_lp_qp_backends_refuse_exact_cones(name):
     """A QP/LP solver cannot take second-order cones: exact cones with it are an input error."""
     if name not in go.available_backends():
         pytest.skip(f"{name} not installed")
@@ -469,7 +469,7 @@ def test_erratum9_lp_qp_backends_refuse_exact_cones(name):
 
 
 @needs("highspy")
-def test_erratum9_exact_cones_never_reach_an_lp_solver(monkeypatch):
+def test_exact_cones_never_reach_an_lp_solver(monkeypatch):
     """Registered LP-only backends are refused before any solve (a fake 'highs' that must not run)."""
     def fake_solve(program, **kwargs):
         raise AssertionError("an LP-only backend was handed a second-order-cone program")
@@ -483,8 +483,8 @@ def test_erratum9_exact_cones_never_reach_an_lp_solver(monkeypatch):
     assert backends.supports_soc("clarabel")
 
 
-# =========================================================================== erratum 10
-def test_erratum10_inner_pyramid_misses_force_closure():
+# =========================================================================== inner pyramid misses force closure
+def test_inner_pyramid_misses_force_closure():
     """Generators on the cone surface give a pyramid *inside* the cone: it misses some FC grasps.
 
     Searching seeded random 3-finger grasps, we need one that is exact-cone
