@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import graspopt as go
+from random_contacts import box_or_sphere
 
 GRAVITY = np.array([0, 0, -9.81 * 0.2, 0, 0, 0])
 
@@ -195,22 +196,7 @@ OBJECTIVES = ("min_total_normal", "min_max_normal", "min_norm", "max_margin")
 
 def _sweep_case(rng):
     """2-6 contacts on a sphere (radial normals) or a box (face normals), point / soft / mixed models."""
-    m = int(rng.integers(2, 7))
-    if rng.random() < 0.5:
-        p = rng.normal(size=(m, 3))
-        p /= np.linalg.norm(p, axis=1, keepdims=True)
-        points, normals = 0.05 * p, p
-    else:
-        half = np.array([0.04, 0.03, 0.02])
-        face, sign = rng.integers(0, 3, size=m), rng.choice([-1.0, 1.0], size=m)
-        points = rng.uniform(-1, 1, size=(m, 3)) * half
-        points[np.arange(m), face] = sign * half[face]
-        normals = np.zeros((m, 3))
-        normals[np.arange(m), face] = sign
-    kind = rng.choice(["point", "soft", "mixed"])
-    model = kind if kind != "mixed" else list(rng.choice(["point", "soft", "frictionless"], size=m))
-    if kind == "mixed" and all(k == "frictionless" for k in model):
-        model[0] = "point"
+    points, normals, model = box_or_sphere(rng, int(rng.integers(2, 7)))
     g = go.Grasp.from_arrays(points, normals, mu=float(rng.uniform(0.1, 1.0)), model=model, torsion=0.005)
     w = rng.normal(size=6) * np.array([1, 1, 1, 0.05, 0.05, 0.05]) * rng.uniform(0.1, 10)
     fmax = float(rng.uniform(1, 50)) if rng.random() < 0.5 else None

@@ -5,6 +5,7 @@ import pytest
 
 import graspopt as go
 from graspopt.cones import build_layout
+from random_contacts import box_or_sphere
 
 REL = 1e-6
 
@@ -338,22 +339,7 @@ def test_random_box_and_sphere_grasps_always_certified():
     rng = np.random.default_rng(3)
     finite = 0
     for _ in range(60):
-        m = int(rng.integers(3, 7))
-        if rng.random() < 0.5:
-            p = rng.normal(size=(m, 3))
-            p /= np.linalg.norm(p, axis=1, keepdims=True)
-            points, normals = 0.05 * p, p
-        else:
-            half = np.array([0.04, 0.03, 0.02])
-            face, sign = rng.integers(0, 3, size=m), rng.choice([-1.0, 1.0], size=m)
-            points = rng.uniform(-1, 1, size=(m, 3)) * half
-            points[np.arange(m), face] = sign * half[face]
-            normals = np.zeros((m, 3))
-            normals[np.arange(m), face] = sign
-        kind = rng.choice(["point", "soft", "mixed"])
-        model = kind if kind != "mixed" else list(rng.choice(["point", "soft", "frictionless"], size=m))
-        if kind == "mixed" and all(k == "frictionless" for k in model):
-            model[0] = "point"
+        points, normals, model = box_or_sphere(rng, int(rng.integers(3, 7)))
         g = go.Grasp.from_arrays(points, normals, mu=0.5, model=model, torsion=0.005)
         r = go.min_friction(g)
         if 0 < r.lower and np.isfinite(r.mu):
