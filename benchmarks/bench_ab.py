@@ -8,8 +8,8 @@ before timing (as bench_core.py does).  The table gives, per case, the median
 over grasps of each tree's per-grasp best time and the median of the
 per-grasp ratio B/A (below 1: B is faster).
 
-    git worktree add /tmp/old <commit>          # the earlier version to compare against
-    python benchmarks/bench_ab.py /tmp/old . --n 200 --reps 3
+    git worktree add ../graspopt-old <commit>     # a checkout of the earlier version to compare against
+    python benchmarks/bench_ab.py ../graspopt-old . --n 200 --reps 3
 
 The markdown table is written to ``--out`` (default ``benchmarks/results/bench_ab.md``).
 """

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import GraspInputError
 from .._numbers import as_float, as_float_array
+from .._grasp_input import per_contact
 
 if TYPE_CHECKING:
     from ..cones import Layout
@@ -34,13 +35,8 @@ def wrench_vector(wrench: ArrayLike, layout: "Layout", field: str = "wrench") ->
 
 def positive_per_contact(value: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
     """A scalar or (m,) array of positive finite numbers, broadcast to (m,)."""
-    arr = as_float_array(value, field)
-    if arr.ndim == 0:
-        arr = np.full(m, float(arr))
-    if arr.shape != (m,):
-        raise GraspInputError(f"{field}: expected a scalar or shape ({m},), got {arr.shape}")
-    bad = ~(np.isfinite(arr) & (arr > 0))
+    arr = per_contact(value, m, field)   # the grasp's own rule: broadcast, shape, finite
+    bad = ~(arr > 0)
     if bad.any():
-        raise GraspInputError(f"{field}[{int(np.flatnonzero(bad)[0])}]: must be positive and finite, "
-                              f"got {arr[bad][0]}")
+        raise GraspInputError(f"{field}[{int(np.flatnonzero(bad)[0])}]: must be positive, got {arr[bad][0]}")
     return arr
