@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..cones import Layout, certificate_root, certificate_root_estimate, cone_margins, margin_roots
 from ..errors import SolverError
 from ..formulations.force_closure import MarginProgram
-from ..program import ConicSolution
+from ..program import SOLVED_LIKE, ConicSolution
 from .common import Attempts, CheckFailed, RankInfo
 from .force_closure import solve_margin, witness_forces
 
@@ -151,7 +151,7 @@ def read_bounds(layout: Layout, ri: RankInfo, nu: float, sol: ConicSolution, mp:
     x: NDArray[np.float64] | None = None
     wx: Bound | None = None
     total = 0.0
-    solved = sol.status in ("solved", "almost_solved")
+    solved = sol.status in SOLVED_LIKE
     if solved:
         x = witness_forces(mp, ri, sol)
         fn = x[layout.structure.normal_rows]

@@ -21,7 +21,7 @@ from ..cones import Layout, build_layout, cone_margins, dual_roots, margin_roots
 from ..errors import SolverError
 from ..formulations import distribution_program
 from ..grasp import Grasp
-from ..program import ConicSolution
+from ..program import SOLVED_LIKE, ConicSolution
 from .common import Attempts, CheckFailed, project_kernel, rank_info, solve_checked
 from .distribution import wrench_certificate
 from ._friction_probes import nu_vector
@@ -72,7 +72,7 @@ def resist_probe(layout: Layout, w_s: NDArray[np.float64], nu: float | None, bac
     prog = distribution_program(layout, w_k, "min_total_normal", nu=nuv)
 
     def check(sol: ConicSolution) -> Probe:
-        if sol.status in ("solved", "almost_solved"):
+        if sol.status in SOLVED_LIKE:
             x = project_kernel(ri, layout, sol.x[:layout.n], -w_k)
             scale = max(size / k, float(np.abs(x).max()))
             if np.linalg.norm(layout.basis @ x + w_k) > 1e-9 * scale:

@@ -17,7 +17,7 @@ from ..errors import GraspInputError, SolverError
 from ..formulations import distribution_program, resistance_program
 from ..formulations.distribution import OBJECTIVES, force_map
 from ..grasp import Grasp
-from ..program import ConicProgram, ConicSolution
+from ..program import SOLVED_LIKE, ConicProgram, ConicSolution
 from .frame import normalise
 from .common import Attempts, CheckFailed, project_kernel, rank_info, resolve, solve_checked
 from .validate import as_float_array, positive_per_contact, wrench_vector
@@ -190,7 +190,7 @@ def _solve(layout: Layout, w_s: NDArray[np.float64], objective: str, lim: _Limit
     n = layout.n
 
     def check(sol: ConicSolution) -> _Answer:
-        if sol.status in ("solved", "almost_solved"):
+        if sol.status in SOLVED_LIKE:
             if objective == "max_margin" and sol.x[n] < 0:
                 # no forces inside the cones: the dual (objective s* < 0) is a Farkas certificate,
                 # unless s* is zero up to the solver's accuracy (then the forces are checked)
@@ -360,7 +360,7 @@ def wrench_resistance(grasp: Grasp, direction: ArrayLike, *, cones: ConeSpec = "
     stats = Attempts()
 
     def check(sol: ConicSolution) -> tuple[float, NDArray[np.float64], float]:
-        if sol.status not in ("solved", "almost_solved"):
+        if sol.status not in SOLVED_LIKE:
             raise CheckFailed("solver did not finish")
         alpha = max(float(sol.x[n]), 0.0)
         x = project_kernel(ri, layout, sol.x[:n], -alpha * u_s) if ri.rank == layout.basis.shape[0] else sol.x[:n]

@@ -15,7 +15,7 @@ from ..cones import ConeSpec, Layout, build_layout, cone_margins
 from ..formulations import force_closure_program
 from ..formulations.force_closure import MarginProgram, kernel_form_smaller
 from ..grasp import Grasp
-from ..program import ConicProgram, ConicSolution, Status
+from ..program import SOLVED_LIKE, ConicProgram, ConicSolution, Status
 from .frame import normalise
 from .scaling import scaled_program
 from .common import (Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info,
@@ -23,7 +23,6 @@ from .common import (Attempts, CheckFailed, RankInfo, dual_certificate, project_
 
 T = TypeVar("T")
 
-_SOLVED = ("solved", "almost_solved")
 ILL_CONDITIONED = 1e-3   # smallest / largest singular value of the basis below which the kernel form is used
 _INFEASIBLE = (Status.PRIMAL_INFEASIBLE, Status.ALMOST_PRIMAL_INFEASIBLE)
 
@@ -132,7 +131,7 @@ def evaluate_margin(layout: Layout, ri: RankInfo, nu: NDArray[np.float64] | None
         return MarginEval(-np.inf, None, c)
 
     def check(sol: ConicSolution, mp: MarginProgram) -> MarginEval:
-        if sol.status in _SOLVED:
+        if sol.status in SOLVED_LIKE:
             s = mp.margin(sol.x)
             x_raw = witness_forces(mp, pri, sol)
             if cols is not None:

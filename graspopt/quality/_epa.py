@@ -61,6 +61,7 @@ from .. import backends
 from ..errors import SolverError
 from ..formulations.resistance import resistance_program
 from ..formulations.task import linf_radial_program
+from ..program import SOLVED_LIKE
 from ._hull import Facets, hull_facets
 from ._model import WrenchModel, initial_z
 from ._points import Points
@@ -347,7 +348,7 @@ def _radial(model: WrenchModel, norm: str, c: NDArray[np.float64], backend: str,
             sol = backends.solve(prog, backend)
         except Exception:  # the accelerator is optional: any solver trouble just ends it
             break
-        if sol.status not in ("solved", "almost_solved"):
+        if sol.status not in SOLVED_LIKE:
             break
         u = -np.asarray(sol.z[:model.D], dtype=float)
         nu = float(np.linalg.norm(u))

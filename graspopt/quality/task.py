@@ -39,7 +39,7 @@ from ..errors import GraspInputError
 from ..formulations.task import ellipsoid_blocks, task_ellipsoid_program, task_polytope_program
 from .._numbers import as_float_array
 from ..grasp import Grasp
-from ..program import ConicSolution
+from ..program import SOLVED_LIKE, ConicSolution
 
 GAP_TOL = 1e-6
 FEAS_TOL = 1e-8
@@ -173,7 +173,7 @@ def solve_polytope(layout: Layout, V_scaled: NDArray[np.float64], backend: str,
     ri = rank_info(layout)
 
     def check(sol: ConicSolution) -> tuple[float, NDArray[np.float64], float]:
-        if sol.status not in ("solved", "almost_solved"):
+        if sol.status not in SOLVED_LIKE:
             raise CheckFailed("solver did not finish")
         t = max(float(sol.x[p * n]), 0.0)
         X = _project(layout, ri, sol.x[:p * n].reshape(p, n).T, -t * V_scaled.T).T
@@ -204,7 +204,7 @@ def _solve_ellipsoid(layout: Layout, c_s: NDArray[np.float64], A_s: NDArray[np.f
     a[layout.normal_idx] = 1.0
 
     def check(sol: ConicSolution) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
-        if sol.status not in ("solved", "almost_solved"):
+        if sol.status not in SOLVED_LIKE:
             raise CheckFailed("solver did not finish")
         t = max(float(sol.x[n * (1 + r)]), 0.0)
         Y = np.column_stack([sol.x[:n], sol.x[n:n * (1 + r)].reshape(r, n).T])   # (n, 1 + r)
