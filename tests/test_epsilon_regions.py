@@ -26,18 +26,17 @@ def test_ring_120_is_certified_with_few_facets():
     outer = go.quality.epsilon(g, cones=("outer", 64), method="hull").value
     assert q.converged and q.lower <= q.upper and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
-    assert q.facets < 120_000      # about 105 000
+    assert q.facets < 75_000       # about 53 000 (105 000 before the radial cap bound)
 
 
-@pytest.mark.parametrize("m, max_facets", [(5, 220_000), (6, 270_000)])
+@pytest.mark.parametrize("m, max_facets", [(5, 160_000), (6, 270_000)])
 def test_larger_rings_converge_with_few_facets(m, max_facets):
     q = go.quality.epsilon(ring(m), rtol=1e-3)
     inner = go.quality.epsilon(ring(m), cones=("inner", 48), method="hull").value
     outer = go.quality.epsilon(ring(m), cones=("outer", 48), method="hull").value
     assert q.converged and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
-    # one hull of all points: about 800 000; regional with each cap's points deduplicated within the cap
-    # from the first round: about 180 000 (m = 5) and 240 000 (m = 6), 350 000 and 280 000 without
+    # one hull of all points: about 800 000; regional: about 110 000 (m = 5) and 230 000 (m = 6)
     assert q.facets < max_facets
 
 
@@ -90,3 +89,59 @@ def test_cap_points_bound_the_support_where_they_must():
     V = virtual_points([cap], s)
     outside = U[cap_of([cap], U) < 0]
     assert (outside @ V.T).max() < s and (inside @ V.T).min() >= s * (1 - 1e-12)
+
+
+def _cap_directions(cap, rng, n: int, radius: float):
+    """n unit directions in the cap of angular radius ``radius`` around ``cap.center``, half of them on its
+    boundary (where the radial bound is tightest)."""
+    W = rng.normal(size=(n, len(cap.center))) @ cap.frame.T @ cap.frame
+    W /= np.linalg.norm(W, axis=1, keepdims=True)
+    t = np.where(np.arange(n) % 2 == 0, radius, rng.uniform(0, radius, size=n))
+    return np.cos(t)[:, None] * cap.center + np.sin(t)[:, None] * W
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_cap_radial_bound_holds_on_the_cap(seed):
+    """A local hull of random points near the cap's direction plus its far points: at every sampled
+    direction of the cap, the support of the real points is at least the radial bound (the smallest
+    enlarged offset), and that bound is at least the plain smallest offset.  A bound that forgot the
+    clamp at ``theta < r`` or used ``cos(theta)`` would exceed the support at boundary directions."""
+    from graspopt.quality._hull import hull_facets
+    from graspopt.quality._regions import Cap
+
+    rng = np.random.default_rng(seed)
+    D = 6
+    v = rng.normal(size=D)
+    cap = Cap.around(v, 0.25)
+    Q = cap.center + 0.35 * rng.normal(size=(40, D))     # a cloud around the center, at distance about 1
+    far = cap.far_points(float(np.linalg.norm(Q, axis=1).max()))
+    f = hull_facets(np.vstack([Q, far]))
+    bound = cap.bound_offsets(f.normals, f.offsets)
+    lower = float(bound.min())
+    assert lower >= float(f.offsets.min())
+    # random directions of the cap, the facet normals inside it (where the support equals the offset), and
+    # the cap's closest direction to every facet normal outside it (where the radial bound is tightest)
+    theta = np.arccos(np.clip(f.normals @ cap.center, -1, 1))
+    W = f.normals - np.outer(f.normals @ cap.center, cap.center)
+    W /= np.linalg.norm(W, axis=1, keepdims=True)
+    nearest = np.cos(cap.radius) * cap.center + np.sin(cap.radius) * W[theta > cap.radius]
+    U = np.vstack([_cap_directions(cap, rng, 40000, cap.radius), f.normals[theta <= cap.radius], nearest])
+    support = (U @ Q.T).max(axis=1)
+    assert lower > 0 and support.min() >= lower * (1 - 1e-9)
+    # facet by facet: the enlarged offset never exceeds b / (n . u) at a direction u of the cap
+    dots = f.normals @ U.T
+    ratio = np.where(dots > 0, f.offsets[:, None] / np.where(dots > 0, dots, 1.0), np.inf).min(axis=1)
+    assert (bound <= ratio * (1 + 1e-9)).all()
+
+
+def test_cap_bound_offsets_closed_form():
+    """b / cos(max(0, theta - r)); unchanged inside the cap; inf beyond 90 degrees from it; b <= 0 kept."""
+    from graspopt.quality._regions import Cap
+
+    cap = Cap.around(np.eye(6)[0], 0.25)
+    ang = np.array([0.0, 0.2, 0.25, 0.5, 1.0, 0.25 + np.pi / 2 + 1e-6, 0.5])
+    N = np.cos(ang)[:, None] * np.eye(6)[0] + np.sin(ang)[:, None] * np.eye(6)[1]
+    b = np.array([1.0, 1.0, 1.0, 1.0, 2.0, 1.0, -0.5])
+    out = cap.bound_offsets(N, b)
+    expect = [1.0, 1.0, 1.0, 1 / np.cos(0.25), 2 / np.cos(0.75), np.inf, -0.5]
+    assert np.allclose(out[:5], expect[:5], rtol=1e-12) and out[5] == np.inf and out[6] == -0.5

@@ -19,8 +19,8 @@ points of the contact wrench sets ``S_i`` (L1) or sums of one point of each
   below ``(1 - rtol) * upper`` (all at once, vectorised) and add the support
   points there -- the maximisers, on the boundary of ``K`` -- of every
   contact that lies beyond the facet plane.  A new point is skipped when a
-  point of the same contact lies within an angle whose arc sagitta is a
-  quarter of the remaining gap (coarse far from the minimum, fine near it).
+  point of the same contact lies within an angle whose arc sagitta is the
+  remaining gap (coarse far from the minimum, fine near it).
   Stop when ``lower >= (1 - rtol) * upper``.
 * **Start.**  L1: 3 points on each contact's circle (the 6 octahedron
   vertices of a soft finger's ellipsoid, both ends of a planar or
@@ -70,12 +70,13 @@ from ._regions import Cap, cap_of, virtual_points
 MAX_POINTS = 800          # refinement stops (converged=False) beyond this many hull points
 MAX_QUERY = 400           # support queries per round (lowest facets first)
 TAU_START = 0.05          # accelerator starts: facets within this fraction of the upper bound
-MAX_STARTS = 8            # accelerator starts per round
+MAX_STARTS = 12           # accelerator starts per round
 COARSE = 0.3              # first round: angle tolerance (rad) for the far facets' support points
 TAU_FAR = 0.05            # first round: "far" facets have h above (1 + TAU_FAR) * upper
 REGIONAL_POINTS = 60      # exact cones, L1: beyond this many points, regional hulls (graspopt.quality._regions)
 REGIONAL_TOTAL = 8000    # regional rounds: at most this many points in all the hulls together
 FALLBACK_POINTS = 400     # unconverged regional run: full-hull lower bound up to this many points
+SAG = 2.0                 # dedup angle of a support point: arc sagitta up to the whole remaining gap
 TAG_CAPS = 4              # this many caps (weak directions): each cap's points deduplicated within the cap
 
 
@@ -210,6 +211,8 @@ def _regional_round(s: _Search, pts: Points) -> bool:
             continue
         idx = np.flatnonzero(pts.tag == j)
         f = _counted_hull(s, np.vstack([pts.P[idx], _center_points(s, cap), cap.far_points(scale)]))
+        f = Facets(normals=f.normals, offsets=cap.bound_offsets(f.normals, f.offsets), shrink=f.shrink,
+                   vertices=f.vertices)
         rho = float(f.offsets.min())
         s.cap_rho[j] = rho
         if rho >= level:
@@ -309,9 +312,10 @@ def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDA
     """The support points of the low facets ``N`` (offsets ``off``, values ``val``), lowest facets first.
 
     L1: every contact whose support point lies beyond the facet plane, unless a point of the same
-    contact lies within ``sqrt(max(rtol U, h_c - U) / (2 R))`` (``U`` the upper bound, ``R`` the
+    contact lies within ``sqrt(SAG max(rtol U, h_c - U) / R)`` (``U`` the upper bound, ``R`` the
     contact's tangential support ``||s g_t||``): the sagitta ``R angle^2 / 2`` of an arc of that angle,
-    a quarter of the allowed gap, is what the hull may lose there.  At most ``max(8 m, points / 2)``
+    the allowed gap, is what the hull may lose there (the gap is measured at the facet, so this only
+    decides how many points a round adds; bounds hold whatever is skipped).  At most ``max(8 m, points / 2)``
     new points.  L-infinity: sums closer than half their facet's gap to an earlier one are dropped.
     """
     before = len(pts.P)
@@ -328,7 +332,7 @@ def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDA
     fi, c = fi[order], c[order]
     R = hc[fi, c] - np.einsum("qd,qd->q", N[fi], s.model.Bn[c])
     R = np.maximum(R, 1e-12 * max(upper, 1e-300))
-    tol = np.clip(np.sqrt(0.5 * np.maximum(s.rtol * upper, hc[fi, c] - upper) / R), 1e-3, COARSE)
+    tol = np.clip(np.sqrt(SAG * np.maximum(s.rtol * upper, hc[fi, c] - upper) / R), 1e-3, COARSE)
     pts.add_z(c, Z[fi, c], tol, tags[fi])
     if len(pts.P) - before > max_new:   # keep the lowest facets' points only
         pts.truncate(before + max_new)

@@ -57,13 +57,14 @@ def check_hull(h: ConvexHull, P: NDArray[np.float64]) -> str:
     N, b = eq[:, :-1], -eq[:, -1]
     if (np.abs(np.einsum("fd,fd->f", N, N) - 1.0) > 2e-9).any():
         return "facet normal not of unit length"
-    F = len(b)
+    N = np.ascontiguousarray(N)
     step = max(1, 2_000_000 // max(len(P), 1))   # bounded memory for large hulls
     out = on = 0.0
-    for i in range(0, F, step):
-        D = P @ N[i:i + step].T - b[None, i:i + step]          # (points, facets) signed distances
-        out = max(out, float(D.max()))
-        on = max(on, float(np.abs(D[h.simplices[i:i + step], np.arange(D.shape[1])[:, None]]).max()))
+    for i in range(0, len(b), step):
+        M = N[i:i + step] @ P.T                                 # (facets, points) heights
+        bi = b[i:i + step]
+        out = max(out, float((M.max(axis=1) - bi).max()))
+        on = max(on, float(np.abs(np.take_along_axis(M, h.simplices[i:i + step], axis=1) - bi[:, None]).max()))
     if out > CHECK_RTOL * scale:
         return f"a point lies {out:.1e} outside a facet"
     if on > 1e3 * CHECK_RTOL * scale:

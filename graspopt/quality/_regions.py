@@ -16,8 +16,17 @@ directions ``v_j`` and the rest ``R_0``, and each part gets its own hull:
   points of ``K`` at ``v_j``, and *far* points ``beta (-tan(r_j) v_j +- e_k)``
   (``e_k`` an orthonormal basis of ``v_j``'s complement).  Their support is
   ``<= 0`` on the cone ``{|u . e_k| <= tan(r_j) u . v_j}``, which contains
-  ``C_j``, so a positive inradius ``rho_j`` of this hull gives
-  ``h_K >= rho_j`` on ``C_j`` (there the far points support nothing).
+  ``C_j``, so on ``C_j`` the support of this hull ``H_j`` is that of its
+  points of ``K`` (there the far points support nothing), and ``h_K >= h_{H_j}``.
+  The bound on ``C_j`` is the smallest value of the *radial function* of
+  ``H_j`` there (``h_{H_j}(u) >= rho(u)``, the distance along ``u`` to the
+  boundary, since ``rho(u) u`` lies in ``H_j``): a facet ``(n, b)`` with
+  ``b > 0`` limits ``rho(u) = min b / (n . u)`` at ``u`` in ``C_j`` only to
+  ``b / max_{u in C_j} n . u = b / cos(max(0, theta - r_j))``, ``theta`` the
+  angle of ``n`` from ``v_j`` (:meth:`Cap.bound_offsets`).  So facets whose
+  normals lie outside the cap count with their offsets enlarged: only the
+  cap itself must be resolved, not the whole cone the far points leave open
+  (which reaches out to ``atan(sqrt(D - 1) tan r_j)``).
 
 The parts cover the sphere, so ``epsilon >= min(rho_0, rho_1, ...)``.  For
 validity only ``Q_j`` subset of ``K`` matters: which points go into which hull
@@ -52,6 +61,18 @@ class Cap:
         # QR of [v, I]: the columns after the first are an orthonormal basis of the complement of v
         Q, _ = np.linalg.qr(np.column_stack([v, np.eye(len(v))]))
         return cls(center=v, radius=radius, frame=Q[:, 1:len(v)].T.copy())
+
+    def bound_offsets(self, normals: NDArray[np.float64], offsets: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Per facet of a local hull (unit ``normals``, ``offsets``), a lower bound on the hull's radial
+        function over the cap through that facet: ``b / cos(max(0, theta - r))`` with ``theta`` the angle of
+        the normal from the center (``inf`` when the facet faces away from the whole cap; unchanged when
+        ``b <= 0``).  Their minimum bounds ``h_K`` on the cap (module docstring)."""
+        theta = np.arccos(np.clip(normals @ self.center, -1.0, 1.0))
+        gap = np.maximum(theta - self.radius, 0.0)
+        cosg = np.cos(np.minimum(gap, np.pi / 2))
+        with np.errstate(divide="ignore"):
+            out = np.where(gap >= np.pi / 2, np.inf, offsets / cosg)
+        return np.where(offsets <= 0, offsets, out)
 
     def far_points(self, scale: float) -> NDArray[np.float64]:
         """Points whose support is ``<= 0`` on the cone around the cap: ``2 (D - 1)`` rows, ``scale`` the
