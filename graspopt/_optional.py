@@ -7,6 +7,7 @@ quality metrics and multi-finger synthesis.  Other features need an extra::
     pip install "graspopt[viz]"         # matplotlib: pictures
     pip install "graspopt[solvers]"     # qoco, ecos, scs, highspy, daqp, osqp, qpsolvers: more backends
     pip install "graspopt[cvxpy]"       # cvxpy: the modelling path and to_cvxpy
+    pip install "graspopt[batch]"       # numba: the compiled batched solver, graspopt.batch
     pip install "graspopt[all]"         # all of the above
 """
 
@@ -30,6 +31,7 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "osqp": ("osqp", "solvers"),
     "qpsolvers": ("qpsolvers", "solvers"),
     "cvxpy": ("cvxpy", "cvxpy"),
+    "numba": ("numba", "batch"),
 }
 
 

@@ -1,0 +1,15 @@
+"""Batched exact-cone analyses: many grasps of the same contact count in one call.
+
+:func:`force_closure` takes arrays ``(N, m, 3)`` of points and normals and
+returns arrays of verdicts, margins and certificates.  A compiled kernel
+(numba, ``pip install "graspopt[batch]"``) solves the margin program of
+every grasp; every answer is re-checked in numpy, and the grasps it cannot
+settle are decided by :func:`graspopt.force_closure` one by one, so each
+verdict has a checked witness or certificate whichever path produced it.
+The first call in a fresh environment compiles the kernel (about 30 s,
+cached on disk afterwards).
+"""
+
+from ._force_closure import BatchForceClosure, force_closure
+
+__all__ = ["BatchForceClosure", "force_closure"]
