@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Optional
 
@@ -15,6 +16,9 @@ from ._frames import Batch, prepare
 
 #: ``status`` values
 KERNEL, NO_INTERNAL_FORCE, SINGLE = "kernel", "no internal force", "single grasp"
+# numba's parallel region is entered by one thread at a time: its "workqueue" threading layer (used
+# where neither TBB nor OpenMP is present) aborts on concurrent launches, and one launch uses every core
+_KERNEL_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +128,8 @@ def force_closure(points: ArrayLike, normals: ArrayLike, mu: ArrayLike = 0.5, *,
     decide = 0.0 if exact else tol / m
     run = np.flatnonzero(batch.kernel_ok)
     scaled = batch.scaled if len(run) == N else batch.scaled[run]
-    status_k, s, upper, y, c, _ = _kernel.margins(scaled, m, batch.d, gap_stop, _kernel.T_GROWTH, decide)
+    with _KERNEL_LOCK:
+        status_k, s, upper, y, c, _ = _kernel.margins(scaled, m, batch.d, gap_stop, _kernel.T_GROWTH, decide)
     out = _Rows(batch, ref, tol)
     out.take_kernel(run, status_k, s, upper, y, c)
     todo = np.flatnonzero(~out.done)

@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+_FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}   # no "nnan"/"ninf": the input checks stay
 DECIDED = 0        # the path converged: y, s, tau, c are set
 NO_INTERNAL = 1    # no internal force with positive normal force: c solves Wt' c = a
 ILL = 2            # rank not certain, or a non-finite basis: left to the single-grasp path
@@ -50,7 +51,7 @@ POLISHED = 1e-7        # ... and at the end, where the dual multipliers are read
 MAX_POLISH = 8         # Newton steps allowed for that last centring
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _qr_kernel(A, p):  # pragma: no cover - compiled
     """Householder QR of A (n, p), in place.  Returns (R (p, p), K (n, n - p), V, beta)."""
     n = A.shape[0]
@@ -100,7 +101,7 @@ def _qr_kernel(A, p):  # pragma: no cover - compiled
     return R, K, V, beta
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _apply_qt(V, beta, x):  # pragma: no cover - compiled
     """Q' x for the reflectors of :func:`_qr_kernel` (x is overwritten)."""
     n, p = V.shape
@@ -116,7 +117,7 @@ def _apply_qt(V, beta, x):  # pragma: no cover - compiled
     return x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _solve_upper(R, y):  # pragma: no cover - compiled
     p = R.shape[0]
     x = np.zeros(p)
@@ -128,7 +129,7 @@ def _solve_upper(R, y):  # pragma: no cover - compiled
     return x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _rank_ratio(R):  # pragma: no cover - compiled
     """1 / (||R||_F ||R^-1||_F): a lower bound on sigma_min / sigma_max (0 when R is singular)."""
     p = R.shape[0]
@@ -138,18 +139,20 @@ def _rank_ratio(R):  # pragma: no cover - compiled
             return 0.0
         for j in range(i, p):
             fro += R[i, j] * R[i, j]
+    # R^-1 is upper triangular: column by column by back substitution, in place
     inv = 0.0
-    e = np.zeros(p)
+    x = np.zeros(p)
     for col in range(p):
-        e[:] = 0.0
-        e[col] = 1.0
-        x = _solve_upper(R, e)
-        for i in range(p):
+        for i in range(col, -1, -1):
+            acc = 1.0 if i == col else 0.0
+            for j in range(i + 1, col + 1):
+                acc -= R[i, j] * x[j]
+            x[i] = acc / R[i, i]
             inv += x[i] * x[i]
     return 1.0 / np.sqrt(fro * inv)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _cholesky_solve(H, g, L, z, x):  # pragma: no cover - compiled
     """Solve H x = g (x filled) for symmetric positive definite H, small and dense; False if not PD."""
     k = H.shape[0]
@@ -178,7 +181,7 @@ def _cholesky_solve(H, g, L, z, x):  # pragma: no cover - compiled
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _max_step(E, c, dz, m, d, dy):  # pragma: no cover - compiled
     """Largest alpha (inf if none) with every ``c_i + alpha dc_i`` still in its second-order cone, for
     the direction dz = (dw, ds) (``dc_i = (dy_i0 - ds, dy_i1:)``, dy = E dw)."""
@@ -221,7 +224,7 @@ def _max_step(E, c, dz, m, d, dy):  # pragma: no cover - compiled
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _factored_solve(L, g, z, x):  # pragma: no cover - compiled
     """Solve L L' x = g (x filled) with the factor of :func:`_cholesky_solve`."""
     k = L.shape[0]
@@ -237,7 +240,7 @@ def _factored_solve(L, g, z, x):  # pragma: no cover - compiled
         x[i] = acc / L[i, i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _cone_values(x0, E, w, s, m, d, y, c, q):  # pragma: no cover - compiled
     """Fills y = x0 + E w, c (m, d) = y per contact with s taken off the axis, q = c_0^2 - ||c_1:||^2.
     Returns whether every c_i is strictly inside its cone."""
@@ -260,7 +263,7 @@ def _cone_values(x0, E, w, s, m, d, y, c, q):  # pragma: no cover - compiled
     return inside
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _newton(E, c, q, t, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
     """The Newton direction dz of the barrier at the point whose cone values are c, q; returns
     (decrement, ok)."""
@@ -301,7 +304,7 @@ def _newton(E, c, q, t, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
     return np.sqrt(max(dec, 0.0)), ok
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _path(x0, E, m, d, gap_stop, growth, decide, y, c, q):  # pragma: no cover - compiled
     """The barrier path from a strictly feasible start: (w, s, t, ok, Newton steps); y, c, q hold the
     cone values of the returned point.  ``decide > 0``: stop as soon as ``s > decide`` (a witness of
@@ -378,7 +381,7 @@ def _path(x0, E, m, d, gap_stop, growth, decide, y, c, q):  # pragma: no cover -
     return w, s, t, False, steps
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover - compiled
     """One grasp: fills y_out (n,) and c_out (6,); returns (status, s, upper, Newton steps) with
     ``upper = s + 2 nu / t`` the bound on ``s*`` of an approximately centred point."""
@@ -474,7 +477,7 @@ def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover 
     return DECIDED, s, upper, steps
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
 def margins(Wt, m, d, gap_stop, growth=T_GROWTH, decide=0.0):  # pragma: no cover - compiled
     """Every grasp of Wt (N, 6, n): status (N,), s (N,), upper (N,), y (N, n), c (N, 6), Newton steps (N,)."""
     N, p, n = Wt.shape
