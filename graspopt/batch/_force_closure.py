@@ -71,8 +71,9 @@ def force_closure(points: ArrayLike, normals: ArrayLike, mu: ArrayLike = 0.5, *,
 
     Decides the program of :func:`graspopt.force_closure` (``max s`` over internal forces with unit
     total normal force, every contact force at least ``s`` inside its cone) for every grasp at once
-    with a compiled barrier method (:mod:`graspopt.batch._kernel`); each answer is re-checked in
-    numpy (:mod:`graspopt.batch._check`), and a grasp the kernel cannot settle goes to
+    with a compiled barrier method; each answer is re-checked in numpy from the input arrays (a
+    witness that balances, with unit total normal force and its cone margin measured from the forces;
+    or a unit wrench inside every dual cone up to ``10 tol``), and a grasp the kernel cannot settle goes to
     :func:`graspopt.force_closure` itself, so every verdict carries a checked witness or certificate.
 
     Conventions: outward surface normals, forces pushing inward, SI units; torques of the
