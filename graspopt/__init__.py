@@ -18,6 +18,7 @@ from .mesh import MeshError, ObjectMesh
 from .synthesis import (ApproachCone, ParallelJawGripper, SupportPlane, SynthesisResult, SynthesizedGrasp,
                         synthesize_antipodal, synthesize_multifinger)
 from .io import load_grasps, save_grasps
+from .label import LabelSettings, LabelSummary, label   # binds graspopt.label to the function
 from . import examples
 from . import planar
 from . import quality
@@ -30,4 +31,4 @@ __all__ = ["Contact", "Grasp", "GraspInputError", "SolverError", "available_back
            "DistributionResult", "wrench_resistance", "ResistanceResult", "to_cvxpy", "planar", "ObjectMesh",
            "MeshError", "ParallelJawGripper", "synthesize_antipodal", "synthesize_multifinger", "SynthesisResult",
            "SynthesizedGrasp", "SupportPlane", "ApproachCone", "examples", "save_grasps", "load_grasps", "clear_caches", "cache_info", "MissingDependency",
-           "__version__"]
+           "label", "LabelSummary", "LabelSettings", "__version__"]
