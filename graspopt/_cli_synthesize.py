@@ -151,12 +151,10 @@ def _finite(text: str) -> float:
     return v
 
 
-def add_synthesize_parser(subparsers: Any) -> Any:
-    """Add the ``synthesize`` sub-command to an ``argparse`` sub-parsers object; returns its parser."""
-    p = subparsers.add_parser("synthesize", help="find grasps on a mesh file",
-                              description="Find verified grasps on a mesh: antipodal parallel-jaw grasps (default) or "
-                                          "multi-finger grasps (--fingers N). Lengths in metres.")
-    p.add_argument("mesh", help="mesh file (any format trimesh reads)")
+def add_grasp_options(p: argparse._ActionsContainer) -> list[argparse.Action]:
+    """Add the grasp options of ``graspopt synthesize`` (gripper, friction, ranking, budget, constraints)
+    to ``p``; ``graspopt label`` shares them.  Returns the actions added."""
+    before = len(p._actions)
     p.add_argument("--gripper", choices=["parallel"], default=None,
                    help="parallel-jaw gripper (the default unless --fingers is given)")
     p.add_argument("--fingers", type=int, default=None, help="number of fingertips: multi-finger synthesis instead of parallel-jaw (default: parallel-jaw)")
@@ -180,6 +178,16 @@ def add_synthesize_parser(subparsers: Any) -> Any:
     p.add_argument("--n-samples", type=_positive_int, default=600, help="surface samples per round (parallel-jaw)")
     p.add_argument("--max-samples", type=_positive_int, default=None,
                    help="budget of surface samples over all rounds (parallel-jaw; default 8 x --n-samples)")
+    return p._actions[before:]
+
+
+def add_synthesize_parser(subparsers: Any) -> Any:
+    """Add the ``synthesize`` sub-command to an ``argparse`` sub-parsers object; returns its parser."""
+    p = subparsers.add_parser("synthesize", help="find grasps on a mesh file",
+                              description="Find verified grasps on a mesh: antipodal parallel-jaw grasps (default) or "
+                                          "multi-finger grasps (--fingers N). Lengths in metres.")
+    p.add_argument("mesh", help="mesh file (any format trimesh reads)")
+    add_grasp_options(p)
     p.add_argument("--out", default=None, help="JSON file for the grasps (default: no file)")
     p.add_argument("--plot", default=None, help="PNG file for a picture of the top grasps (default: no picture)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -7,6 +7,8 @@ quality metrics and multi-finger synthesis.  Other features need an extra::
     pip install "graspopt[viz]"         # matplotlib: pictures
     pip install "graspopt[solvers]"     # qoco, ecos, scs, highspy, daqp, osqp, qpsolvers: more backends
     pip install "graspopt[cvxpy]"       # cvxpy: the modelling path and to_cvxpy
+    pip install "graspopt[parquet]"     # pyarrow: Parquet grasp files from graspopt.label
+    pip install "graspopt[dask]"        # dask[distributed]: graspopt.label on a Dask cluster
     pip install "graspopt[all]"         # all of the above
 """
 
@@ -30,6 +32,9 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "osqp": ("osqp", "solvers"),
     "qpsolvers": ("qpsolvers", "solvers"),
     "cvxpy": ("cvxpy", "cvxpy"),
+    "pyarrow": ("pyarrow", "parquet"),
+    "dask": ("dask", "dask"),
+    "distributed": ("distributed", "dask"),
 }
 
 

@@ -4,8 +4,8 @@ Exit codes: 0 success; 1 an analysis failed or a problem file's expectation was 
 (bad option, missing or unreadable file, bad output path, missing optional package), reported in one
 line on stderr; 130 interrupted (Ctrl-C), with no partial output file left behind.
 
-The ``synthesize`` sub-command is in :mod:`graspopt._cli_synthesize` and ``bench`` in
-:mod:`graspopt.benchmark.cli`; their names are found here too.
+The ``synthesize`` sub-command is in :mod:`graspopt._cli_synthesize`, ``label`` in
+:mod:`graspopt.label._cli` and ``bench`` in :mod:`graspopt.benchmark.cli`; their names are found here too.
 """
 
 from __future__ import annotations
@@ -224,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``graspopt`` command (every option shows its default)."""
     from . import __version__
     from .benchmark import add_bench_parser
+    from .label._cli import add_label_parser
 
     fmt = _Formatter
     parser = _Parser(prog="graspopt", formatter_class=fmt,
@@ -243,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out-dir", default="graspopt_demo", help="folder for the demo's JSON and PNG files")
     p.set_defaults(func=demo_all)
     add_synthesize_parser(sub)
+    add_label_parser(sub)
     add_solve_parser(sub)
     add_bench_parser(sub)
     for action in sub.choices.values():

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
-from typing import Any, Iterator, Sequence
+from typing import Iterator, Sequence
 
-from ._task import MeshJob, MeshOutcome, label_mesh, quiet_worker
+from ._task import MeshJob, MeshOutcome, label_mesh, start_worker
 
 
 def lost(job: MeshJob, exc: BaseException) -> MeshOutcome:
     """The outcome of a mesh whose worker failed outside :func:`label_mesh` (a process that died)."""
-    return MeshOutcome(name=job.name, status="failed", mesh_sha256=job.sha256, error=f"worker failed: {type(exc).__name__}: {exc}")
+    return MeshOutcome(name=job.name, status="failed", mesh_sha256=job.sha256,
+                       error=f"worker failed: {type(exc).__name__}: {exc}")
 
 
 def serial(jobs: Sequence[MeshJob]) -> Iterator[MeshOutcome]:
@@ -28,7 +29,7 @@ def serial(jobs: Sequence[MeshJob]) -> Iterator[MeshOutcome]:
 def process_pool(jobs: Sequence[MeshJob], workers: int) -> Iterator[MeshOutcome]:
     """A pool of ``workers`` spawned processes (spawn: safe with threads and on every platform)."""
     ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=quiet_worker)
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=start_worker)
     try:
         pending = {pool.submit(label_mesh, job): job for job in jobs}
         for fut in cf.as_completed(pending):

@@ -105,11 +105,14 @@ def label_mesh(job: MeshJob) -> MeshOutcome:
                        notes=tuple(obj.notes), timings=_timings(result.stats, t_load, total))
 
 
-def quiet_worker() -> None:
-    """Pool initializer: mesh repair and units warnings are in each status record's ``notes``, so a
-    worker process does not also print them."""
+def start_worker() -> None:
+    """Pool initializer: import what every mesh needs (so that the first mesh's ``load`` time is its
+    own), and silence the mesh repair and units warnings, which each status record has in ``notes``."""
     import warnings
 
+    import trimesh  # noqa: F401
+
+    from .. import synthesis  # noqa: F401
     from ..mesh import MeshRepairWarning, MeshUnitsWarning
 
     warnings.simplefilter("ignore", MeshRepairWarning)

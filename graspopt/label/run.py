@@ -142,14 +142,20 @@ class _Run:
     fmt: str
     workers: int
     scheduler: Any
+    limit: Optional[int]
+    shard: Optional[tuple[int, int]]
 
 
-def _checked(mesh_dir: Any, out_dir: Any, settings: Any, workers: Any, scheduler: Any, fmt: Any) -> _Run:
+def _checked(mesh_dir: Any, out_dir: Any, settings: Any, workers: Any, scheduler: Any, fmt: Any, limit: Any,
+             shard: Any) -> _Run:
+    """Every argument checked, in the order of the signature, before anything is written."""
     if not isinstance(mesh_dir, (str, os.PathLike)) or not os.path.isdir(mesh_dir):
         raise GraspInputError(f"mesh_dir: no such folder: {mesh_dir!r}")
     out = check_output_folder(out_dir, "out_dir")
     s = as_settings(settings)
     workers = as_int(workers, "workers", 1)
+    limit = None if limit is None else as_int(limit, "limit", 1)
+    shard = check_shard(shard)
     if scheduler is not None:
         from ._dask import check_scheduler
 
@@ -159,7 +165,7 @@ def _checked(mesh_dir: Any, out_dir: Any, settings: Any, workers: Any, scheduler
     fmt = schema.check_format(fmt)
     if s.fingers is None:   # fail before any work, not once per mesh
         require("fcl", "parallel-jaw synthesis (exact gripper collision checks)", verb="needs")
-    return _Run(os.fspath(mesh_dir), out, s, fmt, workers, scheduler)
+    return _Run(os.fspath(mesh_dir), out, s, fmt, workers, scheduler, limit, shard)
 
 
 def _outcomes(run: _Run, jobs: Sequence[MeshJob]) -> Iterator[MeshOutcome]:
@@ -255,9 +261,8 @@ def label(mesh_dir: str | os.PathLike[str], out_dir: str | os.PathLike[str], *, 
         python-fcl (parallel-jaw), pyarrow (``format="parquet"``) or distributed (``scheduler``) missing.
     """
     t0 = time.perf_counter()
-    run = _checked(mesh_dir, out_dir, settings, workers, scheduler, format)
-    names = select(mesh_files(run.mesh_dir), None if limit is None else as_int(limit, "limit", 1),
-                   check_shard(shard))
+    run = _checked(mesh_dir, out_dir, settings, workers, scheduler, format, limit, shard)
+    names = select(mesh_files(run.mesh_dir), run.limit, run.shard)
     os.makedirs(run.out_dir, exist_ok=True)
     jobs, skipped = [], 0
     for name in names:
