@@ -85,6 +85,7 @@ REEXPORTS = {
     "SynthesizedGrasp": "graspopt.synthesis", "save_grasps": "graspopt.io", "load_grasps": "graspopt.io",
     "ApproachCone": "graspopt.synthesis.constraints", "SupportPlane": "graspopt.synthesis.constraints",
     "MissingDependency": "graspopt.errors",
+    "label": "graspopt.label.run", "LabelSummary": "graspopt.label.run", "LabelSettings": "graspopt.label.settings",
 }
 
 

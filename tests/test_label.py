@@ -280,3 +280,10 @@ def test_the_command_line_overrides_a_settings_file(meshes, tmp_path, capsys):
     assert status["settings"] == LabelSettings(fingers=3, top_k=2, mu=0.7).to_dict()
     assert main(["label", str(meshes), "--out", str(out), "--fingers", "3", "--shard", "2/2"]) == 2
     assert "shard" in capsys.readouterr().err
+
+
+def test_the_docs_describe_every_column_and_no_other():
+    import re
+    text = (Path(__file__).resolve().parents[1] / "docs" / "labelling.md").read_text()
+    table = text.split("### Grasp rows")[1].split("### Status records")[0]
+    assert re.findall(r"^\| `(\w+)` \|", table, re.M) == list(COLUMNS)

@@ -29,7 +29,8 @@ COMMANDS = [line.split("#")[0].strip() for lang, code in BLOCKS if lang == "bash
 
 def _needs(code: str) -> list[str]:
     need = []
-    if "synthesize_antipodal" in code or ("synthesize" in code and "--fingers" not in code):
+    if "synthesize_antipodal" in code or (("synthesize" in code or "graspopt label" in code)
+                                          and "--fingers" not in code):
         need.append("fcl")
     if "viz." in code or "--plot" in code or "graspopt demo" in code:
         need.append("matplotlib")

@@ -13,7 +13,7 @@ from typing import Any, Iterator, Sequence
 from .._optional import require
 from ..errors import GraspInputError
 from ._executors import lost
-from ._task import MeshJob, MeshOutcome, label_mesh
+from ._task import MeshJob, MeshOutcome, quiet_label_mesh
 
 FEATURE = "labelling on a Dask cluster"
 
@@ -38,7 +38,7 @@ def dask_cluster(jobs: Sequence[MeshJob], scheduler: Any) -> Iterator[MeshOutcom
     client = distributed.Client(scheduler) if own else scheduler
     futures: list[Any] = []
     try:
-        futures = client.map(label_mesh, list(jobs), pure=False)
+        futures = client.map(quiet_label_mesh, list(jobs), pure=False)
         job_of = {f.key: job for f, job in zip(futures, jobs)}
         for fut in distributed.as_completed(futures):
             try:

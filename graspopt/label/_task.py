@@ -105,6 +105,12 @@ def label_mesh(job: MeshJob) -> MeshOutcome:
                        notes=tuple(obj.notes), timings=_timings(result.stats, t_load, total))
 
 
+def quiet_label_mesh(job: MeshJob) -> MeshOutcome:
+    """:func:`label_mesh` in a worker that has no initializer (Dask): :func:`start_worker` first."""
+    start_worker()
+    return label_mesh(job)
+
+
 def start_worker() -> None:
     """Pool initializer: import what every mesh needs (so that the first mesh's ``load`` time is its
     own), and silence the mesh repair and units warnings, which each status record has in ``notes``."""
