@@ -186,7 +186,9 @@ def header(args: argparse.Namespace, settings: go.LabelSettings, n: int) -> list
         "collision checks; scoring = the exact conic programs (force-closure margin and mu* of each "
         "collision-free candidate); other synthesis = ranking and suppression; write = the grasp file and "
         "status record. The pool's wall time includes starting its processes and their imports (once per run), "
-        "and each pool or Dask process builds its own collision structures and solver caches.", ""]
+        "and each pool or Dask process builds its own collision structures and solver caches. On a machine "
+        "whose cores are busy with other work, the two-worker rows measure what two processes get from the "
+        "cores left over, not the scaling on free cores.", ""]
 
 
 def per_mesh_table(summary: go.LabelSummary, prepared: list[tuple[str, str, float, float]]) -> list[str]:

@@ -17,7 +17,7 @@ import pytest
 import graspopt as go
 from graspopt.cli import main
 from graspopt.label import COLUMNS, LabelSettings, read_grasps
-from graspopt.label import _executors, run, schema
+from graspopt.label import _executors, _task, run, schema
 from needs import FCL, needs
 
 MESHES = Path(__file__).resolve().parents[1] / "problems" / "meshes"
@@ -118,7 +118,7 @@ def test_jsonl_keeps_non_finite_numbers(tmp_path):
 # ------------------------------------------------------------------------------------ reruns and failures
 def _counting(monkeypatch):
     calls = []
-    real = _executors.label_mesh
+    real = _task.label_mesh
 
     def counted(job):
         calls.append(job.name)
@@ -169,6 +169,23 @@ def test_the_atomic_write_leaves_no_partial_file(meshes, tmp_path, monkeypatch):
     with pytest.raises(OSError, match="No space left"):
         go.label(meshes, out, settings=FINGERS, format="jsonl", progress=False, limit=1)
     assert list(out.iterdir()) == []          # no grasp file, no temporary file, no status record
+
+
+def test_an_interrupted_run_keeps_the_meshes_it_finished(meshes, tmp_path, monkeypatch):
+    real = _executors.label_mesh
+
+    def interrupted_at_the_second(job):
+        if job.name == SMALL[1]:
+            raise KeyboardInterrupt
+        return real(job)
+    monkeypatch.setattr(_executors, "label_mesh", interrupted_at_the_second)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        go.label(meshes, out, settings=FINGERS, format="jsonl", progress=False)
+    assert sorted(p.name for p in out.iterdir()) == [f"{SMALL[0]}.grasps.jsonl", f"{SMALL[0]}.status.json"]
+    calls = _counting(monkeypatch)          # the real label_mesh again, counted
+    again = go.label(meshes, out, settings=FINGERS, format="jsonl", progress=False)
+    assert (again.skipped, again.done) == (1, 2) and calls == list(SMALL[1:])
 
 
 # ------------------------------------------------------------------------------------ choosing meshes

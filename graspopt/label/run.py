@@ -71,12 +71,16 @@ class LabelSummary:
 
 
 # ------------------------------------------------------------------------------------ the mesh list
+#: trimesh formats that are not single meshes: point clouds and archives
+NOT_MESHES = frozenset({"xyz", "zip", "bz2", "tar.gz", "tar.bz2"})
+
 def mesh_files(mesh_dir: str) -> list[str]:
     """The mesh files of ``mesh_dir`` (not its sub-folders), sorted by name: every file whose
-    extension trimesh reads (``.obj``, ``.stl``, ``.ply``, ``.off``, ``.glb``, ...), hidden files left out."""
+    extension trimesh reads (``.obj``, ``.stl``, ``.ply``, ``.off``, ``.glb``, ...) except point clouds
+    and archives (:data:`NOT_MESHES`), hidden files left out."""
     import trimesh
 
-    formats = {f.lower() for f in trimesh.available_formats()} - {"xyz"}   # point clouds are not meshes
+    formats = {f.lower() for f in trimesh.available_formats()} - NOT_MESHES
     names = []
     for name in os.listdir(mesh_dir):
         ext = name.rsplit(".", 1)[-1].lower() if "." in name else ""
