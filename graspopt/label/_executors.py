@@ -7,8 +7,6 @@ process) loses only the meshes in progress.  Closing the generator cancels what 
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing
 from typing import Iterator, Sequence
 
 from ._task import MeshJob, MeshOutcome, label_mesh, start_worker
@@ -28,6 +26,8 @@ def serial(jobs: Sequence[MeshJob]) -> Iterator[MeshOutcome]:
 
 def process_pool(jobs: Sequence[MeshJob], workers: int) -> Iterator[MeshOutcome]:
     """A pool of ``workers`` spawned processes (spawn: safe with threads and on every platform)."""
+    import concurrent.futures as cf      # here, not at import: ``import graspopt`` stays light
+    import multiprocessing
     ctx = multiprocessing.get_context("spawn")
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=start_worker)
     try:
