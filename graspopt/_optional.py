@@ -8,6 +8,8 @@ quality metrics and multi-finger synthesis.  Other features need an extra::
     pip install "graspopt[solvers]"     # qoco, ecos, scs, highspy, daqp, osqp, qpsolvers: more backends
     pip install "graspopt[cvxpy]"       # cvxpy: the modelling path and to_cvxpy
     pip install "graspopt[batch]"       # numba: the compiled batched solver, graspopt.batch
+    pip install "graspopt[parquet]"     # pyarrow: Parquet grasp files from graspopt.label
+    pip install "graspopt[dask]"        # dask[distributed]: graspopt.label on a Dask cluster
     pip install "graspopt[all]"         # all of the above
 """
 
@@ -32,6 +34,9 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "qpsolvers": ("qpsolvers", "solvers"),
     "cvxpy": ("cvxpy", "cvxpy"),
     "numba": ("numba", "batch"),
+    "pyarrow": ("pyarrow", "parquet"),
+    "dask": ("dask", "dask"),
+    "distributed": ("distributed", "dask"),
 }
 
 
