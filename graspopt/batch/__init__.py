@@ -6,7 +6,7 @@ returns arrays of verdicts, margins and certificates.  A compiled kernel
 every grasp; every answer is re-checked in numpy, and the grasps it cannot
 settle are decided by :func:`graspopt.force_closure` one by one, so each
 verdict has a checked witness or certificate whichever path produced it.
-The first call in a fresh environment compiles the kernel (about 30 s,
+The first call in a fresh environment compiles the kernel (20-40 s,
 cached on disk afterwards).
 """
 

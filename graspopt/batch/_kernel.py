@@ -30,6 +30,10 @@ second-order cone ``y_0 >= ||y_1:||``):
 
 Nothing here is trusted: :mod:`graspopt.batch._check` re-measures every
 witness and certificate in numpy before a verdict is returned.
+
+numba's disk cache (``cache=True``) does not notice edits to the functions
+this module calls in :mod:`graspopt.batch._linalg`: after changing those,
+delete ``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
 """
 
 from __future__ import annotations
@@ -37,7 +41,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-_FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}   # no "nnan"/"ninf": the input checks stay
+from ._linalg import _FAST, _apply_qt, _cholesky_solve, _factored_solve, _qr_kernel, _rank_ratio, _solve_upper
+
 DECIDED = 0        # the path converged: y, s, tau, c are set
 NO_INTERNAL = 1    # no internal force with positive normal force: c solves Wt' c = a
 ILL = 2            # rank not certain, or a non-finite basis: left to the single-grasp path
@@ -49,136 +54,6 @@ MAX_NEWTON = 200       # Newton steps per grasp, over the whole path
 CENTRED = 0.2          # Newton decrement below which an iterate counts as centred
 POLISHED = 1e-7        # ... and at the end, where the dual multipliers are read off the centre
 MAX_POLISH = 8         # Newton steps allowed for that last centring
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _qr_kernel(A, p):  # pragma: no cover - compiled
-    """Householder QR of A (n, p), in place.  Returns (R (p, p), K (n, n - p), V, beta)."""
-    n = A.shape[0]
-    V = np.zeros((n, p))
-    beta = np.zeros(p)
-    for j in range(p):
-        norm = 0.0
-        for i in range(j, n):
-            norm += A[i, j] * A[i, j]
-        norm = np.sqrt(norm)
-        if norm == 0.0:
-            continue
-        alpha = -norm if A[j, j] >= 0.0 else norm
-        vv = 0.0
-        for i in range(j, n):
-            V[i, j] = A[i, j]
-        V[j, j] -= alpha
-        for i in range(j, n):
-            vv += V[i, j] * V[i, j]
-        if vv == 0.0:
-            continue
-        beta[j] = 2.0 / vv
-        for col in range(j, p):
-            dot = 0.0
-            for i in range(j, n):
-                dot += V[i, j] * A[i, col]
-            dot *= beta[j]
-            for i in range(j, n):
-                A[i, col] -= dot * V[i, j]
-    R = np.zeros((p, p))
-    for i in range(p):
-        for j in range(i, p):
-            R[i, j] = A[i, j]
-    K = np.zeros((n, n - p))
-    for i in range(n - p):
-        K[p + i, i] = 1.0
-    for j in range(p - 1, -1, -1):
-        if beta[j] == 0.0:
-            continue
-        for col in range(n - p):
-            dot = 0.0
-            for i in range(j, n):
-                dot += V[i, j] * K[i, col]
-            dot *= beta[j]
-            for i in range(j, n):
-                K[i, col] -= dot * V[i, j]
-    return R, K, V, beta
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _apply_qt(V, beta, x):  # pragma: no cover - compiled
-    """Q' x for the reflectors of :func:`_qr_kernel` (x is overwritten)."""
-    n, p = V.shape
-    for j in range(p):
-        if beta[j] == 0.0:
-            continue
-        dot = 0.0
-        for i in range(j, n):
-            dot += V[i, j] * x[i]
-        dot *= beta[j]
-        for i in range(j, n):
-            x[i] -= dot * V[i, j]
-    return x
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _solve_upper(R, y):  # pragma: no cover - compiled
-    p = R.shape[0]
-    x = np.zeros(p)
-    for i in range(p - 1, -1, -1):
-        acc = y[i]
-        for j in range(i + 1, p):
-            acc -= R[i, j] * x[j]
-        x[i] = acc / R[i, i]
-    return x
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _rank_ratio(R):  # pragma: no cover - compiled
-    """1 / (||R||_F ||R^-1||_F): a lower bound on sigma_min / sigma_max (0 when R is singular)."""
-    p = R.shape[0]
-    fro = 0.0
-    for i in range(p):
-        if R[i, i] == 0.0 or not np.isfinite(R[i, i]):
-            return 0.0
-        for j in range(i, p):
-            fro += R[i, j] * R[i, j]
-    # R^-1 is upper triangular: column by column by back substitution, in place
-    inv = 0.0
-    x = np.zeros(p)
-    for col in range(p):
-        for i in range(col, -1, -1):
-            acc = 1.0 if i == col else 0.0
-            for j in range(i + 1, col + 1):
-                acc -= R[i, j] * x[j]
-            x[i] = acc / R[i, i]
-            inv += x[i] * x[i]
-    return 1.0 / np.sqrt(fro * inv)
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _cholesky_solve(H, g, L, z, x):  # pragma: no cover - compiled
-    """Solve H x = g (x filled) for symmetric positive definite H, small and dense; False if not PD."""
-    k = H.shape[0]
-    for j in range(k):
-        acc = H[j, j]
-        for q in range(j):
-            acc -= L[j, q] * L[j, q]
-        if not acc > 0.0:
-            return False
-        L[j, j] = np.sqrt(acc)
-        for i in range(j + 1, k):
-            acc = H[i, j]
-            for q in range(j):
-                acc -= L[i, q] * L[j, q]
-            L[i, j] = acc / L[j, j]
-    for i in range(k):
-        acc = g[i]
-        for q in range(i):
-            acc -= L[i, q] * z[q]
-        z[i] = acc / L[i, i]
-    for i in range(k - 1, -1, -1):
-        acc = z[i]
-        for q in range(i + 1, k):
-            acc -= L[q, i] * x[q]
-        x[i] = acc / L[i, i]
-    return True
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -222,22 +97,6 @@ def _max_step(E, c, dz, m, d, dy):  # pragma: no cover - compiled
             if r > 0.0:
                 best = min(best, r)
     return best
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _factored_solve(L, g, z, x):  # pragma: no cover - compiled
-    """Solve L L' x = g (x filled) with the factor of :func:`_cholesky_solve`."""
-    k = L.shape[0]
-    for i in range(k):
-        acc = g[i]
-        for q in range(i):
-            acc -= L[i, q] * z[q]
-        z[i] = acc / L[i, i]
-    for i in range(k - 1, -1, -1):
-        acc = z[i]
-        for q in range(i + 1, k):
-            acc -= L[q, i] * x[q]
-        x[i] = acc / L[i, i]
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
