@@ -49,6 +49,7 @@ ILL = 2            # rank not certain, or a non-finite basis: left to the single
 STALLED = 3        # Newton failed to stay feasible or to converge: left to the single-grasp path
 
 RANK_FLOOR = 1e-7      # certified sigma_min / sigma_max above which the basis has full rank for certain
+T_START = 10.0         # first barrier parameter, in units of nu (about 10% fewer Newton steps than 1)
 T_GROWTH = 10.0        # barrier parameter growth per centring (a tangent predictor follows the path)
 MAX_NEWTON = 200       # Newton steps per grasp, over the whole path
 CENTRED = 0.2          # Newton decrement below which an iterate counts as centred
@@ -178,7 +179,7 @@ def _path(x0, E, m, d, gap_stop, growth, decide, y, c, q):  # pragma: no cover -
         return w, low, np.inf, True, 0
     s = low - 1.0 / m
     nu = 2.0 * m
-    t = nu
+    t = nu * T_START
     H = np.zeros((k + 1, k + 1))
     L = np.zeros((k + 1, k + 1))
     g = np.zeros(k + 1)
