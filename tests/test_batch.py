@@ -226,3 +226,40 @@ def test_missing_numba_names_the_extra(monkeypatch):
     p, n, _ = random_batch(2, 3, seed=0)
     with pytest.raises(MissingDependency, match=r'pip install "graspopt\[batch\]"'):
         gb.force_closure(p, n, 0.5)
+
+
+@pytest.mark.parametrize("model, d", [("point", 3), ("soft", 4), ("frictionless", 1)])
+def test_compiled_bases_equal_the_numpy_construction(model, d):
+    """The compiled frames and wrench bases against a plain numpy construction (grasp.tangent_basis,
+    np.cross), normals near e_z included (the other branch of the tangent choice)."""
+    from graspopt.batch._bases import bases
+    from graspopt.grasp import tangent_basis
+
+    p, n, mu = random_batch(50, 4, seed=9)
+    n[:10, 0] = [0.01, -0.02, 1.0]                  # |n_z| > 0.9
+    p[:5] *= 1e6                                    # other exponents
+    n = n / np.linalg.norm(n, axis=2, keepdims=True)
+    tor = np.full(mu.shape, 0.02)
+    centre, exponent, frames, basis, scaled, gamma = bases(p, n, mu, tor, d)
+    lo, hi = p.min(axis=1), p.max(axis=1)
+    c_ref = lo * 0.5 + hi * 0.5
+    e_ref = np.frexp(np.abs(p - c_ref[:, None]).max(axis=(1, 2)))[1]
+    assert np.array_equal(centre, c_ref) and np.array_equal(exponent, e_ref)
+    t1, t2 = tangent_basis(n.reshape(-1, 3))
+    F = np.stack([-n, t1.reshape(n.shape), t2.reshape(n.shape)], axis=2)
+    assert np.allclose(frames, F, atol=1e-15)
+    r = np.ldexp(p - c_ref[:, None], -e_ref[:, None, None])
+    k = min(d, 3)
+    cols = np.zeros((50, 4, d, 6))
+    cols[:, :, :k, :3] = F[:, :, :k]
+    cols[:, :, :k, 3:] = np.cross(r[:, :, None, :], F[:, :, :k])
+    if d == 4:
+        cols[:, :, 3, 3:] = -n
+    ref = cols.reshape(50, 4 * d, 6).transpose(0, 2, 1)
+    assert np.allclose(basis, ref, atol=1e-14)
+    w = np.ones((50, 4, d))
+    if d >= 3:
+        w[:, :, 1:3] = mu[:, :, None]
+    if d == 4:
+        w[:, :, 3] = np.ldexp(tor, -e_ref[:, None])
+    assert np.allclose(scaled, ref * w.reshape(50, 1, 4 * d), atol=1e-14)

@@ -20,7 +20,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import GraspInputError
-from ..grasp import tangent_basis
 
 MODELS = ("point", "soft", "frictionless")
 VARIABLES = {"point": 3, "soft": 4, "frictionless": 1}
@@ -126,7 +125,8 @@ def _positions(points: object, normals: object) -> tuple[NDArray[np.float64], ND
 
 
 def prepare(points: object, normals: object, mu: object, model: str, torsion: object | None) -> Batch:
-    """Check the inputs (``GraspInputError`` naming the field) and build the bases (module docstring)."""
+    """Check the inputs (``GraspInputError`` naming the field) and build the bases (module docstring;
+    compiled in :mod:`graspopt.batch._bases`)."""
     if model not in MODELS:
         raise GraspInputError(f"model: expected one of {MODELS}, got {model!r}")
     P, n = _positions(points, normals)
@@ -138,28 +138,13 @@ def prepare(points: object, normals: object, mu: object, model: str, torsion: ob
         tor = _per_grasp("torsion", torsion, N, m)
     else:
         tor = np.zeros((N, m))
-    lo, hi = P.min(axis=1), P.max(axis=1)
-    centre = lo * 0.5 + hi * 0.5
-    rel = P - centre[:, None, :]
-    spread = np.abs(rel).max(axis=(1, 2))
-    exponent = np.where(spread > 0, np.frexp(spread)[1], 0).astype(np.int64)
-    r = np.ldexp(rel, -exponent[:, None, None])
-    inward = -n
-    t1, t2 = tangent_basis(n.reshape(-1, 3))
-    frames = np.stack([inward, t1.reshape(N, m, 3), t2.reshape(N, m, 3)], axis=2)   # (N, m, 3, 3)
+    from ._bases import bases
+
     d = VARIABLES[model]
-    cols = np.zeros((N, m, d, 6))
-    k = min(d, 3)
-    cols[:, :, :k, :3] = frames[:, :, :k]
-    cols[:, :, :k, 3:] = np.cross(r[:, :, None, :], frames[:, :, :k])
-    if d == 4:
-        cols[:, :, 3, 3:] = inward
-    basis = np.ascontiguousarray(cols.reshape(N, m * d, 6).transpose(0, 2, 1))
-    gamma = np.ldexp(tor, -exponent[:, None])
+    centre, exponent, frames, basis, scaled, gamma = bases(P, n, mu_a, tor, d)
     fr = mu_a > 0
     ok = np.all((mu_a == 0) | ((mu_a >= MU_RANGE[0]) & (mu_a <= MU_RANGE[1])), axis=1)
     if d == 4:
         ok &= np.all((gamma >= TORSION_RANGE[0]) & (gamma <= TORSION_RANGE[1]), axis=1) & fr.all(axis=1)
-    scaled = np.ascontiguousarray(basis * variable_scale(mu_a, gamma, d)[:, None, :])
     return Batch(points=P, normals=n, mu=mu_a, torsion=tor, model=model, centre=centre, exponent=exponent,
                  frames=frames, basis=basis, scaled=scaled, kernel_ok=ok)
