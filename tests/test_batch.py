@@ -203,6 +203,7 @@ def test_threads_give_identical_results():
     ({"model": "soft"}, "torsion"),
     ({"tol": 0.0}, "tol"),
     ({"reference": np.ones(4)}, "reference"),
+    ({"points": np.array([[[0, 0, 0], [0, 0, 0], [1.0, 0, 0]]] * 2)}, r"points\[0, 1\]: coincides"),
 ])
 def test_bad_input_names_the_field(kwargs, field):
     p, n, _ = random_batch(2, 3, seed=0)
@@ -240,7 +241,8 @@ def test_compiled_bases_equal_the_numpy_construction(model, d):
     p[:5] *= 1e6                                    # other exponents
     n = n / np.linalg.norm(n, axis=2, keepdims=True)
     tor = np.full(mu.shape, 0.02)
-    centre, exponent, frames, basis, scaled, gamma = bases(p, n, mu, tor, d)
+    centre, exponent, frames, basis, scaled, gamma, coincident = bases(p, n, mu, tor, d, 1e-9)
+    assert (coincident == -1).all()
     lo, hi = p.min(axis=1), p.max(axis=1)
     c_ref = lo * 0.5 + hi * 0.5
     e_ref = np.frexp(np.abs(p - c_ref[:, None]).max(axis=(1, 2)))[1]

@@ -16,10 +16,42 @@ import numpy as np
 from numba import njit, prange
 
 
+@njit(cache=True)
+def _first_coincident(P, g, rtol):  # pragma: no cover - compiled
+    """``i * m + j`` (i < j) of the first pair of contacts of grasp g closer than ``rtol`` of its size
+    (the rule of :class:`graspopt.Grasp`, in units of the grasp's extent), else -1."""
+    m = P.shape[1]
+    extent = 0.0
+    for i in range(m):
+        for a in range(3):
+            extent = max(extent, abs(P[g, i, a]))
+    if extent == 0.0:
+        extent = 1.0
+    span = 0.0
+    for a in range(3):
+        lo = P[g, 0, a] / extent
+        hi = lo
+        for i in range(1, m):
+            lo = min(lo, P[g, i, a] / extent)
+            hi = max(hi, P[g, i, a] / extent)
+        span = max(span, hi - lo)
+    limit = rtol * max(span, 1.0)
+    for i in range(m):
+        for j in range(i + 1, m):
+            acc = 0.0
+            for a in range(3):
+                dd = (P[g, i, a] - P[g, j, a]) / extent
+                acc += dd * dd
+            if math.sqrt(acc) <= limit:
+                return i * m + j
+    return -1
+
+
 @njit(cache=True, parallel=True)
-def bases(P, n, mu, tor, d):  # pragma: no cover - compiled
+def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
     """(centre (N, 3), exponent (N,), frames (N, m, 3, 3), basis (N, 6, m d), scaled (N, 6, m d),
-    gamma (N, m)) for points P and unit outward normals n (N, m, 3)."""
+    gamma (N, m), coincident (N,)) for points P and unit outward normals n (N, m, 3);
+    ``coincident`` as :func:`_first_coincident` with ``rtol``."""
     N, m, _ = P.shape
     nv = m * d
     centre = np.zeros((N, 3))
@@ -28,7 +60,9 @@ def bases(P, n, mu, tor, d):  # pragma: no cover - compiled
     basis = np.zeros((N, 6, nv))
     scaled = np.zeros((N, 6, nv))
     gamma = np.zeros((N, m))
+    coincident = np.zeros(N, dtype=np.int64)
     for g in prange(N):
+        coincident[g] = _first_coincident(P, g, rtol)
         spread = 0.0
         for a in range(3):
             lo = P[g, 0, a]
@@ -79,4 +113,4 @@ def bases(P, n, mu, tor, d):  # pragma: no cover - compiled
                 basis[g, 5, col] = -nz
                 for row in range(3, 6):
                     scaled[g, row, col] = gamma[g, i] * basis[g, row, col]
-    return centre, exponent, frames, basis, scaled, gamma
+    return centre, exponent, frames, basis, scaled, gamma, coincident

@@ -216,6 +216,7 @@ class _Rows:
         ct = c[:, 3:] / L
         arm = self.ref[rows] - b.centre[rows]
         w = np.concatenate([c[:, :3] + np.cross(ct, arm), ct], axis=1)
+        w /= np.abs(w).max(axis=1, keepdims=True)       # first to order 1: torques over tiny L overflow when squared
         self.cert[rows] = w / np.sqrt((w * w).sum(axis=1))[:, None]
 
     def take_single(self, rows: NDArray[np.intp], model: str) -> None:

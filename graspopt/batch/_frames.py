@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._grasp_input import COINCIDENT_RTOL
 from ..errors import GraspInputError
 
 MODELS = ("point", "soft", "frictionless")
@@ -141,7 +142,12 @@ def prepare(points: object, normals: object, mu: object, model: str, torsion: ob
     from ._bases import bases
 
     d = VARIABLES[model]
-    centre, exponent, frames, basis, scaled, gamma = bases(P, n, mu_a, tor, d)
+    centre, exponent, frames, basis, scaled, gamma, coincident = bases(P, n, mu_a, tor, d, COINCIDENT_RTOL)
+    if (coincident >= 0).any():
+        g = int(np.argmax(coincident >= 0))
+        i, j = divmod(int(coincident[g]), m)
+        raise GraspInputError(f"points[{g}, {j}]: coincides with points[{g}, {i}] (closer than "
+                              f"{COINCIDENT_RTOL:g} of the grasp's size)")
     fr = mu_a > 0
     ok = np.all((mu_a == 0) | ((mu_a >= MU_RANGE[0]) & (mu_a <= MU_RANGE[1])), axis=1)
     if d == 4:
