@@ -265,3 +265,33 @@ def test_compiled_bases_equal_the_numpy_construction(model, d):
     if d == 4:
         w[:, :, 3] = np.ldexp(tor, -e_ref[:, None])
     assert np.allclose(scaled, ref * w.reshape(50, 1, 4 * d), atol=1e-14)
+
+
+def test_mixed_contact_counts_equal_the_grouped_calls():
+    """Grasps of 3, 4 and 5 contacts in one call: the same rows as one call per count, forces padded with
+    NaN beyond each grasp's count, errors naming the caller's grasp index."""
+    groups = {m: random_batch(20, m, seed=40 + m) for m in (3, 4, 5)}
+    order = np.random.default_rng(1).permutation(60)
+    items = [(m, i) for m in (3, 4, 5) for i in range(20)]
+    items = [items[k] for k in order]
+    pts = [groups[m][0][i] for m, i in items]
+    nrm = [groups[m][1][i] for m, i in items]
+    mus = [groups[m][2][i] for m, i in items]
+    r = gb.force_closure_mixed(pts, nrm, mus)
+    assert r.forces.shape == (60, 5, 3) and list(r.contacts) == [m for m, _ in items]
+    for m in (3, 4, 5):
+        ref = gb.force_closure(*groups[m])
+        rows = [k for k, (mm, _) in enumerate(items) if mm == m]
+        idx = [i for mm, i in items if mm == m]
+        assert np.array_equal(r.margin[rows], ref.margin[idx])
+        assert np.array_equal(r.is_force_closure[rows], ref.is_force_closure[idx])
+        assert np.isnan(r.forces[rows, m:]).all()
+    bad = [p.copy() for p in pts]
+    bad[17][1] = bad[17][0]
+    with pytest.raises(GraspInputError, match=r"points\[17, 1\]: coincides"):
+        gb.force_closure_mixed(bad, nrm, mus)
+    with pytest.raises(GraspInputError, match=r"points\[3\]"):
+        gb.force_closure_mixed(pts[:3] + [np.zeros((1, 3))], nrm[:4], 0.5)
+    soft = gb.force_closure_mixed([groups[3][0][0], groups[4][0][0]], [groups[3][1][0], groups[4][1][0]], 0.5,
+                                  model="soft", torsion=0.01)
+    assert soft.torsion_moments.shape == (2, 4)

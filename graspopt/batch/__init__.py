@@ -1,7 +1,9 @@
 """Batched exact-cone analyses: many grasps of the same contact count in one call.
 
 :func:`force_closure` takes arrays ``(N, m, 3)`` of points and normals and
-returns arrays of verdicts, margins and certificates.  A compiled kernel
+returns arrays of verdicts, margins and certificates;
+:func:`force_closure_mixed` takes one array per grasp when the contact
+counts differ.  A compiled kernel
 (numba, ``pip install "graspopt[batch]"``) solves the margin program of
 every grasp; every answer is re-checked in numpy, and the grasps it cannot
 settle are decided by :func:`graspopt.force_closure` one by one, so each
@@ -11,5 +13,6 @@ cached on disk afterwards).
 """
 
 from ._force_closure import BatchForceClosure, force_closure
+from ._mixed import force_closure_mixed
 
-__all__ = ["BatchForceClosure", "force_closure"]
+__all__ = ["BatchForceClosure", "force_closure", "force_closure_mixed"]

@@ -44,6 +44,8 @@ class BatchForceClosure:
     certificate : ndarray (N, 6)
         Where not force closure: a unit wrench ``c`` (force, torque about the reference) with
         ``c . w >= 0`` (up to ``10 tol``) for every wrench the contacts can apply; else NaN.
+    contacts : ndarray (N,) of int
+        Contacts per grasp (``forces`` rows beyond it are NaN, see :func:`force_closure_mixed`).
     tol : float
     """
 
@@ -53,6 +55,7 @@ class BatchForceClosure:
     forces: NDArray[np.float64]
     torsion_moments: Optional[NDArray[np.float64]]
     certificate: NDArray[np.float64]
+    contacts: NDArray[np.int64]
     tol: float
 
     def __len__(self) -> int:
@@ -115,15 +118,24 @@ def force_closure(points: ArrayLike, normals: ArrayLike, mu: ArrayLike = 0.5, *,
         numba is not installed (``pip install "graspopt[batch]"``).
     """
     require("numba", "graspopt.batch")
-    from . import _kernel
+    _check_tolerances(tol, margin_tol)
+    batch = prepare(points, normals, mu, model, torsion)
+    return _decide(batch, _reference(reference, batch.points), tol, margin_tol, fallback)
 
+
+def _check_tolerances(tol: float, margin_tol: float) -> None:
     if not (np.isfinite(tol) and tol > 0):
         raise GraspInputError(f"tol: must be a positive finite number, got {tol}")
     if not margin_tol > 0:
         raise GraspInputError(f"margin_tol: must be positive, got {margin_tol}")
-    batch = prepare(points, normals, mu, model, torsion)
+
+
+def _decide(batch: Batch, ref: NDArray[np.float64], tol: float, margin_tol: float,
+            fallback: bool) -> BatchForceClosure:
+    """Kernel, checks and the single-grasp path for one checked batch (all grasps with m contacts)."""
+    from . import _kernel
+
     N, m = batch.mu.shape
-    ref = _reference(reference, batch.points)
     exact = bool(np.isfinite(margin_tol))
     gap_stop = margin_tol / (2.0 * m) if exact else 1e-3 * tol / m
     decide = 0.0 if exact else tol / m
@@ -135,7 +147,7 @@ def force_closure(points: ArrayLike, normals: ArrayLike, mu: ArrayLike = 0.5, *,
     out.take_kernel(run, status_k, s, upper, y, c)
     todo = np.flatnonzero(~out.done)
     if fallback and len(todo):
-        out.take_single(todo, model)
+        out.take_single(todo, batch.model)
     return out.result()
 
 
@@ -241,9 +253,10 @@ class _Rows:
 
     def result(self) -> BatchForceClosure:
         fc = self.fc & self.done
+        N, m = self.batch.mu.shape
         return BatchForceClosure(is_force_closure=fc, margin=self.margin, status=self.status.astype(str),
                                  forces=self.forces, torsion_moments=self.moments, certificate=self.cert,
-                                 tol=self.tol)
+                                 contacts=np.full(N, m, dtype=np.int64), tol=self.tol)
 
 
 def _subset(b: Batch, rows: NDArray[np.intp]) -> Batch:

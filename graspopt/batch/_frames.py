@@ -92,7 +92,13 @@ def variable_scale(mu: NDArray[np.float64], gamma: NDArray[np.float64], d: int) 
     return out.reshape(N, m * d)
 
 
-def _per_grasp(name: str, value: object, N: int, m: int) -> NDArray[np.float64]:
+def _gi(rows: NDArray[np.intp] | None, g: int) -> int:
+    """The caller's index of grasp g (``rows`` maps a group of grasps back to the caller's list)."""
+    return int(g if rows is None else rows[g])
+
+
+def _per_grasp(name: str, value: object, N: int, m: int, rows: NDArray[np.intp] | None = None
+               ) -> NDArray[np.float64]:
     arr = np.asarray(value, dtype=float)
     try:
         out = np.broadcast_to(arr if arr.ndim != 1 or arr.shape[0] != N else arr[:, None], (N, m))
@@ -100,14 +106,15 @@ def _per_grasp(name: str, value: object, N: int, m: int) -> NDArray[np.float64]:
         raise GraspInputError(f"{name}: shape {arr.shape} does not broadcast to (N, m) = ({N}, {m})") from None
     if not np.isfinite(out).all():
         i = np.argwhere(~np.isfinite(out))[0]
-        raise GraspInputError(f"{name}[{i[0]}, {i[1]}]: must be finite, got {out[tuple(i)]}")
+        raise GraspInputError(f"{name}[{_gi(rows, i[0])}, {i[1]}]: must be finite, got {out[tuple(i)]}")
     if (out < 0).any():
         i = np.argwhere(out < 0)[0]
-        raise GraspInputError(f"{name}[{i[0]}, {i[1]}]: must be >= 0, got {out[tuple(i)]}")
+        raise GraspInputError(f"{name}[{_gi(rows, i[0])}, {i[1]}]: must be >= 0, got {out[tuple(i)]}")
     return np.ascontiguousarray(out)
 
 
-def _positions(points: object, normals: object) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _positions(points: object, normals: object, rows: NDArray[np.intp] | None = None
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     P = np.asarray(points, dtype=float)
     Nn = np.asarray(normals, dtype=float)
     if P.ndim != 3 or P.shape[2] != 3 or P.shape[1] < 2:
@@ -117,26 +124,27 @@ def _positions(points: object, normals: object) -> tuple[NDArray[np.float64], ND
     for name, arr in (("points", P), ("normals", Nn)):
         if not np.isfinite(arr).all():
             g, i, _ = np.argwhere(~np.isfinite(arr))[0]
-            raise GraspInputError(f"{name}[{g}, {i}]: must be finite")
+            raise GraspInputError(f"{name}[{_gi(rows, g)}, {i}]: must be finite")
     length = np.sqrt((Nn * Nn).sum(axis=2))
     if not (length > 0).all():
         g, i = np.argwhere(~(length > 0))[0]
-        raise GraspInputError(f"normals[{g}, {i}]: zero vector")
+        raise GraspInputError(f"normals[{_gi(rows, g)}, {i}]: zero vector")
     return P, Nn / length[:, :, None]
 
 
-def prepare(points: object, normals: object, mu: object, model: str, torsion: object | None) -> Batch:
+def prepare(points: object, normals: object, mu: object, model: str, torsion: object | None,
+            rows: NDArray[np.intp] | None = None) -> Batch:
     """Check the inputs (``GraspInputError`` naming the field) and build the bases (module docstring;
     compiled in :mod:`graspopt.batch._bases`)."""
     if model not in MODELS:
         raise GraspInputError(f"model: expected one of {MODELS}, got {model!r}")
-    P, n = _positions(points, normals)
+    P, n = _positions(points, normals, rows)
     N, m, _ = P.shape
-    mu_a = np.zeros((N, m)) if model == "frictionless" else _per_grasp("mu", mu, N, m)
+    mu_a = np.zeros((N, m)) if model == "frictionless" else _per_grasp("mu", mu, N, m, rows)
     if model == "soft":
         if torsion is None:
             raise GraspInputError("torsion: soft contacts need a torsion length (metres)")
-        tor = _per_grasp("torsion", torsion, N, m)
+        tor = _per_grasp("torsion", torsion, N, m, rows)
     else:
         tor = np.zeros((N, m))
     from ._bases import bases
@@ -146,6 +154,7 @@ def prepare(points: object, normals: object, mu: object, model: str, torsion: ob
     if (coincident >= 0).any():
         g = int(np.argmax(coincident >= 0))
         i, j = divmod(int(coincident[g]), m)
+        g = _gi(rows, g)
         raise GraspInputError(f"points[{g}, {j}]: coincides with points[{g}, {i}] (closer than "
                               f"{COINCIDENT_RTOL:g} of the grasp's size)")
     fr = mu_a > 0
