@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._blas import pinned
+from .._optional import available
 from ..analysis.force_closure import force_closure
 from ..analysis.min_friction import min_friction
 from ..analysis.sensitivity import margin_gradient
@@ -200,15 +201,55 @@ def _candidates(s: _Settings, obj: ObjectMesh, edges: SharpEdges, rng: np.random
 
 def _sample(ev: _Evaluator, pool_p: F, pool_n: F, draws: NDArray[np.int64], bar: Any,
             archive: _Archive) -> tuple[F, list[F | None]]:
-    """Phase 1b: one exact evaluation per drawn set (values and margin gradients)."""
-    vals = np.empty(len(draws))
+    """Phase 1b: one exact evaluation per drawn set (values; margin gradients where computed).
+
+    With the margin objective and the ``batch`` extra installed, every set's margin comes from one
+    call of :func:`graspopt.batch.force_closure` (each row certified as there); the gradients are then
+    computed later, only for the sets the local search starts from (:func:`_start_gradients`).
+    """
+    vals = _batch_margins(ev, pool_p[draws], pool_n[draws]) if len(draws) else None
     grads: list[F | None] = [None] * len(draws)
+    if vals is not None:
+        ev.calls += len(draws)
+        for k, d in enumerate(draws):
+            archive.add(pool_p[d], pool_n[d], vals[k])
+        if bar is not None:
+            bar.update(len(draws))
+        return vals, grads
+    vals = np.empty(len(draws))
     for k, d in enumerate(draws):  # one exact SOCP per candidate set
         vals[k], grads[k] = ev(pool_p[d], pool_n[d])
         archive.add(pool_p[d], pool_n[d], vals[k])
         if bar is not None:
             bar.update(1)
     return vals, grads
+
+
+def _batch_margins(ev: _Evaluator, P: F, N: F) -> F | None:
+    """Margins of the sets ``P, N`` (K, m, 3) by the batched kernel, or None where it does not apply
+    (another objective, numba not installed, or input the batch refuses as a whole)."""
+    if ev.s.objective != "margin" or not available("numba"):
+        return None
+    from ..batch import force_closure as batch_force_closure
+
+    try:
+        r = batch_force_closure(P, N, ev.s.mu, model=ev.s.model,
+                                torsion=ev.s.torsion if ev.s.model == "soft" else None)
+    except GraspInputError:
+        return None
+    out: F = np.where(np.isnan(r.margin), -np.inf, r.margin)
+    return out
+
+
+def _start_gradients(ev: _Evaluator, P: F, N: F, grads: list[F | None]) -> list[F | None]:
+    """The margin gradients of the local search's starting sets (computed where the sampling skipped
+    them); a set whose evaluation fails keeps its sampled value and no gradient."""
+    out = []
+    for p, n, g in zip(P, N, grads):
+        if g is None:
+            _, g = ev(p, n)
+        out.append(g)
+    return out
 
 
 def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
@@ -235,8 +276,8 @@ def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rn
             first = np.argsort(-vals, kind="stable")[:s.n_starts]
             finite = vals[np.isfinite(vals)]
             temp0 = 0.05 * max(1e-3, float(np.nanstd(finite)) if len(finite) else 1.0)
-            start = (pool_p[draws[first]].copy(), pool_n[draws[first]].copy(), vals[first].copy(),
-                     [grads[i] for i in first])
+            sp, sn = pool_p[draws[first]].copy(), pool_n[draws[first]].copy()
+            start = (sp, sn, vals[first].copy(), _start_gradients(ev, sp, sn, [grads[i] for i in first]))
             stats["accepted_moves"] = _local_search(s, obj, edges, ev, rng, start, archive, bar, temp0)
             stats["time_local_search"] = time.perf_counter() - t1
     finally:
