@@ -80,3 +80,23 @@ def test_thin_tetrahedron_gives_a_result_not_a_solver_error(seed):
     assert len(res) < 5 and res.reason
     for g in res:
         assert np.isfinite(g.scores["margin"]) and np.isfinite(g.scores["mu_star"])
+
+
+@pytest.mark.parametrize("model", ["point", "soft"])
+def test_batched_sampling_scores_like_one_program_per_set(monkeypatch, model):
+    """The sampling phase through graspopt.batch gives the same fingertip sets, in the same order, with
+    margins equal to 1e-6, as one margin program per set (numba hidden from the synthesis module)."""
+    pytest.importorskip("numba")
+    from graspopt.synthesis import multifinger
+
+    obj = primitive("box", extents=(0.06, 0.04, 0.03))
+    kw = dict(mu=0.5, model=model, top_k=5, seed=3, local_search=False, n_candidates=300)
+    if model == "soft":
+        kw["torsion"] = 0.005
+    batched = go.synthesize_multifinger(obj, 3, **kw)
+    monkeypatch.setattr(multifinger, "available", lambda name: False)
+    looped = go.synthesize_multifinger(obj, 3, **kw)
+    assert len(batched) == len(looped) > 0
+    for a, b in zip(batched, looped):
+        assert np.allclose(a.points, b.points) and a.scores["margin"] == pytest.approx(b.scores["margin"], abs=1e-6)
+    assert batched.stats["evaluations"] == looped.stats["evaluations"]
