@@ -1,4 +1,4 @@
-"""Batched exact-cone analyses: many grasps of the same contact count in one call.
+"""Batched exact-cone analyses: many grasps in one call.
 
 :func:`force_closure` takes arrays ``(N, m, 3)`` of points and normals and
 returns arrays of verdicts, margins and certificates;
