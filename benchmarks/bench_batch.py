@@ -66,6 +66,33 @@ def compile_seconds() -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def distribution_rows(go, gb, args) -> list[str]:
+    """Markdown rows: batch.distribute_forces against graspopt.distribute_forces, same grasps."""
+    w = np.array([0.3, -0.1, -0.2 * 9.81, 0.01, 0.0, -0.02])
+    out = []
+    for model, m, torsion in (("point", 3, None), ("point", 4, None), ("soft", 3, 0.01)):
+        p, n, _ = grasps(args.n, m, seed=100 + m)
+        mu = np.random.default_rng(m).uniform(0.2, 1.0, size=(args.n, m))
+        kw = {"model": model, "torsion": torsion, "reference": np.zeros(3)}
+        gb.distribute_forces(p[:8], n[:8], w, mu[:8], **kw)
+        rate = args.n / timed(lambda: gb.distribute_forces(p, n, w, mu, **kw), args.reps)
+        r = gb.distribute_forces(p[:args.agree], n[:args.agree], w, mu[:args.agree], **kw)
+        per, agree = [], 0
+        for i in range(args.agree):
+            g = go.Grasp.from_arrays(p[i], n[i], mu=mu[i], model=model, torsion=torsion or 0.0,
+                                     reference=np.zeros(3))
+            t = time.perf_counter()
+            s = go.distribute_forces(g, w, objective="min_total_normal")
+            per.append(time.perf_counter() - t)
+            agree += int(s.feasible == bool(r.feasible[i]) and (not s.feasible or abs(
+                s.objective_value - r.objective_value[i]) <= 1e-6 * max(1.0, s.objective_value)))
+        single_rate = 1.0 / float(np.median(per))
+        out.append(f"| {model}, m = {m} | {rate:,.0f} | {single_rate:,.0f} | {rate / single_rate:.0f}x | "
+                   f"{np.mean(r.status == 'kernel'):.2%} | {np.mean(r.feasible):.0%} | {agree} / {args.agree} |")
+        print(out[-1], flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=20000, help="grasps per batch call (default 20000)")
@@ -113,6 +140,7 @@ def main() -> None:
                      float(r.is_force_closure.mean())))
         print(rows[-1][:2], {k: round(v) for k, v in res.items()}, round(single_rate), agree, args.agree - band,
               flush=True)
+    dist_rows = distribution_rows(go, gb, args)
     compile_s = compile_seconds()
     lines = ["# bench_batch: graspopt.batch.force_closure against graspopt.force_closure", "",
              f"`python benchmarks/bench_batch.py --n {args.n} --reps {args.reps} --single {args.single} "
@@ -126,6 +154,10 @@ def main() -> None:
         lines.append(f"| {model}, m = {m} | {res['verdict', threads]:,.0f} | {res['verdict', 1]:,.0f} | "
                      f"{res['margin', threads]:,.0f} | {res['margin', 1]:,.0f} | {single_rate:,.0f} | "
                      f"{res['verdict', threads] / single_rate:.0f}x | {agree} / {outside} | {kf:.2%} | {fc:.0%} |")
+    lines += ["", "`graspopt.batch.distribute_forces` (least total normal force for the wrench "
+              "(0.3, -0.1, -1.962, 0.01, 0, -0.02) about the origin, mu uniform in [0.2, 1]), grasps per second:", "",
+              "| class | batch | single path | ratio | kernel decided | feasible | objective agreement (1e-6) |",
+              "|---|---|---|---|---|---|---|"] + dist_rows
     lines += ["", f"First call in a fresh environment (compiling the kernel, then cached on disk): {compile_s:.0f} s."]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")

@@ -295,3 +295,44 @@ def test_mixed_contact_counts_equal_the_grouped_calls():
     soft = gb.force_closure_mixed([groups[3][0][0], groups[4][0][0]], [groups[3][1][0], groups[4][1][0]], 0.5,
                                   model="soft", torsion=0.01)
     assert soft.torsion_moments.shape == (2, 4)
+
+
+@pytest.mark.parametrize("model, m, torsion", [("point", 3, None), ("point", 4, None), ("soft", 3, 0.01)])
+def test_distribute_forces_agrees_with_the_single_path(model, m, torsion):
+    """Least total normal force against graspopt.distribute_forces("min_total_normal"): the same
+    feasibility, objective within 1e-6 relative; the batch's forces balance the wrench (force and torque
+    about the reference) and lie in their cones; infeasible rows carry a certificate c with c . w > 0."""
+    p, n, mu = random_batch(120, m, seed=60 + m, mu_range=(0.2, 1.0))
+    w = np.array([0.3, -0.1, -0.2 * 9.81, 0.01, 0.0, -0.02])
+    ref = np.array([0.0, 0.01, 0.0])
+    r = gb.distribute_forces(p, n, w, mu, model=model, torsion=torsion, reference=ref)
+    assert 0.1 < r.feasible.mean() < 0.9 and (r.status == "kernel").mean() > 0.9
+    for i in range(len(p)):
+        kw = {"torsion": torsion} if model == "soft" else {}
+        g = go.Grasp.from_arrays(p[i], n[i], mu=mu[i], model=model, reference=ref, **kw)
+        s = go.distribute_forces(g, w, objective="min_total_normal")
+        assert s.feasible == r.feasible[i], i
+        if s.feasible:
+            assert r.objective_value[i] == pytest.approx(s.objective_value, rel=1e-6, abs=1e-9)
+    yes = r.feasible
+    f = r.forces[yes]
+    assert np.allclose(f.sum(axis=1), -w[:3], atol=1e-9)
+    torque = np.cross(p[yes] - ref, f).sum(axis=1)
+    if model == "point":
+        assert np.allclose(torque, -w[3:], atol=1e-9)
+    unit_n = n[yes] / np.linalg.norm(n[yes], axis=2, keepdims=True)
+    fn = -(f * unit_n).sum(axis=2)
+    ft = np.linalg.norm(f + fn[:, :, None] * unit_n, axis=2)
+    assert (mu[yes] * fn - ft >= -1e-9).all() and np.allclose(fn, r.normal_forces[yes])
+    c = r.certificate[~yes & (r.status == "kernel")]
+    assert len(c) and (c @ w > 0).all()
+
+
+def test_distribute_forces_zero_wrench_and_bad_input():
+    p, n, mu = random_batch(3, 3, seed=1)
+    r = gb.distribute_forces(p, n, np.zeros(6), mu)
+    assert r.feasible.all() and (r.objective_value == 0).all() and (r.forces == 0).all()
+    with pytest.raises(GraspInputError, match="wrench"):
+        gb.distribute_forces(p, n, np.zeros(5), mu)
+    with pytest.raises(GraspInputError, match="model"):
+        gb.distribute_forces(p, n, np.zeros(6), mu, model="frictionless")
