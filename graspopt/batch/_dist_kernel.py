@@ -8,8 +8,9 @@ frame, unit length):
    :mod:`graspopt.batch._linalg`) and ``K`` spans ``ker Wt``: ``y = y_p + K v``
    balances for every ``v``.
 2. **Phase 1** is the margin path of :mod:`graspopt.batch._kernel` on
-   ``y_p + K v`` (no normalisation), stopped as soon as every contact is
-   strictly inside its cone; when its dual shows the best margin is below 0
+   ``y_p + K v`` with the total normal force bounded by ``TOTAL_BOUND`` (a
+   pseudo-contact), stopped as soon as every contact is strictly inside its
+   cone; when its dual shows the best margin is below 0
    the wrench cannot be balanced, and ``c`` with ``Wt' c = lam`` (``c . w > 0``,
    ``Wt' c`` in every cone) is the certificate.
 3. **Phase 2** minimises ``a . y`` (the total normal force) from there: damped
@@ -27,6 +28,7 @@ from numba import njit, prange
 from ._kernel import CENTRED, ILL, MAX_NEWTON, RANK_FLOOR, STALLED, T_GROWTH, _cone_values, _max_step, _path
 from ._linalg import _FAST, _apply_qt, _cholesky_solve, _factored_solve, _qr_kernel, _rank_ratio, _solve_upper
 
+TOTAL_BOUND = 1e4  # phase 1 keeps the total normal force below this many times the (unit) wrench
 FEASIBLE = 0       # y balances the wrench inside every cone, near the least total normal force
 INFEASIBLE = 1     # c separates: the wrench cannot be balanced
 
@@ -163,9 +165,28 @@ def _one(Wt, wr, m, d, gap_stop, y_out, c_out):  # pragma: no cover - compiled
     q = np.zeros(m)
     if k0 == 0:
         return STALLED, 0
-    v, s, t, ok, steps = _path(yp, K, m, d, 1e-12, T_GROWTH, 1e-9, y, c, q)
+    # phase 1 on the contacts plus one pseudo-contact (Y - sum y_n - s, 0, ...) in the cone, i.e. a bound
+    # on the total normal force: without it an internal force on a cone's boundary makes the barrier
+    # unbounded where no internal force is strictly inside
+    x1 = np.zeros(n + d)
+    E1 = np.zeros((n + d, k0))
+    x1[:n] = yp
+    E1[:n] = K
+    x1[n] = TOTAL_BOUND
+    for i in range(m):
+        x1[n] -= yp[i * d]
+        for j in range(k0):
+            E1[n, j] -= K[i * d, j]
+    y1 = np.zeros(n + d)
+    c1 = np.zeros((m + 1, d))
+    q1 = np.zeros(m + 1)
+    v, s, t, ok, steps = _path(x1, E1, m + 1, d, 1e-12, T_GROWTH, 1e-9, y1, c1, q1)
     if not ok:
         return STALLED, steps
+    for i in range(m):
+        for j in range(d):
+            c[i, j] = c1[i, j]
+        q[i] = q1[i]
     if s > 1e-9 or not np.isfinite(t):   # strictly feasible: phase 2 from here
         obj = np.zeros(k0)
         for j in range(k0):
