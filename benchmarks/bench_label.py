@@ -1,6 +1,6 @@
 """Grasps per second through the whole ``graspopt.label`` pipeline on a mesh collection.
 
-    python benchmarks/bench_label.py                       # /work/shared/meshes, 5 repeats
+    python benchmarks/bench_label.py                       # the project's problems/meshes, 5 repeats
     python benchmarks/bench_label.py --meshes DIR --repeats 5 --top-k 5 --n-samples 300
 
 Parallel-jaw grasps (python-fcl) on every mesh of the folder, for one process, a 2-process pool and a
@@ -35,9 +35,10 @@ import graspopt as go
 from graspopt.label import read_grasps
 
 HERE = Path(__file__).resolve().parent
-DEFAULT_MESHES = "/work/shared/meshes"
+DEFAULT_MESHES = str(HERE.parent / "problems" / "meshes")   # metres (problems/meshes/MANIFEST.md)
 
-#: file -> (scale factor, why); from the collection's MANIFEST.md (units column and notes)
+#: file -> (scale factor, why) for the files of a larger third-party collection (passed with --meshes)
+#: that are not in metres; from that collection's MANIFEST.md (units column and notes)
 RESCALE = {
     "tm_featuretype.STL": (0.0254, "machined part in inches (manifest): 5 x 2.5 x 1.4 in"),
     "tm_angle_block.STL": (0.0254, "CAD part, 1.3 x 1.0 x 1.4 units: read as inches (3.4 cm block)"),
