@@ -26,24 +26,37 @@ def _split(v: NDArray[np.float64], m: int, d: int) -> tuple[NDArray[np.float64],
     return r[:, :, 0], r[:, :, 1:]
 
 
-def witness_margins(batch: Batch, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Per grasp: ``m * s`` measured from the local forces ``x`` (N, n) scaled to unit normal-force sum,
-    and whether ``x`` balances (``||W x||_inf <= EQ_RTOL * ||x||_inf``) with positive normal sum."""
+def cone_margins(batch: Batch, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per contact (N, m): ``f_n - ||f_t|| / mu`` (soft: ``f_n - ||(f_t / mu, tau / gamma)||``) of the local
+    forces ``x`` (N, n); a frictionless contact with any tangential force is ``-inf``."""
     N, m = batch.mu.shape
-    d = batch.d
-    fn, rest = _split(x, m, d)
-    total = fn.sum(axis=1)
+    fn, rest = _split(x, m, batch.d)
     mu = batch.mu
     with np.errstate(divide="ignore", invalid="ignore"):
         ft = np.sqrt((rest[:, :, :2] ** 2).sum(axis=2))
         over = np.where(mu > 0, ft / np.where(mu > 0, mu, 1.0), np.where(ft > 0, np.inf, 0.0))
-        if d == 4:
+        if batch.d == 4:
             gamma = np.ldexp(batch.torsion, -batch.exponent[:, None])
             over = np.sqrt(over ** 2 + (rest[:, :, 2] / gamma) ** 2)
-        s = (fn - over).min(axis=1) / total
-    resid = np.abs(np.einsum("gdn,gn->gd", batch.basis, x)).max(axis=1)
-    size = np.abs(x).max(axis=1)
-    ok = (total > 0) & np.isfinite(s) & (resid <= EQ_RTOL * size)
+    out: NDArray[np.float64] = fn - over
+    return out
+
+
+def wrench_residual(batch: Batch, x: NDArray[np.float64], target: NDArray[np.float64] | float = 0.0
+                    ) -> NDArray[np.float64]:
+    """Per grasp, ``||W x - target||_inf`` (normalised frame)."""
+    out: NDArray[np.float64] = np.abs(np.einsum("gdn,gn->gd", batch.basis, x) - target).max(axis=1)
+    return out
+
+
+def witness_margins(batch: Batch, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Per grasp: ``m * s`` measured from the local forces ``x`` (N, n) scaled to unit normal-force sum,
+    and whether ``x`` balances (``||W x||_inf <= EQ_RTOL * ||x||_inf``) with positive normal sum."""
+    m = batch.mu.shape[1]
+    total = _split(x, m, batch.d)[0].sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = cone_margins(batch, x).min(axis=1) / total
+    ok = (total > 0) & np.isfinite(s) & (wrench_residual(batch, x) <= EQ_RTOL * np.abs(x).max(axis=1))
     return np.where(ok, m * s, -np.inf), ok
 
 

@@ -25,8 +25,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._kernel import CENTRED, ILL, MAX_NEWTON, RANK_FLOOR, STALLED, T_GROWTH, _cone_values, _max_step, _path
-from ._linalg import _FAST, _apply_qt, _cholesky_solve, _factored_solve, _qr_kernel, _rank_ratio, _solve_upper
+from ._kernel import (CENTRED, ILL, MAX_NEWTON, RANK_FLOOR, STALLED, T_GROWTH, _barrier, _cone_values, _max_step,
+                      _newton_step, _path)
+from ._linalg import _FAST, _apply_q, _apply_qt, _factored_solve, _qr_kernel, _rank_ratio, _solve_upper
 
 TOTAL_BOUND = 1e4  # phase 1 keeps the total normal force below this many times the (unit) wrench
 FEASIBLE = 0       # y balances the wrench inside every cone, near the least total normal force
@@ -37,33 +38,10 @@ INFEASIBLE = 1     # c separates: the wrench cannot be balanced
 def _newton_min(E, c, q, t, obj, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
     """Newton direction of t obj . v - sum log q_i(v) at cone values c, q; returns (decrement, ok)."""
     k = E.shape[1]
+    _barrier(E, c, q, m, d, k, H, g, u)
     for j in range(k):
-        g[j] = -t * obj[j]           # minus the gradient
-        for l in range(k):
-            H[j, l] = 0.0
-    for i in range(m):
-        r0 = i * d
-        for j in range(k):
-            acc = E[r0, j] * c[i, 0]
-            for a in range(1, d):
-                acc -= E[r0 + a, j] * c[i, a]
-            u[j] = acc
-        inv = 1.0 / q[i]
-        for j in range(k):
-            g[j] += 2.0 * inv * u[j]
-            for l in range(j, k):
-                ajl = E[r0, j] * E[r0, l]
-                for a in range(1, d):
-                    ajl -= E[r0 + a, j] * E[r0 + a, l]
-                H[j, l] += -2.0 * inv * ajl + 4.0 * inv * inv * u[j] * u[l]
-    for j in range(k):
-        for l in range(j):
-            H[j, l] = H[l, j]
-    ok = _cholesky_solve(H, g, L, z, dz)
-    dec = 0.0
-    for j in range(k):
-        dec += g[j] * dz[j]
-    return np.sqrt(max(dec, 0.0)), ok
+        g[j] -= t * obj[j]
+    return _newton_step(H, g, L, z, dz)
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -150,15 +128,7 @@ def _one(Wt, wr, m, d, gap_stop, y_out, c_out):  # pragma: no cover - compiled
         zz[i] = acc / R[i, i]
     yp = np.zeros(n)
     yp[:p] = zz
-    for j in range(p - 1, -1, -1):   # Q = H_1 ... H_p: apply H_p first
-        if beta[j] == 0.0:
-            continue
-        dot = 0.0
-        for i in range(j, n):
-            dot += V[i, j] * yp[i]
-        dot *= beta[j]
-        for i in range(j, n):
-            yp[i] -= dot * V[i, j]
+    _apply_q(V, beta, yp)
     k0 = n - p
     y = np.zeros(n)
     c = np.zeros((m, d))

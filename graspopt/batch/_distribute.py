@@ -10,9 +10,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._optional import require
 from ..errors import GraspInputError
-from ._check import EQ_RTOL, dual_margins
+from ._check import EQ_RTOL, cone_margins, dual_margins, wrench_residual
 from ._force_closure import KERNEL, SINGLE, _KERNEL_LOCK, _reference
-from ._frames import Batch, prepare
+from ._frames import Batch, prepare, world_forces, world_wrenches
 
 CONE_RTOL = 1e-12     # a force may leave its cone by this share of the largest force (rounding)
 
@@ -159,25 +159,17 @@ class _Rows:
         no = (status == _dist_kernel.INFEASIBLE) & ~zero & (dm >= -10 * tol) & (push > 10 * tol)
         rows = np.flatnonzero(ok)
         local = x[rows].reshape(len(rows), m, b.d) * self.size[rows, None, None]
-        self.forces[rows] = np.einsum("gmk,gmkj->gmj", local[:, :, :3], b.frames[rows])
+        self.forces[rows], moments = world_forces(b, rows, local)
         self.normal[rows] = local[:, :, 0]
         self.value[rows] = local[:, :, 0].sum(axis=1)
-        if self.moments is not None:
-            self.moments[rows] = np.ldexp(local[:, :, 3], b.exponent[rows][:, None])
+        if self.moments is not None and moments is not None:
+            self.moments[rows] = moments
         self.feasible[rows] = True
-        self._certificates(np.flatnonzero(no), c[no])
+        bad = np.flatnonzero(no)
+        if len(bad):
+            self.cert[bad] = world_wrenches(b, bad, self.ref[bad], c[no])
         self.done[ok | no] = True
         self.status[ok | no] = KERNEL
-
-    def _certificates(self, rows: NDArray[np.intp], c: NDArray[np.float64]) -> None:
-        if not len(rows):
-            return
-        b = self.batch
-        L = np.ldexp(1.0, b.exponent[rows])[:, None]
-        ct = c[:, 3:] / L
-        w = np.concatenate([c[:, :3] + np.cross(ct, self.ref[rows] - b.centre[rows]), ct], axis=1)
-        w /= np.abs(w).max(axis=1, keepdims=True)
-        self.cert[rows] = w / np.sqrt((w * w).sum(axis=1))[:, None]
 
     def take_single(self, rows: NDArray[np.intp], w_ext: NDArray[np.float64], model: str) -> None:
         from ..analysis.distribution import distribute_forces as single
@@ -205,17 +197,8 @@ class _Rows:
 def _balances(b: Batch, x: NDArray[np.float64], unit: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Per grasp: ``W x = -w`` to ``EQ_RTOL`` of the forces' size and every force in its cone up to
     ``CONE_RTOL`` of the largest (unit wrench, normalised frame)."""
-    N, m = b.mu.shape
-    resid = np.abs(np.einsum("gdn,gn->gd", b.basis, x) + unit).max(axis=1)
     size = np.maximum(np.abs(x).max(axis=1), 1.0)
-    r = x.reshape(N, m, b.d)
-    fn = r[:, :, 0]
-    ft = np.sqrt((r[:, :, 1:3] ** 2).sum(axis=2))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        over = np.where(b.mu > 0, ft / np.where(b.mu > 0, b.mu, 1.0), np.where(ft > 0, np.inf, 0.0))
-        if b.d == 4:
-            gamma = np.ldexp(b.torsion, -b.exponent[:, None])
-            over = np.sqrt(over ** 2 + (r[:, :, 3] / gamma) ** 2)
-    inside = ((fn - over) >= -CONE_RTOL * size[:, None]).all(axis=1)
-    out: NDArray[np.bool_] = np.isfinite(x).all(axis=1) & (resid <= EQ_RTOL * size) & inside
+    inside = (cone_margins(b, x) >= -CONE_RTOL * size[:, None]).all(axis=1)
+    out: NDArray[np.bool_] = (np.isfinite(x).all(axis=1) & (wrench_residual(b, x, -unit) <= EQ_RTOL * size)
+                              & inside)
     return out

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._optional import require
 from ..errors import GraspInputError
 from ._check import dual_margins, witness_margins
-from ._frames import Batch, prepare
+from ._frames import Batch, prepare, world_forces, world_wrenches
 
 #: ``status`` values
 KERNEL, NO_INTERNAL_FORCE, SINGLE = "kernel", "no internal force", "single grasp"
@@ -212,24 +212,14 @@ class _Rows:
         if not len(rows):
             return
         local = x.reshape(len(rows), m, d)
-        total = local[:, :, 0].sum(axis=1)
-        local = local / total[:, None, None]
-        k = min(d, 3)
-        self.forces[rows] = np.einsum("gmk,gmkj->gmj", local[:, :, :k], sub.frames[mask][:, :, :k])
-        if self.moments is not None:
-            self.moments[rows] = np.ldexp(local[:, :, 3], sub.exponent[mask][:, None])
+        local = local / local[:, :, 0].sum(axis=1)[:, None, None]
+        self.forces[rows], moments = world_forces(sub, np.flatnonzero(mask), local)
+        if self.moments is not None and moments is not None:
+            self.moments[rows] = moments
 
     def _world_certificates(self, rows: NDArray[np.intp], c: NDArray[np.float64]) -> None:
-        """Normalised-frame wrenches c -> unit world wrenches with torques about the reference."""
-        if not len(rows):
-            return
-        b = self.batch
-        L = np.ldexp(1.0, b.exponent[rows])[:, None]
-        ct = c[:, 3:] / L
-        arm = self.ref[rows] - b.centre[rows]
-        w = np.concatenate([c[:, :3] + np.cross(ct, arm), ct], axis=1)
-        w /= np.abs(w).max(axis=1, keepdims=True)       # first to order 1: torques over tiny L overflow when squared
-        self.cert[rows] = w / np.sqrt((w * w).sum(axis=1))[:, None]
+        if len(rows):
+            self.cert[rows] = world_wrenches(self.batch, rows, self.ref[rows], c)
 
     def take_single(self, rows: NDArray[np.intp], model: str) -> None:
         """Decide ``rows`` with :func:`graspopt.force_closure`, one grasp at a time."""

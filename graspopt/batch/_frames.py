@@ -163,3 +163,26 @@ def prepare(points: object, normals: object, mu: object, model: str, torsion: ob
         ok &= np.all((gamma >= TORSION_RANGE[0]) & (gamma <= TORSION_RANGE[1]), axis=1) & fr.all(axis=1)
     return Batch(points=P, normals=n, mu=mu_a, torsion=tor, model=model, centre=centre, exponent=exponent,
                  frames=frames, basis=basis, scaled=scaled, kernel_ok=ok)
+
+
+def world_forces(b: Batch, rows: NDArray[np.intp], local: NDArray[np.float64]) -> tuple[
+        NDArray[np.float64], NDArray[np.float64] | None]:
+    """World-frame forces (len(rows), m, 3) and, for soft fingers, torsional moments (N m) of the local
+    forces ``local`` (len(rows), m, d) of the grasps ``rows``."""
+    k = min(b.d, 3)
+    forces = np.einsum("gmk,gmkj->gmj", local[:, :, :k], b.frames[rows][:, :, :k])
+    moments = np.ldexp(local[:, :, 3], b.exponent[rows][:, None]) if b.d == 4 else None
+    return forces, moments
+
+
+def world_wrenches(b: Batch, rows: NDArray[np.intp], ref: NDArray[np.float64],
+                   c: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Normalised-frame dual wrenches ``c`` of the grasps ``rows`` as unit world wrenches with torques
+    about ``ref`` (per row): ``(c_f + (c_t / L) x (ref - centre), c_t / L)``, scaled to order 1 before
+    squaring (torques over a tiny ``L`` would overflow)."""
+    L = np.ldexp(1.0, b.exponent[rows])[:, None]
+    ct = c[:, 3:] / L
+    w = np.concatenate([c[:, :3] + np.cross(ct, ref - b.centre[rows]), ct], axis=1)
+    w /= np.abs(w).max(axis=1, keepdims=True)
+    out: NDArray[np.float64] = w / np.sqrt((w * w).sum(axis=1))[:, None]
+    return out

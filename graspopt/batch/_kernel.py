@@ -124,44 +124,60 @@ def _cone_values(x0, E, w, s, m, d, y, c, q):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _newton(E, c, q, t, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
-    """The Newton direction dz of the barrier at the point whose cone values are c, q; returns
-    (decrement, ok)."""
+def _barrier(E, c, q, m, d, k1, H, g, u):  # pragma: no cover - compiled
+    """``H`` = Hessian and ``g`` = minus the gradient of ``-sum_i log q_i`` over the variables
+    ``z = (w, [s])`` (``k1 = k + 1`` with the margin ``s``, which enters every axis value as ``-s``;
+    ``k1 = k`` without), at the point whose cone values are c, q (``c_i = A_i z + b_i``)."""
     k = E.shape[1]
-    H[:, :] = 0.0
-    g[:] = 0.0
-    g[k] = -t
+    for j in range(k1):
+        g[j] = 0.0
+        for l in range(k1):
+            H[j, l] = 0.0
     for i in range(m):
         r0 = i * d
-        # u = A_i' J c_i with A_i = [E rows of contact i, -e_0]
+        # u = A_i' J c_i with A_i = [E rows of contact i, (-e_0)]
         for j in range(k):
             acc = E[r0, j] * c[i, 0]
             for a in range(1, d):
                 acc -= E[r0 + a, j] * c[i, a]
             u[j] = acc
-        u[k] = -c[i, 0]
+        if k1 > k:
+            u[k] = -c[i, 0]
         inv = 1.0 / q[i]
-        for j in range(k + 1):
-            g[j] -= 2.0 * inv * u[j]
         # H += (-2/q) A' J A + (4/q^2) u u'
-        for j in range(k + 1):
+        for j in range(k1):
+            g[j] += 2.0 * inv * u[j]
             aj0 = E[r0, j] if j < k else -1.0
-            for l in range(j, k + 1):
+            for l in range(j, k1):
                 al0 = E[r0, l] if l < k else -1.0
                 ajl = aj0 * al0
                 if j < k and l < k:
                     for a in range(1, d):
                         ajl -= E[r0 + a, j] * E[r0 + a, l]
                 H[j, l] += -2.0 * inv * ajl + 4.0 * inv * inv * u[j] * u[l]
-    for j in range(k + 1):
+    for j in range(k1):
         for l in range(j):
             H[j, l] = H[l, j]
-        g[j] = -g[j]
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _newton_step(H, g, L, z, dz):  # pragma: no cover - compiled
+    """Solve H dz = g (g minus the gradient); returns (Newton decrement, H positive definite)."""
     ok = _cholesky_solve(H, g, L, z, dz)
     dec = 0.0
-    for j in range(k + 1):
+    for j in range(g.shape[0]):
         dec += g[j] * dz[j]
     return np.sqrt(max(dec, 0.0)), ok
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _newton(E, c, q, t, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
+    """The Newton direction dz of ``-t s - sum log q_i`` at the point whose cone values are c, q;
+    returns (decrement, ok)."""
+    k = E.shape[1]
+    _barrier(E, c, q, m, d, k + 1, H, g, u)
+    g[k] += t
+    return _newton_step(H, g, L, z, dz)
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)

@@ -45,19 +45,28 @@ def _qr_kernel(A, p):  # pragma: no cover - compiled
         for j in range(i, p):
             R[i, j] = A[i, j]
     K = np.zeros((n, n - p))
-    for i in range(n - p):
-        K[p + i, i] = 1.0
+    e = np.zeros(n)
+    for col in range(n - p):     # the last n - p columns of Q
+        e[:] = 0.0
+        e[p + col] = 1.0
+        K[:, col] = _apply_q(V, beta, e)
+    return R, K, V, beta
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _apply_q(V, beta, x):  # pragma: no cover - compiled
+    """Q x for the reflectors of :func:`_qr_kernel` (``Q = H_1 ... H_p``: H_p first; x is overwritten)."""
+    n, p = V.shape
     for j in range(p - 1, -1, -1):
         if beta[j] == 0.0:
             continue
-        for col in range(n - p):
-            dot = 0.0
-            for i in range(j, n):
-                dot += V[i, j] * K[i, col]
-            dot *= beta[j]
-            for i in range(j, n):
-                K[i, col] -= dot * V[i, j]
-    return R, K, V, beta
+        dot = 0.0
+        for i in range(j, n):
+            dot += V[i, j] * x[i]
+        dot *= beta[j]
+        for i in range(j, n):
+            x[i] -= dot * V[i, j]
+    return x
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -112,6 +121,22 @@ def _rank_ratio(R):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _factored_solve(L, g, z, x):  # pragma: no cover - compiled
+    """Solve L L' x = g (x filled) with the factor of :func:`_cholesky_solve`."""
+    k = L.shape[0]
+    for i in range(k):
+        acc = g[i]
+        for q in range(i):
+            acc -= L[i, q] * z[q]
+        z[i] = acc / L[i, i]
+    for i in range(k - 1, -1, -1):
+        acc = z[i]
+        for q in range(i + 1, k):
+            acc -= L[q, i] * x[q]
+        x[i] = acc / L[i, i]
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _cholesky_solve(H, g, L, z, x):  # pragma: no cover - compiled
     """Solve H x = g (x filled) for symmetric positive definite H, small and dense; False if not PD."""
     k = H.shape[0]
@@ -127,30 +152,5 @@ def _cholesky_solve(H, g, L, z, x):  # pragma: no cover - compiled
             for q in range(j):
                 acc -= L[i, q] * L[j, q]
             L[i, j] = acc / L[j, j]
-    for i in range(k):
-        acc = g[i]
-        for q in range(i):
-            acc -= L[i, q] * z[q]
-        z[i] = acc / L[i, i]
-    for i in range(k - 1, -1, -1):
-        acc = z[i]
-        for q in range(i + 1, k):
-            acc -= L[q, i] * x[q]
-        x[i] = acc / L[i, i]
+    _factored_solve(L, g, z, x)
     return True
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _factored_solve(L, g, z, x):  # pragma: no cover - compiled
-    """Solve L L' x = g (x filled) with the factor of :func:`_cholesky_solve`."""
-    k = L.shape[0]
-    for i in range(k):
-        acc = g[i]
-        for q in range(i):
-            acc -= L[i, q] * z[q]
-        z[i] = acc / L[i, i]
-    for i in range(k - 1, -1, -1):
-        acc = z[i]
-        for q in range(i + 1, k):
-            acc -= L[q, i] * x[q]
-        x[i] = acc / L[i, i]
