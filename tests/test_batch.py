@@ -31,7 +31,7 @@ def single(p, n, mu, model, torsion=None, reference=None):
     if model == "frictionless":
         model, mu = "point", 0.0
     g = go.Grasp.from_arrays(p, n, mu=mu, model=model, reference=reference, **kw)
-    return go.force_closure(g, tol=TOL)
+    return go.force_closure(g, tol=TOL, backend="clarabel")   # the general path, not the kernel
 
 
 CLASSES = [("point", 3, None), ("point", 4, None), ("point", 6, None), ("soft", 2, 0.01), ("soft", 3, 0.02),

@@ -112,13 +112,13 @@ def test_other_direct_backends_from_four_threads(backend):
 
 def test_solver_caches_are_per_thread_and_cleared_everywhere():
     g = _grasps(5, 1)[0]
-    go.force_closure(g)
+    go.force_closure(g, backend="clarabel")
     assert _caches.cache_info()["clarabel solvers"][0] >= 1
     seen = []
 
     def other():
         seen.append(_caches.cache_info()["clarabel solvers"][0])   # a fresh thread starts empty
-        go.force_closure(g)
+        go.force_closure(g, backend="clarabel")
         seen.append(_caches.cache_info()["clarabel solvers"][0])
     t = threading.Thread(target=other)
     t.start()

@@ -16,6 +16,7 @@ from ..formulations import force_closure_program
 from ..formulations.force_closure import MarginProgram, kernel_form_smaller
 from ..grasp import Grasp
 from ..program import SOLVED_LIKE, ConicProgram, ConicSolution, Status
+from . import _kernel_route
 from .frame import normalise
 from .scaling import scaled_program
 from .common import (Attempts, CheckFailed, RankInfo, dual_certificate, project_kernel, rank_info,
@@ -230,6 +231,13 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     friction (:mod:`graspopt.analysis.scaling`); witnesses are measured at
     the given ``mu``.
 
+    With the ``batch`` extra (numba) installed, the default backend and exact
+    cones, a spatial grasp of at most 8 point, frictionless or soft contacts is
+    first given to the compiled kernel of :mod:`graspopt.batch` (one barrier
+    solve and an independent check of its witness or wrench;
+    ``backend == "kernel"`` in the result); what it does not settle is solved
+    by Clarabel as usual.  ``GRASPOPT_KERNEL=off`` turns that off.
+
     Parameters
     ----------
     grasp : Grasp
@@ -237,7 +245,7 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
         ``"exact"``: exact Coulomb / soft-finger cones; ``("inner", k)`` or
         ``("outer", k)``: k-edge pyramids inscribed in or circumscribing them.
     backend : str, optional
-        See :func:`graspopt.available_backends`; default Clarabel.
+        See :func:`graspopt.available_backends`; default Clarabel (after the compiled kernel, above).
     tol : float, optional
         Margin tolerance: ``|margin| <= tol`` is the boundary (not force
         closure).  Default 1e-6 (1e-4 for SCS).
@@ -248,6 +256,10 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     """
     t0 = time.perf_counter()
     name, spec, tol = resolve(grasp, backend, cones, tol)
+    if backend is None and spec[0] == "exact":
+        fast = _kernel_route.force_closure(grasp, tol, spec)
+        if fast is not None:
+            return fast
     frame = normalise(grasp)
     layout = build_layout(frame.grasp, spec)
     ri = rank_info(layout)

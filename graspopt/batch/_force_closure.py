@@ -232,7 +232,7 @@ class _Rows:
             grasp = Grasp.from_arrays(b.points[g], b.normals[g], mu=b.mu[g] if model != "frictionless" else 0.0,
                                       model=model if model != "frictionless" else "point", torsion=tor,
                                       reference=self.ref[g])
-            r = single(grasp, tol=self.tol)
+            r = single(grasp, tol=self.tol, backend="clarabel")
             self.fc[g], self.margin[g], self.done[g] = r.is_force_closure, r.margin, True
             if r.forces is not None:
                 self.forces[g] = r.forces

@@ -214,7 +214,7 @@ def epsilon(grasp: Grasp, *, norm: str = "L1", cones: ConeSpec = "exact", torque
     if method == "hull" and spec[0] == "exact":
         raise GraspInputError("method: 'hull' needs polyhedral cones, e.g. cones=('inner', 8); "
                               "exact cones use 'epa'")
-    fc = force_closure(grasp, cones=spec, backend=name, tol=tol)
+    fc = force_closure(grasp, cones=spec, backend=backend, tol=tol)   # as force_closure(grasp, backend=backend)
     common: dict[str, Any] = dict(norm=nrm, cones=spec, torque_scale=L)
     if not fc.is_force_closure:
         # not force closure: force_closure's certificate is set
