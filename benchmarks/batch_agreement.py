@@ -33,7 +33,7 @@ TORSION = 0.01
 
 def single(go, p, n, mu, model):
     g = go.Grasp.from_arrays(p, n, mu=mu, model=model, torsion=TORSION if model == "soft" else 0.0)
-    return go.force_closure(g, tol=TOL)
+    return go.force_closure(g, tol=TOL, backend="clarabel")   # the general path, not the kernel
 
 
 def compare(go, verdicts, p, n, mu, model, label) -> tuple[int, int, list[int]]:
