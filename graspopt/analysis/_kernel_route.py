@@ -17,21 +17,32 @@ from __future__ import annotations
 
 import os
 import time
-from typing import TYPE_CHECKING, Optional
+from typing import Any, NamedTuple, Optional
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._caches import lru
 from .._optional import available
+from .._grasp_input import COINCIDENT_RTOL
 from ..grasp import Grasp
-
-if TYPE_CHECKING:
-    from ..program import Status
-    from .force_closure import ForceClosureResult
+from ..program import Status
 
 MAX_CONTACTS = 8          # above it the kernel's dense Newton systems lose to Clarabel's sparse ones
 MARGIN_TOL = 1e-9         # accuracy of the kernel's margins (Clarabel's own is about 1e-8)
 _POINT_LIKE = frozenset(("point", "frictionless"))
+
+
+class KernelVerdict(NamedTuple):
+    """A checked answer of the kernel (fields as in :class:`graspopt.ForceClosureResult`)."""
+
+    is_force_closure: bool
+    margin: float
+    forces: Optional[NDArray[np.float64]]
+    torsion_moments: Optional[NDArray[np.float64]]
+    certificate: Optional[NDArray[np.float64]]
+    status: str
+    seconds: float
 
 
 def enabled() -> bool:
@@ -44,34 +55,44 @@ def _numba() -> bool:
     return available("numba")
 
 
-def force_closure(grasp: Grasp, tol: float, cones: tuple[str, int]) -> Optional["ForceClosureResult"]:
-    """The kernel's checked verdict on ``grasp``, or None where the general path must decide."""
-    m = grasp.m
-    if m < 2 or m > MAX_CONTACTS or grasp.dim != 3 or not enabled():
-        return None
+@lru("kernel_route.decide", 1)
+def _compiled() -> Any:
+    """:mod:`graspopt.batch._single` (imported on first use: it imports numba)."""
+    from ..batch import _single
+    return _single
+
+
+def _variables(grasp: Grasp) -> tuple[int, NDArray[np.float64]] | None:
+    """``(d, mu)`` for the kernel: 3 variables per point-like contact (frictionless ones at ``mu = 0``),
+    4 per soft finger; None for other models or a mix of soft and point contacts."""
+    model = grasp.uniform_model
+    if model == "point":
+        return 3, grasp.mu
+    if model == "soft":
+        return 4, grasp.mu
     models = set(grasp.models)
     if models <= _POINT_LIKE:
-        d = 3
-        mu = np.where(np.asarray(grasp.models) == "frictionless", 0.0, grasp.mu)
-    elif models == {"soft"}:
-        d, mu = 4, grasp.mu
-    else:
-        return None
-    from ..batch import _single
-    from .._grasp_input import COINCIDENT_RTOL
-    from ..program import Status
-    from .force_closure import ForceClosureResult
+        return 3, np.where(np.array([k == "frictionless" for k in grasp.models]), 0.0, grasp.mu)
+    return None
 
-    t0 = time.perf_counter()
-    verdict, margin, forces, moments, cert = _single.decide(
-        grasp.points, grasp.normals, np.ascontiguousarray(mu, dtype=float), grasp.torsion, d, grasp.reference,
-        COINCIDENT_RTOL, MARGIN_TOL / (2.0 * m), tol)
-    if verdict == _single.UNDECIDED:
+
+def force_closure(grasp: Grasp, tol: float) -> Optional[KernelVerdict]:
+    """The kernel's checked verdict on ``grasp``, or None where the general path must decide."""
+    m = grasp.m
+    if m < 2 or m > MAX_CONTACTS or grasp.points.shape[1] != 3 or not enabled():
         return None
-    yes = verdict == _single.YES
-    return ForceClosureResult(
-        is_force_closure=yes, margin=float(margin), on_boundary=bool(abs(margin) <= tol),
-        forces=forces if yes else None, torsion_moments=moments if yes and d == 4 else None,
-        certificate=None if yes else cert, rank=6,
-        status="no internal force" if verdict == _single.NONE else Status.SOLVED, backend="kernel",
-        solve_time=time.perf_counter() - t0, solves=1, cones=cones, tol=tol)
+    dm = _variables(grasp)
+    if dm is None:
+        return None
+    d, mu = dm
+    single = _compiled()
+    t0 = time.perf_counter()
+    verdict, margin, forces, moments, cert = single.decide(
+        grasp.points, grasp.normals, mu, grasp.torsion, d, grasp.reference, COINCIDENT_RTOL,
+        MARGIN_TOL / (2.0 * m), tol)
+    if verdict == single.UNDECIDED:
+        return None
+    yes = bool(verdict == single.YES)
+    return KernelVerdict(yes, float(margin), forces if yes else None, moments if yes and d == 4 else None,
+                         None if yes else cert, "no internal force" if verdict == single.NONE else Status.SOLVED,
+                         time.perf_counter() - t0)

@@ -257,9 +257,12 @@ def force_closure(grasp: Grasp, *, cones: ConeSpec = "exact", backend: str | Non
     t0 = time.perf_counter()
     name, spec, tol = resolve(grasp, backend, cones, tol)
     if backend is None and spec[0] == "exact":
-        fast = _kernel_route.force_closure(grasp, tol, spec)
-        if fast is not None:
-            return fast
+        k = _kernel_route.force_closure(grasp, tol)
+        if k is not None:
+            return ForceClosureResult(
+                is_force_closure=k.is_force_closure, margin=k.margin, on_boundary=abs(k.margin) <= tol,
+                forces=k.forces, torsion_moments=k.torsion_moments, certificate=k.certificate, rank=6,
+                status=k.status, backend="kernel", solve_time=k.seconds, solves=1, cones=spec, tol=tol)
     frame = normalise(grasp)
     layout = build_layout(frame.grasp, spec)
     ri = rank_info(layout)
