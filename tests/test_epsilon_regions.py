@@ -36,7 +36,7 @@ def test_larger_rings_converge_with_few_facets(m, max_facets):
     outer = go.quality.epsilon(ring(m), cones=("outer", 48), method="hull").value
     assert q.converged and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
-    # one hull of all points: about 800 000; regional: about 110 000 (m = 5) and 230 000 (m = 6)
+    # one hull of all points: about 800 000; regional: about 90 000 (m = 5) and 215 000 (m = 6)
     assert q.facets < max_facets
 
 

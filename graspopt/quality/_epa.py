@@ -47,7 +47,9 @@ their facet normal (global hull) or to the cap whose hull asked for them,
 the accelerator's points to the cap of its minimum.  When the regional
 rounds stop unconverged, the lower bound is the regional one if the global
 part was certified, else the inradius of the hull of all points (0 beyond
-``FALLBACK_POINTS`` points).
+``FALLBACK_POINTS`` points).  A global hull short of the level only near a
+few directions is certified outside their spoiled caps, which become caps of
+their own (:mod:`graspopt.quality._subcaps`), instead of being rebuilt.
 """
 
 from __future__ import annotations
@@ -65,7 +67,8 @@ from ..program import SOLVED_LIKE
 from ._hull import Facets, hull_facets
 from ._model import WrenchModel, initial_z
 from ._points import Points
-from ._regions import Cap, cap_of, virtual_points
+from ._regions import CAP_RADIUS, Cap, cap_of, virtual_points
+from ._subcaps import covering_caps, facet_vertices
 
 MAX_POINTS = 800          # refinement stops (converged=False) beyond this many hull points
 MAX_QUERY = 400           # support queries per round (lowest facets first)
@@ -78,6 +81,9 @@ REGIONAL_TOTAL = 8000    # regional rounds: at most this many points in all the 
 FALLBACK_POINTS = 400     # unconverged regional run: full-hull lower bound up to this many points
 SAG = 2.0                 # dedup angle of a support point: arc sagitta up to the whole remaining gap
 TAG_CAPS = 4              # this many caps (weak directions): each cap's points deduplicated within the cap
+SPLIT_CAPS = 8            # a global hull short of its level is split into at most this many caps ...
+SPLIT_RADIUS = 0.8 * CAP_RADIUS   # ... each at most this wide (graspopt.quality._subcaps) ...
+SPLIT_COST = 2.0          # ... when their seed points' squares sum to at most this times the hull's points squared
 
 
 @dataclass(frozen=True)
@@ -204,7 +210,9 @@ def _regional_round(s: _Search, pts: Points) -> bool:
         if rho >= level:
             s.global_lower = rho
         else:
-            _refine(s, pts, f, first=False)
+            s.global_lower = _split_global(s, pts, f)
+            if s.global_lower is None:
+                _refine(s, pts, f, first=False)
     scale = float(np.linalg.norm(pts.P, axis=1).max())
     for j, cap in enumerate(s.caps):
         if j in s.cap_lower:
@@ -220,6 +228,36 @@ def _regional_round(s: _Search, pts: Points) -> bool:
         else:
             _refine(s, pts, f, first=False, tag=j)
     return s.global_lower is not None and len(s.cap_lower) == len(s.caps)
+
+
+def _split_global(s: _Search, pts: Points, f: Facets) -> float | None:
+    """Certify the global part outside the spoiled caps of its low facets (:mod:`graspopt.quality._subcaps`).
+
+    The level is ``split``, half way between the target and the upper bound (so the bracket stays within
+    ``rtol``).  When at most ``SPLIT_CAPS`` caps of at most ``SPLIT_RADIUS`` cover the spoiled caps, and
+    their seeds -- the global points that are vertices of the facets inside them -- are small enough
+    (``SPLIT_COST``: facets grow faster than the square of the points), each becomes a cap of its own
+    (the seeds and the support points of its low facets) and ``split`` is returned; else None (rebuild).
+    The global hull is not built again, so the virtual points of later caps are not needed."""
+    split = (1.0 - 0.5 * max(s.rtol, 2e-8)) * s.upper
+    low = f.offsets < split
+    N, b = f.normals[low], f.offsets[low]
+    covers = covering_caps(N, b, split, SPLIT_CAPS, SPLIT_RADIUS)
+    if covers is None or f.simplices is None:
+        return None
+    idx = np.flatnonzero(pts.tag < 0)   # the first rows of the global hull's points
+    seeds = [idx[facet_vertices(f.normals, f.simplices, len(idx), c, r)] for c, r in covers]
+    if sum((len(r) + 2 * s.model.D) ** 2 for r in seeds) > SPLIT_COST * len(idx) ** 2:
+        return None
+    for (center, radius), rows in zip(covers, seeds):
+        k = len(s.caps)
+        s.caps.append(Cap.around(center, radius))
+        pts.add_z(pts.c[rows], pts.Z[rows], 1e-9, k)
+        mine = cap_of([s.caps[k]], N) >= 0
+        val, hc, Z = s.model.support(N[mine], s.norm)
+        s.offer(val, N[mine])
+        _add_support_points(s, pts, N[mine], hc, Z, val, b[mine], np.full(int(mine.sum()), k, dtype=np.int64))
+    return split
 
 
 def _center_points(s: _Search, cap: Cap) -> NDArray[np.float64]:

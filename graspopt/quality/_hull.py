@@ -111,16 +111,20 @@ class Facets:
         The largest relative move of the points (see :func:`hull`).
     vertices : int
         Number of hull vertices.
+    simplices : ndarray (F, D) of int or None
+        The vertices of each facet (rows of the input points).
     """
 
     normals: NDArray[np.float64]
     offsets: NDArray[np.float64]
     shrink: float
     vertices: int
+    simplices: NDArray[np.intp] | None = None
 
 
 def hull_facets(points: NDArray[np.float64], **kw: Any) -> Facets:
     """The facets of the checked hull of ``points`` (keywords as :func:`hull`)."""
     h, shrink = hull(points, **kw)
     eq = h.equations
-    return Facets(normals=eq[:, :-1], offsets=-eq[:, -1], shrink=shrink, vertices=len(h.vertices))
+    return Facets(normals=eq[:, :-1], offsets=-eq[:, -1], shrink=shrink, vertices=len(h.vertices),
+                  simplices=h.simplices)
