@@ -1,7 +1,11 @@
 """The local search of :func:`graspopt.synthesize_multifinger` (phase 2 of
 :mod:`graspopt.synthesis.multifinger`): all starts move in lockstep along their margin gradients, each
 move projected onto the mesh and accepted by the Metropolis rule, and the feasibility tests the
-sampling phase shares (spacing bounds, clearance from sharp edges)."""
+sampling phase shares (spacing bounds, clearance from sharp edges).
+
+A batched evaluator scores every iteration's moves, with their gradients, in one batch call
+(:mod:`graspopt.synthesis._batch_search`); otherwise each move is one exact program with its dual
+gradient.  The random draws do not depend on the path, so both follow the same rules."""
 
 from __future__ import annotations
 
@@ -60,6 +64,53 @@ def _accept(rng: np.random.Generator, v: float, cur: float, temp: float) -> bool
     return temp > 0 and rng.uniform() < np.exp((v - cur) / temp)
 
 
+def _scores(ev: "_Evaluator", new_p: F, new_n: F, feasible: NDArray[np.bool_], cur_v: F
+            ) -> tuple[F, list[F | None]]:
+    """Values and margin gradients of the feasible moves (``-inf``, None elsewhere): every move in one
+    batch call where the evaluator is batched (:mod:`graspopt.synthesis._batch_search`), else one
+    exact evaluation per move."""
+    vals = np.full(len(new_p), -np.inf)
+    grads: list[F | None] = [None] * len(new_p)
+    rows = np.flatnonzero(feasible)
+    scored = ev.batch_moves(new_p[rows], new_n[rows], cur_v[rows]) if ev.batched and len(rows) else None
+    if scored is not None:
+        vals[rows] = scored[0]
+        for k, g in zip(rows, scored[1]):
+            grads[k] = g
+        return vals, grads
+    for k in rows:
+        vals[k], grads[k] = ev(new_p[k], new_n[k])
+    return vals, grads
+
+
+def fill_gradients(ev: "_Evaluator", P: F, N: F, vals: F, grads: list[F | None], rows: NDArray[np.int64]) -> None:
+    """Batched evaluator: the missing margin gradients of the sets ``rows`` with a finite value (those
+    not force closure, see :mod:`graspopt.synthesis._batch_search`), in place, in one batch call."""
+    need = np.array([k for k in rows if grads[k] is None and np.isfinite(vals[k])], dtype=np.int64)
+    more = ev.batch_gradients(P[need], N[need]) if len(need) else None
+    for k, g in zip(need, more or ()):
+        grads[k] = g
+
+
+def start_gradients(ev: "_Evaluator", P: F, N: F, values: F, grads: list[F | None]) -> list[F | None]:
+    """The margin gradients of the local search's starting sets (computed where the sampling skipped
+    them: in batch calls where batched); a set whose evaluation fails keeps its sampled value and no
+    gradient."""
+    todo = np.array([k for k, g in enumerate(grads) if g is None], dtype=np.int64)
+    scored = ev.batch_moves(P[todo], N[todo], values[todo]) if len(todo) else None
+    out = list(grads)
+    if scored is not None:
+        vals = np.full(len(P), -np.inf)
+        vals[todo] = scored[0]
+        for k, g in zip(todo, scored[1]):
+            out[k] = g
+        fill_gradients(ev, P, N, vals, out, todo)
+        return out
+    for k in todo:
+        _, out[k] = ev(P[k], N[k])
+    return out
+
+
 def _local_search(s: "_Settings", obj: ObjectMesh, edges: SharpEdges, ev: "_Evaluator", rng: np.random.Generator,
                   start: tuple[F, F, F, list[F | None]], archive: "_Archive", bar: Any, temp0: float) -> int:
     """Phase 2: the lockstep local search from the ``start`` sets; returns the accepted moves."""
@@ -75,18 +126,19 @@ def _local_search(s: "_Settings", obj: ObjectMesh, edges: SharpEdges, ev: "_Eval
         stay = ~_off_edges(s, edges, new_p)
         new_p[stay], new_n[stay] = cur_p[stay], cur_n[stay]
         feasible = _pairwise_ok(new_p, s.min_spacing, s.max_span) & ~stay.all(axis=1)
-        for k in range(len(cur_p)):   # one exact evaluation per feasible move
-            if not feasible[k]:
-                step[k] *= 0.5
-                continue
-            v, g = ev(new_p[k], new_n[k])
-            if _accept(rng, v, cur_v[k], temp):
-                cur_p[k], cur_n[k], cur_v[k], cur_g[k] = new_p[k], new_n[k], v, g
+        vals, grads = _scores(ev, new_p, new_n, feasible, cur_v)
+        moved = []
+        for k in range(len(cur_p)):   # the scoring draws no random numbers: the same stream either way
+            if feasible[k] and _accept(rng, vals[k], cur_v[k], temp):
+                cur_p[k], cur_n[k], cur_v[k], cur_g[k] = new_p[k], new_n[k], vals[k], grads[k]
                 step[k] = min(step[k] * 1.3, 0.2 * s.size)
-                accepted += 1
-                archive.add(new_p[k], new_n[k], v)
+                moved.append(k)
+                archive.add(new_p[k], new_n[k], vals[k])
             else:
                 step[k] *= 0.5
+        accepted += len(moved)
+        if ev.batched:
+            fill_gradients(ev, cur_p, cur_n, cur_v, cur_g, np.array(moved, dtype=np.int64))
         if bar is not None:
             bar.update(1)
     return accepted

@@ -11,8 +11,13 @@
    is accepted when it improves the objective, or with the Metropolis
    probability ``exp(delta / T)`` while the temperature ``T`` cools; the
    step grows by 1.3 after an accepted move and halves after a rejected one.
+   With the margin objective and the ``batch`` extra installed, every
+   iteration scores all the starts' moves, with the few forward differences
+   their gradients need, in one call of :func:`graspopt.batch.force_closure`
+   (:mod:`graspopt.synthesis._batch_search`); otherwise one exact program per move.
 3. **Output.** Distinct grasps (Hausdorff distance between fingertip sets at
-   least ``min_distance``), best first, re-scored with fresh exact programs.
+   least ``min_distance``), best first, re-scored with fresh exact programs
+   (:func:`graspopt.force_closure`, :func:`graspopt.min_friction`) whichever path scored them.
 
 **Sharp edges.**  A fingertip on an edge whose faces' normals differ by more
 than ``sharp_angle`` has no single normal: the closest-point query gives the
@@ -51,7 +56,8 @@ from ..grasp import Grasp
 from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
 from .edges import SHARP_ANGLE, SharpEdges, sharp_edges
-from ._local_search import _local_search, _off_edges, _pairwise_ok
+from ._batch_search import batch_margins, margins_and_gradients, tangent_gradients
+from ._local_search import _local_search, _off_edges, _pairwise_ok, start_gradients
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
 
 OBJECTIVES = ("margin", "min_friction", "epsilon")
@@ -127,12 +133,19 @@ def _settings(obj: ObjectMesh, n_fingers: Any, mu: Any, model: Any, torsion: Any
 
 
 class _Evaluator:
-    """Objective values with a budget counter (every call is one exact evaluation)."""
+    """Objective values with a budget counter (every fingertip set scored is one exact evaluation).
+
+    ``batched``: the margin objective with the ``batch`` extra installed, where whole arrays of sets are
+    scored by :func:`graspopt.batch.force_closure` (``rows`` counts the grasps those calls solved,
+    the local search's forward-difference neighbours included).
+    """
 
     def __init__(self, s: _Settings, reference: F) -> None:
         self.s, self.reference = s, reference
         self.torque_scale = 0.5 * s.size  # objective "epsilon": one fixed length for every candidate
         self.calls = 0
+        self.rows = 0
+        self.batched = s.objective == "margin" and available("numba")
 
     def grasp(self, p: F, n: F) -> Grasp:
         return Grasp.from_arrays(p, n, mu=self.s.mu, model=self.s.model, torsion=self.s.torsion,
@@ -152,6 +165,35 @@ class _Evaluator:
             return value, mg.gradient
         except (GraspInputError, SolverError):
             return -np.inf, None
+
+    def batch_margins(self, P: F, N: F) -> F | None:
+        """Margins of the sets (K, m, 3) in one batch call (None: not batched, or refused as a whole)."""
+        v = batch_margins(self.s, P, N) if self.batched else None
+        if v is not None:
+            self.calls += len(P)
+            self.rows += len(P)
+        return v
+
+    def batch_moves(self, P: F, N: F, near: F) -> tuple[F, list[F | None]] | None:
+        """Margins and margin gradients of the sets (K, m, 3) in one batch call (None as
+        :meth:`batch_margins`), the sets whose ``near`` value (K,) is not force closure by tangential
+        differences; a gradient may be None (:meth:`batch_gradients`).  Every set counts as one
+        evaluation, as a call of the evaluator does."""
+        out = margins_and_gradients(self.s, P, N, ~(near > 0)) if self.batched else None
+        if out is None:
+            return None
+        v, g, rows = out
+        self.calls += len(P)
+        self.rows += rows
+        return v, g
+
+    def batch_gradients(self, P: F, N: F) -> list[F | None] | None:
+        """Tangential margin gradients of the sets (K, m, 3) by forward differences in one batch call
+        (None as :meth:`batch_margins`)."""
+        g = tangent_gradients(self.s, P, N) if self.batched else None
+        if g is not None:
+            self.rows += len(P) * (2 * self.s.n_fingers + 1)
+        return g
 
     def scores(self, p: F, n: F) -> dict[str, float | bool]:
         """Fresh exact scores of one set (SolverError when a program fails)."""
@@ -205,12 +247,12 @@ def _sample(ev: _Evaluator, pool_p: F, pool_n: F, draws: NDArray[np.int64], bar:
 
     With the margin objective and the ``batch`` extra installed, every set's margin comes from one
     call of :func:`graspopt.batch.force_closure` (each row certified as there); the gradients are then
-    computed later, only for the sets the local search starts from (:func:`_start_gradients`).
+    computed later, only for the sets the local search starts from
+    (:func:`graspopt.synthesis._local_search.start_gradients`).
     """
-    vals = _batch_margins(ev, pool_p[draws], pool_n[draws]) if len(draws) else None
+    vals = ev.batch_margins(pool_p[draws], pool_n[draws]) if len(draws) else None
     grads: list[F | None] = [None] * len(draws)
     if vals is not None:
-        ev.calls += len(draws)
         for k, d in enumerate(draws):
             archive.add(pool_p[d], pool_n[d], vals[k])
         if bar is not None:
@@ -223,33 +265,6 @@ def _sample(ev: _Evaluator, pool_p: F, pool_n: F, draws: NDArray[np.int64], bar:
         if bar is not None:
             bar.update(1)
     return vals, grads
-
-
-def _batch_margins(ev: _Evaluator, P: F, N: F) -> F | None:
-    """Margins of the sets ``P, N`` (K, m, 3) by the batched kernel, or None where it does not apply
-    (another objective, numba not installed, or input the batch refuses as a whole)."""
-    if ev.s.objective != "margin" or not available("numba"):
-        return None
-    from ..batch import force_closure as batch_force_closure
-
-    try:
-        r = batch_force_closure(P, N, ev.s.mu, model=ev.s.model,
-                                torsion=ev.s.torsion if ev.s.model == "soft" else None)
-    except GraspInputError:
-        return None
-    out: F = np.where(np.isnan(r.margin), -np.inf, r.margin)
-    return out
-
-
-def _start_gradients(ev: _Evaluator, P: F, N: F, grads: list[F | None]) -> list[F | None]:
-    """The margin gradients of the local search's starting sets (computed where the sampling skipped
-    them); a set whose evaluation fails keeps its sampled value and no gradient."""
-    out = []
-    for p, n, g in zip(P, N, grads):
-        if g is None:
-            _, g = ev(p, n)
-        out.append(g)
-    return out
 
 
 def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
@@ -277,7 +292,7 @@ def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rn
             finite = vals[np.isfinite(vals)]
             temp0 = 0.05 * max(1e-3, float(np.nanstd(finite)) if len(finite) else 1.0)
             sp, sn = pool_p[draws[first]].copy(), pool_n[draws[first]].copy()
-            start = (sp, sn, vals[first].copy(), _start_gradients(ev, sp, sn, [grads[i] for i in first]))
+            start = (sp, sn, vals[first].copy(), start_gradients(ev, sp, sn, vals[first], [grads[i] for i in first]))
             stats["accepted_moves"] = _local_search(s, obj, edges, ev, rng, start, archive, bar, temp0)
             stats["time_local_search"] = time.perf_counter() - t1
     finally:
@@ -394,6 +409,7 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         reason = reason or _reason(s, out, stats)
     stats["time_total"] = time.perf_counter() - t0
     stats["evaluations"] = ev.calls
+    stats["batch_rows"] = ev.rows
     stats["returned"] = len(out)
     return SynthesisResult(grasps=tuple(out), reason=reason, stats=stats, parameters=s.parameters(),
                            mesh_source=obj.source, mesh_sha256=obj.sha256, pipeline="multifinger",
