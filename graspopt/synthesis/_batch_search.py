@@ -113,12 +113,12 @@ def neighbours(P: F, T: F, h: float) -> F:
     return out
 
 
-def fd_gradients(base: F, shifted: F, T: F, h: float) -> list[Optional[F]]:
+def fd_gradients(base: F, moved: F, T: F, h: float) -> list[Optional[F]]:
     """Tangential gradients (m, 3) from the margins of the sets (K,) and of their neighbours (K, m, 2);
     None for a set where any of these margins is not finite."""
-    slope = (shifted - base[:, None, None]) / h
+    slope = (moved - base[:, None, None]) / h
     grad = (slope[..., None] * T).sum(axis=2)
-    ok = np.isfinite(base) & np.isfinite(shifted).all(axis=(1, 2))
+    ok = np.isfinite(base) & np.isfinite(moved).all(axis=(1, 2))
     return [grad[k] if ok[k] else None for k in range(len(base))]
 
 

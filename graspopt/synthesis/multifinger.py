@@ -57,7 +57,8 @@ from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
 from .edges import SHARP_ANGLE, SharpEdges, sharp_edges
 from ._batch_search import batch_margins, margins_and_gradients, tangent_gradients
-from ._local_search import _local_search, _off_edges, _pairwise_ok, start_gradients
+from ._local_search import _local_search, start_gradients
+from ._sampling import candidates, sample
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
 
 OBJECTIVES = ("margin", "min_friction", "epsilon")
@@ -220,59 +221,12 @@ class _Archive:
         self.v.append(float(v))
 
 
-def _candidates(s: _Settings, obj: ObjectMesh, edges: SharpEdges, rng: np.random.Generator,
-                stats: dict[str, Any]) -> tuple[F, F, NDArray[np.int64]]:
-    """Phase 1a: the surface pool (points off the sharp edges) and the fingertip sets drawn from it."""
-    m = s.n_fingers
-    budget = s.n_candidates + s.n_starts * s.n_iters  # same evaluation budget with or without local search
-    pool_p, pool_n, _ = obj.sample_surface(max(400, 40 * m), seed=s.seed)
-    off = _off_edges(s, edges, pool_p)
-    stats["rejected"]["edge"] = int((~off).sum())
-    pool_p, pool_n = pool_p[off], pool_n[off]
-    if len(pool_p) < m:
-        return pool_p, pool_n, np.zeros((0, m), dtype=np.int64)
-    draws = rng.integers(0, len(pool_p), size=(8 * budget, m))
-    ok = _pairwise_ok(pool_p[draws], s.min_spacing, s.max_span)
-    srt = np.sort(draws, axis=1)
-    ok &= (srt[:, 1:] != srt[:, :-1]).all(axis=1)           # m distinct surface points
-    want = budget if not s.local_search else s.n_candidates
-    stats["candidates"] = int(min(len(draws), np.searchsorted(np.cumsum(ok), want) + 1))
-    stats["rejected"]["spacing"] = stats["candidates"] - int(min(ok.sum(), want))
-    return pool_p, pool_n, draws[ok][:want]
-
-
-def _sample(ev: _Evaluator, pool_p: F, pool_n: F, draws: NDArray[np.int64], bar: Any,
-            archive: _Archive) -> tuple[F, list[F | None]]:
-    """Phase 1b: one exact evaluation per drawn set (values; margin gradients where computed).
-
-    With the margin objective and the ``batch`` extra installed, every set's margin comes from one
-    call of :func:`graspopt.batch.force_closure` (each row certified as there); the gradients are then
-    computed later, only for the sets the local search starts from
-    (:func:`graspopt.synthesis._local_search.start_gradients`).
-    """
-    vals = ev.batch_margins(pool_p[draws], pool_n[draws]) if len(draws) else None
-    grads: list[F | None] = [None] * len(draws)
-    if vals is not None:
-        for k, d in enumerate(draws):
-            archive.add(pool_p[d], pool_n[d], vals[k])
-        if bar is not None:
-            bar.update(len(draws))
-        return vals, grads
-    vals = np.empty(len(draws))
-    for k, d in enumerate(draws):  # one exact SOCP per candidate set
-        vals[k], grads[k] = ev(pool_p[d], pool_n[d])
-        archive.add(pool_p[d], pool_n[d], vals[k])
-        if bar is not None:
-            bar.update(1)
-    return vals, grads
-
-
 def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
             stats: dict[str, Any], progress: bool) -> tuple[_Archive, str]:
     """Phases 1 and 2: every set scored, in an archive; the reason when nothing could be drawn."""
     t0 = time.perf_counter()
     archive = _Archive()
-    pool_p, pool_n, draws = _candidates(s, obj, edges, rng, stats)
+    pool_p, pool_n, draws = candidates(s, obj, edges, rng, stats)
     if len(draws) == 0:
         where = f" at least edge_clearance={s.edge_clearance:.3g} m from the sharp edges" if stats["rejected"][
             "edge"] else ""
@@ -283,7 +237,7 @@ def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rn
 
         bar = tqdm(total=len(draws) + (s.n_iters if s.local_search else 0), desc="multi-finger", leave=False)
     try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included
-        vals, grads = _sample(ev, pool_p, pool_n, draws, bar, archive)
+        vals, grads = sample(ev, pool_p, pool_n, draws, bar, archive)
         stats["sampled"] = len(draws)
         stats["time_sampling"] = time.perf_counter() - t0
         if s.local_search:
@@ -391,8 +345,10 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         fingertip sets dropped by the spacing bounds (``spacing``), sets whose program was unusable
         (``unusable``, re-scoring failures included), duplicates of better sets (``suppressed``) and
         distinct sets ranked below ``top_k`` (``below_top_k``); ``reason`` says why fewer than
-        ``top_k`` were found.  A solver failure on a degenerate object gives an empty result with
-        its reason, not an exception.
+        ``top_k`` were found.  ``stats["evaluations"]`` counts the fingertip sets scored,
+        ``stats["batch_rows"]`` the grasps :mod:`graspopt.batch` solved for them (the local search's
+        shifted copies included; 0 without numba).  A solver failure on a degenerate object gives an
+        empty result with its reason, not an exception.
     """
     obj = as_object_mesh(obj)
     s = _settings(obj, n_fingers, mu, model, torsion, objective, top_k, n_starts, n_iters, n_candidates,
