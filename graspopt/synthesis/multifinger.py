@@ -11,8 +11,13 @@
    is accepted when it improves the objective, or with the Metropolis
    probability ``exp(delta / T)`` while the temperature ``T`` cools; the
    step grows by 1.3 after an accepted move and halves after a rejected one.
+   With the margin objective and the ``batch`` extra installed, every
+   iteration scores all the starts' moves, with the few forward differences
+   their gradients need, in one call of :func:`graspopt.batch.force_closure`
+   (:mod:`graspopt.synthesis._batch_search`); otherwise one exact program per move.
 3. **Output.** Distinct grasps (Hausdorff distance between fingertip sets at
-   least ``min_distance``), best first, re-scored with fresh exact programs.
+   least ``min_distance``), best first, re-scored with fresh exact programs
+   (:func:`graspopt.force_closure`, :func:`graspopt.min_friction`) whichever path scored them.
 
 **Sharp edges.**  A fingertip on an edge whose faces' normals differ by more
 than ``sharp_angle`` has no single normal: the closest-point query gives the
@@ -51,7 +56,9 @@ from ..grasp import Grasp
 from ..mesh import ObjectMesh, as_object_mesh
 from ..quality import epsilon
 from .edges import SHARP_ANGLE, SharpEdges, sharp_edges
-from ._local_search import _local_search, _off_edges, _pairwise_ok
+from ._batch_search import batch_margins, margins_and_gradients, tangent_gradients
+from ._local_search import _local_search, start_gradients
+from ._sampling import candidates, sample
 from .results import SynthesisResult, SynthesizedGrasp, examined, nms_sets
 
 OBJECTIVES = ("margin", "min_friction", "epsilon")
@@ -127,12 +134,19 @@ def _settings(obj: ObjectMesh, n_fingers: Any, mu: Any, model: Any, torsion: Any
 
 
 class _Evaluator:
-    """Objective values with a budget counter (every call is one exact evaluation)."""
+    """Objective values with a budget counter (every fingertip set scored is one exact evaluation).
+
+    ``batched``: the margin objective with the ``batch`` extra installed, where whole arrays of sets are
+    scored by :func:`graspopt.batch.force_closure` (``rows`` counts the grasps those calls solved,
+    the local search's forward-difference neighbours included).
+    """
 
     def __init__(self, s: _Settings, reference: F) -> None:
         self.s, self.reference = s, reference
         self.torque_scale = 0.5 * s.size  # objective "epsilon": one fixed length for every candidate
         self.calls = 0
+        self.rows = 0
+        self.batched = s.objective == "margin" and available("numba")
 
     def grasp(self, p: F, n: F) -> Grasp:
         return Grasp.from_arrays(p, n, mu=self.s.mu, model=self.s.model, torsion=self.s.torsion,
@@ -152,6 +166,35 @@ class _Evaluator:
             return value, mg.gradient
         except (GraspInputError, SolverError):
             return -np.inf, None
+
+    def batch_margins(self, P: F, N: F) -> F | None:
+        """Margins of the sets (K, m, 3) in one batch call (None: not batched, or refused as a whole)."""
+        v = batch_margins(self.s, P, N) if self.batched else None
+        if v is not None:
+            self.calls += len(P)
+            self.rows += len(P)
+        return v
+
+    def batch_moves(self, P: F, N: F, near: F) -> tuple[F, list[F | None]] | None:
+        """Margins and margin gradients of the sets (K, m, 3) in one batch call (None as
+        :meth:`batch_margins`), the sets whose ``near`` value (K,) is not force closure by tangential
+        differences; a gradient may be None (:meth:`batch_gradients`).  Every set counts as one
+        evaluation, as a call of the evaluator does."""
+        out = margins_and_gradients(self.s, P, N, ~(near > 0)) if self.batched else None
+        if out is None:
+            return None
+        v, g, rows = out
+        self.calls += len(P)
+        self.rows += rows
+        return v, g
+
+    def batch_gradients(self, P: F, N: F) -> list[F | None] | None:
+        """Tangential margin gradients of the sets (K, m, 3) by forward differences in one batch call
+        (None as :meth:`batch_margins`)."""
+        g = tangent_gradients(self.s, P, N) if self.batched else None
+        if g is not None:
+            self.rows += len(P) * (2 * self.s.n_fingers + 1)
+        return g
 
     def scores(self, p: F, n: F) -> dict[str, float | bool]:
         """Fresh exact scores of one set (SolverError when a program fails)."""
@@ -178,86 +221,12 @@ class _Archive:
         self.v.append(float(v))
 
 
-def _candidates(s: _Settings, obj: ObjectMesh, edges: SharpEdges, rng: np.random.Generator,
-                stats: dict[str, Any]) -> tuple[F, F, NDArray[np.int64]]:
-    """Phase 1a: the surface pool (points off the sharp edges) and the fingertip sets drawn from it."""
-    m = s.n_fingers
-    budget = s.n_candidates + s.n_starts * s.n_iters  # same evaluation budget with or without local search
-    pool_p, pool_n, _ = obj.sample_surface(max(400, 40 * m), seed=s.seed)
-    off = _off_edges(s, edges, pool_p)
-    stats["rejected"]["edge"] = int((~off).sum())
-    pool_p, pool_n = pool_p[off], pool_n[off]
-    if len(pool_p) < m:
-        return pool_p, pool_n, np.zeros((0, m), dtype=np.int64)
-    draws = rng.integers(0, len(pool_p), size=(8 * budget, m))
-    ok = _pairwise_ok(pool_p[draws], s.min_spacing, s.max_span)
-    srt = np.sort(draws, axis=1)
-    ok &= (srt[:, 1:] != srt[:, :-1]).all(axis=1)           # m distinct surface points
-    want = budget if not s.local_search else s.n_candidates
-    stats["candidates"] = int(min(len(draws), np.searchsorted(np.cumsum(ok), want) + 1))
-    stats["rejected"]["spacing"] = stats["candidates"] - int(min(ok.sum(), want))
-    return pool_p, pool_n, draws[ok][:want]
-
-
-def _sample(ev: _Evaluator, pool_p: F, pool_n: F, draws: NDArray[np.int64], bar: Any,
-            archive: _Archive) -> tuple[F, list[F | None]]:
-    """Phase 1b: one exact evaluation per drawn set (values; margin gradients where computed).
-
-    With the margin objective and the ``batch`` extra installed, every set's margin comes from one
-    call of :func:`graspopt.batch.force_closure` (each row certified as there); the gradients are then
-    computed later, only for the sets the local search starts from (:func:`_start_gradients`).
-    """
-    vals = _batch_margins(ev, pool_p[draws], pool_n[draws]) if len(draws) else None
-    grads: list[F | None] = [None] * len(draws)
-    if vals is not None:
-        ev.calls += len(draws)
-        for k, d in enumerate(draws):
-            archive.add(pool_p[d], pool_n[d], vals[k])
-        if bar is not None:
-            bar.update(len(draws))
-        return vals, grads
-    vals = np.empty(len(draws))
-    for k, d in enumerate(draws):  # one exact SOCP per candidate set
-        vals[k], grads[k] = ev(pool_p[d], pool_n[d])
-        archive.add(pool_p[d], pool_n[d], vals[k])
-        if bar is not None:
-            bar.update(1)
-    return vals, grads
-
-
-def _batch_margins(ev: _Evaluator, P: F, N: F) -> F | None:
-    """Margins of the sets ``P, N`` (K, m, 3) by the batched kernel, or None where it does not apply
-    (another objective, numba not installed, or input the batch refuses as a whole)."""
-    if ev.s.objective != "margin" or not available("numba"):
-        return None
-    from ..batch import force_closure as batch_force_closure
-
-    try:
-        r = batch_force_closure(P, N, ev.s.mu, model=ev.s.model,
-                                torsion=ev.s.torsion if ev.s.model == "soft" else None)
-    except GraspInputError:
-        return None
-    out: F = np.where(np.isnan(r.margin), -np.inf, r.margin)
-    return out
-
-
-def _start_gradients(ev: _Evaluator, P: F, N: F, grads: list[F | None]) -> list[F | None]:
-    """The margin gradients of the local search's starting sets (computed where the sampling skipped
-    them); a set whose evaluation fails keeps its sampled value and no gradient."""
-    out = []
-    for p, n, g in zip(P, N, grads):
-        if g is None:
-            _, g = ev(p, n)
-        out.append(g)
-    return out
-
-
 def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rng: np.random.Generator,
             stats: dict[str, Any], progress: bool) -> tuple[_Archive, str]:
     """Phases 1 and 2: every set scored, in an archive; the reason when nothing could be drawn."""
     t0 = time.perf_counter()
     archive = _Archive()
-    pool_p, pool_n, draws = _candidates(s, obj, edges, rng, stats)
+    pool_p, pool_n, draws = candidates(s, obj, edges, rng, stats)
     if len(draws) == 0:
         where = f" at least edge_clearance={s.edge_clearance:.3g} m from the sharp edges" if stats["rejected"][
             "edge"] else ""
@@ -268,7 +237,7 @@ def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rn
 
         bar = tqdm(total=len(draws) + (s.n_iters if s.local_search else 0), desc="multi-finger", leave=False)
     try:   # the bar is closed (its line cleared) whatever happens, Ctrl-C included
-        vals, grads = _sample(ev, pool_p, pool_n, draws, bar, archive)
+        vals, grads = sample(ev, pool_p, pool_n, draws, bar, archive)
         stats["sampled"] = len(draws)
         stats["time_sampling"] = time.perf_counter() - t0
         if s.local_search:
@@ -277,7 +246,7 @@ def _search(s: _Settings, obj: ObjectMesh, edges: SharpEdges, ev: _Evaluator, rn
             finite = vals[np.isfinite(vals)]
             temp0 = 0.05 * max(1e-3, float(np.nanstd(finite)) if len(finite) else 1.0)
             sp, sn = pool_p[draws[first]].copy(), pool_n[draws[first]].copy()
-            start = (sp, sn, vals[first].copy(), _start_gradients(ev, sp, sn, [grads[i] for i in first]))
+            start = (sp, sn, vals[first].copy(), start_gradients(ev, sp, sn, vals[first], [grads[i] for i in first]))
             stats["accepted_moves"] = _local_search(s, obj, edges, ev, rng, start, archive, bar, temp0)
             stats["time_local_search"] = time.perf_counter() - t1
     finally:
@@ -376,8 +345,10 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         fingertip sets dropped by the spacing bounds (``spacing``), sets whose program was unusable
         (``unusable``, re-scoring failures included), duplicates of better sets (``suppressed``) and
         distinct sets ranked below ``top_k`` (``below_top_k``); ``reason`` says why fewer than
-        ``top_k`` were found.  A solver failure on a degenerate object gives an empty result with
-        its reason, not an exception.
+        ``top_k`` were found.  ``stats["evaluations"]`` counts the fingertip sets scored,
+        ``stats["batch_rows"]`` the grasps :mod:`graspopt.batch` solved for them (the local search's
+        shifted copies included; 0 without numba).  A solver failure on a degenerate object gives an
+        empty result with its reason, not an exception.
     """
     obj = as_object_mesh(obj)
     s = _settings(obj, n_fingers, mu, model, torsion, objective, top_k, n_starts, n_iters, n_candidates,
@@ -394,6 +365,7 @@ def synthesize_multifinger(obj: ObjectMesh | Any, n_fingers: int = 3, *, mu: flo
         reason = reason or _reason(s, out, stats)
     stats["time_total"] = time.perf_counter() - t0
     stats["evaluations"] = ev.calls
+    stats["batch_rows"] = ev.rows
     stats["returned"] = len(out)
     return SynthesisResult(grasps=tuple(out), reason=reason, stats=stats, parameters=s.parameters(),
                            mesh_source=obj.source, mesh_sha256=obj.sha256, pipeline="multifinger",
