@@ -143,6 +143,7 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
     N, m = batch.mu.shape
     st = _Search(batch, tol, rel_gap)
     st.failed |= ~batch.kernel_ok
+    _compiled_search(st, int(max_solves))
     for _ in range(int(max_solves)):
         act = np.flatnonzero(~st.converged() & ~st.failed)
         if not len(act):
@@ -161,6 +162,36 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
         gap = np.where(lower > 0, st.hi / np.where(lower > 0, lower, 1.0) - 1.0, np.inf)
     gap = np.where((st.hi == lower) & ((lower == 0) | np.isinf(lower)), 0.0, gap)
     return BatchMinFriction(mu=st.hi, lower=lower, gap=gap, status=out_status.astype(str), solves=st.solves)
+
+
+def _compiled_search(st: "_Search", max_solves: int) -> None:
+    """The compiled search (:mod:`graspopt.batch._mf_kernel`) on every grasp the kernel takes; its
+    witnesses and certificates are checked here (balanced witness, exact roots in numpy) and give the
+    brackets the per-trial search starts from."""
+    from . import _mf_kernel
+
+    b = st.batch
+    run = np.flatnonzero(b.kernel_ok)
+    if not len(run):
+        return
+    N, m = b.mu.shape
+    sub = b if len(run) == N else _subset(b, run)
+    gamma = np.ascontiguousarray(np.ldexp(sub.torsion, -sub.exponent[:, None]))
+    local = np.ascontiguousarray(np.ldexp(sub.points - sub.centre[:, None, :], -sub.exponent[:, None, None]))
+    with _KERNEL_LOCK:
+        _, _, _, trials, _, x, c = _mf_kernel.search(np.ascontiguousarray(sub.basis), gamma, local,
+                                                     np.ascontiguousarray(sub.frames), m, sub.d,
+                                                     st.rel_gap, max_solves)
+    x = balanced(sub, x)
+    yes = witness_margins(sub, x)[1]
+    st.hi[run] = np.where(yes, witness_root(sub, x), np.inf)
+    st.lo[run] = np.maximum(certificate_root(sub, c), 0.0)
+    st.solves[run] = trials
+    # the per-trial search goes on from the checked bracket
+    lo, hi = st.lo[run], st.hi[run]
+    both = (lo > 0) & np.isfinite(hi)
+    st.trial[run] = np.where(both, np.sqrt(np.where(both, lo * hi, 1.0)),
+                             np.where(np.isfinite(hi), hi / GROWTH, np.where(lo > 0, lo * GROWTH, 1.0)))
 
 
 def _at(batch: Batch, rows: NDArray[np.intp], mu: NDArray[np.float64]) -> Batch:

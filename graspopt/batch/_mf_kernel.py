@@ -1,0 +1,427 @@
+"""The compiled search of :func:`graspopt.batch.min_friction`: one barrier path per grasp whose friction
+coefficient follows Newton's estimate of ``mu*`` as the path is traced.
+
+Per grasp, in the normalised frame with the *unscaled* local forces ``x = (f_n, f_t[, tau])``:
+
+1. **Kernel, once.**  A Householder QR of the wrench basis ``W'`` gives ``x0`` (internal force with unit
+   normal sum) and ``E`` (the kernel directions with zero normal sum), as in the force-closure kernel;
+   they do not depend on the friction coefficient.
+2. **Margin program at ``nu = 1 / mu``.**  With the scale ``D(nu) = diag(1, nu, nu[, 1 / gamma])`` the
+   scaled forces ``y = D x`` have the standard second-order cones, and ``max s`` subject to ``y_i(w) - s e_0
+   in SOC`` is the barrier problem of the force-closure kernel over ``x0s = D x0``, ``Es = D E``.
+3. **Moving trial.**  At every centre of the barrier path (parameter ``t``) the dual ``lam_i = 2 J c_i /
+   (t q_i)`` gives the dual wrench (``W' c = D (lam - tau a)`` in the least-squares sense, ``tau = x0s .
+   lam``) and the envelope slope ``d s* / d nu = sum_i lam_i,t . x_i,t``; the primal point ``x0 + E w``
+   and the dual wrench give the two bracket ends (their exact roots, as :mod:`graspopt.batch._min_friction`
+   computes them again in numpy).  ``nu`` then moves to Newton's estimate ``nu - s / slope`` (kept inside
+   the bracket), the margin ``s`` drops where the new cones cut the point off, and the path goes on
+   with ``t`` multiplied by ``T_GROWTH``: one path replaces a full barrier solve per trial.
+
+The search stops when the bracket is below the target; its witness and certificate are returned for
+the numpy checks, which decide everything (nothing here is trusted).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ._linalg import _FAST, _apply_qt, _factored_solve, _qr_kernel, _rank_ratio, _solve_upper
+from ._mf_barrier import _cone_values, _max_step, _newton
+from ._mf_pairs import pair_bracket
+from ._mf_polish import certificate, polish
+
+SETTLED = 0        # the bracket is below the target: x (witness) and c (certificate) are set
+UNSETTLED = 1      # not settled within the budget (x, c hold the best ends found, if any)
+ILL = 2            # rank not certain, no internal force, or non-finite input: the caller's other paths
+
+RANK_FLOOR = 1e-7      # as the force-closure kernel: certified sigma_min / sigma_max for full rank
+T_START = 10.0         # first barrier parameter, in units of the barrier's complexity 2 m
+T_GROWTH = 10.0        # barrier parameter growth per centre
+T_LAST = 1e-13         # the path stops once 2 m / t is below this (the dual has lost its accuracy)
+MAX_NEWTON = 160       # Newton steps per grasp
+CENTRED = 0.2          # Newton decrement below which an iterate counts as centred
+POLISHED = 1e-6        # decrement at which the bracket ends are read once t is large
+MIN_PUSH = 1e-9        # a witness counts only if every contact pushes with this share of the total
+IDLE_RTOL = 1e-8       # a contact with |W_i' c| below this share of the largest is idle for the certificate
+GROWTH = 8.0           # largest factor of one trial move while one end of the bracket is unknown
+PAD = 1e-3             # Newton trials stay this fraction of the bracket's log-width inside it
+TARGET_SHARE = 0.25    # the search stops at this share of the caller's relative gap (rounding room)
+POLISH_GAP = 1e-2      # point contacts: from centres with 2 m / t below this, Newton on the optimality conditions
+ACTIVE_SHARE = 1e-2    # ... with the contacts whose dual normal part is at least this share of the largest active
+MAX_POLISHES = 3       # polishes per grasp
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _kernel_basis(W, m, d):  # pragma: no cover - compiled
+    """(ok, R, V, beta, x0, E) of the unscaled basis W (6, n); ok False for an uncertain rank or no
+    internal force with positive normal sum."""
+    p, n = W.shape
+    A = W.T.copy()
+    R, K, V, beta = _qr_kernel(A, p)
+    k0 = n - p
+    x0 = np.zeros(n)
+    E = np.zeros((n, max(k0 - 1, 0)))
+    if _rank_ratio(R) < RANK_FLOOR or k0 < 2:
+        return False, R, V, beta, x0, E
+    b = np.zeros(k0)
+    nb2 = 0.0
+    for j in range(k0):
+        for i in range(m):
+            b[j] += K[i * d, j]
+        nb2 += b[j] * b[j]
+    if nb2 <= 1e-24 * n:
+        return False, R, V, beta, x0, E
+    for i in range(n):
+        acc = 0.0
+        for j in range(k0):
+            acc += K[i, j] * b[j]
+        x0[i] = acc / nb2
+    # E = K H[:, 1:] with H the reflector taking b to -sign(b_0) ||b|| e_1 (orthonormal, zero normal sum)
+    nb = np.sqrt(nb2)
+    v = b.copy()
+    v[0] += nb if b[0] >= 0.0 else -nb
+    vv = 0.0
+    for j in range(k0):
+        vv += v[j] * v[j]
+    for i in range(n):
+        kv = 0.0
+        for j in range(k0):
+            kv += K[i, j] * v[j]
+        for j in range(1, k0):
+            E[i, j - 1] = K[i, j] - 2.0 * kv * v[j] / vv
+    return True, R, V, beta, x0, E
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _scale(nu, gamma, m, d, x0, E, sc, x0s, Es):  # pragma: no cover - compiled
+    """Fill sc = diag of D(nu), x0s = D x0, Es = D E."""
+    for i in range(m):
+        sc[i * d] = 1.0
+        for j in range(1, min(d, 3)):
+            sc[i * d + j] = nu
+        if d == 4:
+            sc[i * d + 3] = 1.0 / gamma[i]
+    for i in range(x0.shape[0]):
+        x0s[i] = sc[i] * x0[i]
+        for j in range(E.shape[1]):
+            Es[i, j] = sc[i] * E[i, j]
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _witness_root(x, gamma, m, d):  # pragma: no cover - compiled
+    """Smallest common mu at which the unscaled forces x lie in every cone (inf if none)."""
+    total = 0.0
+    for i in range(m):
+        total += x[i * d]
+    root = 0.0
+    for i in range(m):
+        fn = x[i * d]
+        room = fn * fn
+        if d == 4:
+            room -= (x[i * d + 3] / gamma[i]) ** 2
+        if not (fn >= MIN_PUSH * total and room > 0.0 and total > 0.0):
+            return np.inf
+        ft2 = 0.0
+        for j in range(1, min(d, 3)):
+            ft2 += x[i * d + j] * x[i * d + j]
+        root = max(root, np.sqrt(ft2 / room))
+    return root
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _certificate_root(W, cw, gamma, m, d, g):  # pragma: no cover - compiled
+    """Largest common mu at which ``g = W' cw`` lies in every dual cone (-inf if at none; g filled)."""
+    p, n = W.shape
+    big = 0.0
+    for col in range(n):
+        acc = 0.0
+        for r in range(p):
+            acc += W[r, col] * cw[r]
+        g[col] = acc
+    sizes = np.zeros(m)
+    for i in range(m):
+        acc = 0.0
+        for j in range(d):
+            acc += g[i * d + j] * g[i * d + j]
+        sizes[i] = np.sqrt(acc)
+        big = max(big, sizes[i])
+    if not (big > 0.0 and np.isfinite(big)):
+        return -np.inf
+    root = np.inf
+    for i in range(m):
+        if sizes[i] <= IDLE_RTOL * big:
+            continue
+        gn = g[i * d]
+        room = gn * gn
+        if d == 4:
+            room -= (gamma[i] * g[i * d + 3]) ** 2
+        if gn < 0.0 or room < 0.0:
+            return -np.inf
+        gt2 = 0.0
+        for j in range(1, min(d, 3)):
+            gt2 += g[i * d + j] * g[i * d + j]
+        if gt2 > 0.0:
+            root = min(root, np.sqrt(room / gt2))
+    return root
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _dual(x0s, sc, c, q, t, m, d, V, beta, R, x, lam, r):  # pragma: no cover - compiled
+    """At a centre: (tau, slope, cw) with lam (n,) the dual, cw (6,) the dual wrench (unscaled basis)
+    and slope the envelope derivative ``d s* / d nu`` against the unscaled forces x."""
+    n = x0s.shape[0]
+    for i in range(m):
+        scale = 2.0 / (t * q[i])
+        lam[i * d] = scale * c[i, 0]
+        for j in range(1, d):
+            lam[i * d + j] = -scale * c[i, j]
+    tau = 0.0
+    slope = 0.0
+    for i in range(n):
+        tau += x0s[i] * lam[i]
+    for i in range(m):
+        for j in range(1, min(d, 3)):
+            slope += lam[i * d + j] * x[i * d + j]
+    for i in range(n):
+        r[i] = sc[i] * lam[i]
+    for i in range(m):
+        r[i * d] -= tau
+    qr = _apply_qt(V, beta, r)
+    cw = _solve_upper(R, qr[:R.shape[0]])
+    return tau, slope, cw
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _next_mu(mu, est, lo, hi):  # pragma: no cover - compiled
+    """Next trial coefficient from the current one, Newton's estimate (NaN without one) and the
+    bracket [lo, hi]: the estimate when it stays inside (and within GROWTH of mu), else a safe step."""
+    both = lo > 0.0 and hi < np.inf
+    if both:
+        ratio = hi / lo
+        pad = ratio ** PAD
+        if est > lo * pad and est < hi / pad and est < GROWTH * mu and est > mu / GROWTH:
+            return est
+        if est > lo and est < hi:
+            return min(max(est, lo * pad), hi / pad)
+        return np.sqrt(lo * hi)
+    if hi == np.inf:
+        if est > max(mu, lo) and est < GROWTH * mu:
+            return est
+        if est > lo and est < mu and est > mu / GROWTH:
+            return est
+        return GROWTH * max(mu, lo)
+    if est < min(mu, hi) and est > mu / GROWTH:
+        return est
+    return min(mu, hi) / GROWTH
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _recut(x0s, Es, w, s, m, d, y, c, q):  # pragma: no cover - compiled
+    """After a change of the scale: the margin s, lowered (by the smallest cone's old room) where the new
+    cones cut the point (w, s) off; y, c, q hold the cone values of the returned point."""
+    room = np.inf
+    for i in range(m):
+        room = min(room, c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
+    if _cone_values(x0s, Es, w, s, m, d, y, c, q):
+        return s
+    low = np.inf
+    for i in range(m):
+        low = min(low, c[i, 0] + s - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
+    s = low - max(room, 1e-300)
+    _cone_values(x0s, Es, w, s, m, d, y, c, q)
+    return s
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _damped_step(x0s, Es, w, s, dz, dec, m, d, y, c, q, w_new, dy):  # pragma: no cover - compiled
+    """A damped Newton step (``1 / (1 + dec)`` while dec is large, halved until strictly feasible):
+    (s, ok) with w updated in place; y, c, q hold the new point's cone values."""
+    k = w.shape[0]
+    alpha = 1.0 if dec < 0.25 else 1.0 / (1.0 + dec)
+    alpha = min(alpha, 0.99 * _max_step(Es, c, dz, m, d, dy))
+    for _ in range(30):
+        for j in range(k):
+            w_new[j] = w[j] + alpha * dz[j]
+        s_new = s + alpha * dz[k]
+        if _cone_values(x0s, Es, w_new, s_new, m, d, y, c, q):
+            w[:] = w_new
+            return s_new, True
+        alpha *= 0.5
+    _cone_values(x0s, Es, w, s, m, d, y, c, q)
+    return s, False
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _predict(x0s, Es, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy):  # pragma: no cover - compiled
+    """The tangent of the central path (``dz/dt = H^-1 e_s``, H factored in L) towards t_new; returns s."""
+    k = w.shape[0]
+    g[:] = 0.0
+    g[k] = 1.0
+    _factored_solve(L, g, z, dz)
+    alpha = min(t_new - t, 0.9 * _max_step(Es, c, dz, m, d, dy))
+    for _ in range(8):
+        for j in range(k):
+            w_new[j] = w[j] + alpha * dz[j]
+        s_new = s + alpha * dz[k]
+        if _cone_values(x0s, Es, w_new, s_new, m, d, y, c, q):
+            w[:] = w_new
+            return s_new
+        alpha *= 0.5
+    _cone_values(x0s, Es, w, s, m, d, y, c, q)
+    return s
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _take(W, gamma, m, d, x, cw, ends, x_out, c_out):  # pragma: no cover - compiled
+    """ends = [hi, lo] tightened by the witness x and the certificate cw (x_out, c_out with them)."""
+    up = _witness_root(x, gamma, m, d)
+    if up < ends[0]:
+        ends[0] = up
+        x_out[:] = x
+    g = np.zeros(x.shape[0])
+    down = _certificate_root(W, cw, gamma, m, d, g)
+    if down > ends[1]:
+        ends[1] = down
+        c_out[:] = cw
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _try_polish(W, gamma, m, d, x0, E, w, mu, lam, R, V, beta, x, r, ends, x_out, c_out, rel_gap
+                ):  # pragma: no cover - compiled
+    """Polish from the centre (w, mu) with dual lam (:mod:`graspopt.batch._mf_polish`): first with the
+    contacts whose dual normal part is at least ACTIVE_SHARE of the largest, then (three contacts)
+    with the other sets of two or three; stops once ``ends`` (tightened) is settled."""
+    big = 0.0
+    for i in range(m):
+        big = max(big, lam[i * d])
+    guess = np.zeros(m, dtype=np.bool_)
+    for i in range(m):
+        guess[i] = lam[i * d] >= ACTIVE_SHARE * big
+    sets = [guess]
+    if m == 3:
+        for a0, a1, a2 in ((True, True, True), (True, True, False), (True, False, True), (False, True, True)):
+            other = np.array([a0, a1, a2])
+            if (other != guess).any():
+                sets.append(other)
+    mult = np.zeros(m)
+    for active in sets:
+        wp = w.copy()
+        mu_p, ok = polish(x0, E, m, wp, mu, mult, active, x)
+        if not ok:
+            continue
+        cw = certificate(R, V, beta, x, mu_p, mult, m, r)
+        _take(W, gamma, m, d, x, cw, ends, x_out, c_out)
+        if ends[1] > 0.0 and ends[0] <= ends[1] * (1.0 + TARGET_SHARE * rel_gap):
+            return
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pragma: no cover - compiled
+    """One grasp (module docstring; P (m, 3) normalised positions, F (m, 3, 3) contact frames): fills
+    x_out (n,) and c_out (6,); returns (status, upper, lower, trials, Newton steps)."""
+    p, n = W.shape
+    for i in range(p):
+        for j in range(n):
+            if not np.isfinite(W[i, j]):
+                return ILL, np.inf, 0.0, 0, 0
+    ok, R, V, beta, x0, E = _kernel_basis(W, m, d)
+    if not ok:
+        return ILL, np.inf, 0.0, 0, 0
+    k = E.shape[1]
+    hi, lo = _witness_root(x0, gamma, m, d), 0.0
+    x_out[:] = x0
+    ends = np.zeros(2)
+    if m == 3 and d == 3:
+        xp, cp = np.zeros(n), np.zeros(p)
+        if pair_bracket(P, F, xp, cp)[1]:
+            ends[0], ends[1] = hi, lo
+            _take(W, gamma, m, d, xp, cp, ends, x_out, c_out)
+            hi, lo = ends[0], ends[1]
+            if lo > 0.0 and hi <= lo * (1.0 + TARGET_SHARE * rel_gap):
+                return SETTLED, hi, lo, 0, 0
+    mu = min(1.0, hi)
+    sc, x0s, Es = np.zeros(n), np.zeros(n), np.zeros((n, k))
+    _scale(1.0 / mu, gamma, m, d, x0, E, sc, x0s, Es)
+    y, c, q, x, lam, r, g_w = np.zeros(n), np.zeros((m, d)), np.zeros(m), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    H, L = np.zeros((k + 1, k + 1)), np.zeros((k + 1, k + 1))
+    g, u, z, dz = np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1)
+    w, w_new, dy = np.zeros(k), np.zeros(k), np.zeros(n)
+    _cone_values(x0s, Es, w, 0.0, m, d, y, c, q)
+    low = np.inf
+    for i in range(m):
+        low = min(low, c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
+    s = low - 1.0 / m
+    _cone_values(x0s, Es, w, s, m, d, y, c, q)
+    nb = 2.0 * m
+    t = nb * T_START
+    trials, steps, polishes = 1, 0, 0
+    while steps < MAX_NEWTON:
+        dec, ok = _newton(Es, c, q, t, m, d, H, g, u, L, z, dz)
+        steps += 1
+        if not ok:
+            break
+        if dec >= CENTRED or (nb / t < 1e-6 and dec >= POLISHED):
+            s, ok = _damped_step(x0s, Es, w, s, dz, dec, m, d, y, c, q, w_new, dy)
+            if not ok:
+                break
+            continue
+        # a centre: bracket ends, then the trial moves to Newton's estimate and t grows
+        for i in range(n):
+            x[i] = x0[i]
+            for j in range(k):
+                x[i] += E[i, j] * w[j]
+        up = _witness_root(x, gamma, m, d)
+        if up < hi:
+            hi = up
+            x_out[:] = x
+        tau, slope, cw = _dual(x0s, sc, c, q, t, m, d, V, beta, R, x, lam, r)
+        down = _certificate_root(W, cw, gamma, m, d, g_w)
+        if down > lo:
+            lo = down
+            c_out[:] = cw
+        if lo > 0.0 and hi <= lo * (1.0 + TARGET_SHARE * rel_gap):
+            return SETTLED, hi, lo, trials, steps
+        if d == 3 and nb / t <= POLISH_GAP and polishes < MAX_POLISHES:
+            polishes += 1
+            ends[0], ends[1] = hi, lo
+            _try_polish(W, gamma, m, d, x0, E, w, up if np.isfinite(up) else mu, lam, R, V, beta, x, r,
+                        ends, x_out, c_out, rel_gap)
+            hi, lo = ends[0], ends[1]
+            if lo > 0.0 and hi <= lo * (1.0 + TARGET_SHARE * rel_gap):
+                return SETTLED, hi, lo, trials, steps
+        t_new = T_GROWTH * t
+        if nb / t_new < T_LAST:
+            break
+        est = np.nan
+        if slope < 0.0:
+            nu_est = 1.0 / mu - 0.5 * (s + tau) / slope
+            est = 1.0 / nu_est if nu_est > 0.0 else np.inf
+        mu_new = _next_mu(mu, est, lo, hi)
+        if mu_new != mu:
+            if trials >= max_trials or not np.isfinite(mu_new):
+                break
+            trials += 1
+            mu = mu_new
+            _scale(1.0 / mu, gamma, m, d, x0, E, sc, x0s, Es)
+            s = _recut(x0s, Es, w, s, m, d, y, c, q)
+        else:
+            s = _predict(x0s, Es, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy)
+        t = t_new
+    return UNSETTLED, hi, lo, trials, steps
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
+def search(W, gamma, P, F, m, d, rel_gap, max_trials):  # pragma: no cover - compiled
+    """Every grasp of W (N, 6, n) (unscaled bases; gamma (N, m) normalised torsion lengths, unused for
+    point contacts; P (N, m, 3) normalised positions and F (N, m, 3, 3) contact frames): status (N,), upper (N,), lower (N,), trials (N,), Newton steps (N,), witnesses
+    x (N, n) and certificates c (N, 6) of the two ends."""
+    N, p, n = W.shape
+    status = np.zeros(N, dtype=np.int64)
+    upper, lower = np.zeros(N), np.zeros(N)
+    trials, steps = np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64)
+    x, c = np.zeros((N, n)), np.zeros((N, p))
+    for g in prange(N):
+        st, hi, lo, tr, ns = _search_one(W[g], gamma[g], P[g], F[g], m, d, rel_gap, max_trials, x[g], c[g])
+        status[g], upper[g], lower[g], trials[g], steps[g] = st, hi, lo, tr, ns
+    return status, upper, lower, trials, steps, x, c
