@@ -17,8 +17,15 @@ Per grasp, in the normalised frame with the *unscaled* local forces ``x = (f_n, 
    the bracket), the margin ``s`` drops where the new cones cut the point off, and the path goes on
    with ``t`` multiplied by ``T_GROWTH``: one path replaces a full barrier solve per trial.
 
+Before the path, three point contacts try the closed form of :mod:`graspopt.batch._mf_pairs` (the
+optimum squeezes one pair); from the centres with a small duality gap, point contacts try Newton on the
+optimality conditions (:mod:`graspopt.batch._mf_polish`), which ends on both bracket ends to rounding.
 The search stops when the bracket is below the target; its witness and certificate are returned for
 the numpy checks, which decide everything (nothing here is trusted).
+
+numba's disk cache (``cache=True``) does not notice edits to the functions this module calls in other
+modules (``_mf_barrier``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after changing those, delete
+``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
 """
 
 from __future__ import annotations
@@ -26,8 +33,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._linalg import _FAST, _apply_qt, _factored_solve, _qr_kernel, _rank_ratio, _solve_upper
-from ._mf_barrier import _cone_values, _max_step, _newton
+from ._linalg import _FAST, _apply_qt, _qr_kernel, _rank_ratio, _solve_upper
+from ._mf_barrier import _cone_values, _damped_step, _newton, _predict
 from ._mf_pairs import pair_bracket
 from ._mf_polish import certificate, polish
 
@@ -47,9 +54,9 @@ IDLE_RTOL = 1e-8       # a contact with |W_i' c| below this share of the largest
 GROWTH = 8.0           # largest factor of one trial move while one end of the bracket is unknown
 PAD = 1e-3             # Newton trials stay this fraction of the bracket's log-width inside it
 TARGET_SHARE = 0.25    # the search stops at this share of the caller's relative gap (rounding room)
-POLISH_GAP = 1e-2      # point contacts: from centres with 2 m / t below this, Newton on the optimality conditions
+POLISH_GAP = 0.2       # point contacts: from centres with 2 m / t below this, Newton on the optimality conditions
 ACTIVE_SHARE = 1e-2    # ... with the contacts whose dual normal part is at least this share of the largest active
-MAX_POLISHES = 3       # polishes per grasp
+MAX_POLISHES = 4       # polishes per grasp
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -234,52 +241,13 @@ def _recut(x0s, Es, w, s, m, d, y, c, q):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _damped_step(x0s, Es, w, s, dz, dec, m, d, y, c, q, w_new, dy):  # pragma: no cover - compiled
-    """A damped Newton step (``1 / (1 + dec)`` while dec is large, halved until strictly feasible):
-    (s, ok) with w updated in place; y, c, q hold the new point's cone values."""
-    k = w.shape[0]
-    alpha = 1.0 if dec < 0.25 else 1.0 / (1.0 + dec)
-    alpha = min(alpha, 0.99 * _max_step(Es, c, dz, m, d, dy))
-    for _ in range(30):
-        for j in range(k):
-            w_new[j] = w[j] + alpha * dz[j]
-        s_new = s + alpha * dz[k]
-        if _cone_values(x0s, Es, w_new, s_new, m, d, y, c, q):
-            w[:] = w_new
-            return s_new, True
-        alpha *= 0.5
-    _cone_values(x0s, Es, w, s, m, d, y, c, q)
-    return s, False
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _predict(x0s, Es, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy):  # pragma: no cover - compiled
-    """The tangent of the central path (``dz/dt = H^-1 e_s``, H factored in L) towards t_new; returns s."""
-    k = w.shape[0]
-    g[:] = 0.0
-    g[k] = 1.0
-    _factored_solve(L, g, z, dz)
-    alpha = min(t_new - t, 0.9 * _max_step(Es, c, dz, m, d, dy))
-    for _ in range(8):
-        for j in range(k):
-            w_new[j] = w[j] + alpha * dz[j]
-        s_new = s + alpha * dz[k]
-        if _cone_values(x0s, Es, w_new, s_new, m, d, y, c, q):
-            w[:] = w_new
-            return s_new
-        alpha *= 0.5
-    _cone_values(x0s, Es, w, s, m, d, y, c, q)
-    return s
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _take(W, gamma, m, d, x, cw, ends, x_out, c_out):  # pragma: no cover - compiled
-    """ends = [hi, lo] tightened by the witness x and the certificate cw (x_out, c_out with them)."""
+def _take(W, gamma, m, d, x, cw, ends, x_out, c_out, g):  # pragma: no cover - compiled
+    """ends = [hi, lo] tightened by the witness x and the certificate cw (x_out, c_out with them; g (n,)
+    work space)."""
     up = _witness_root(x, gamma, m, d)
     if up < ends[0]:
         ends[0] = up
         x_out[:] = x
-    g = np.zeros(x.shape[0])
     down = _certificate_root(W, cw, gamma, m, d, g)
     if down > ends[1]:
         ends[1] = down
@@ -287,31 +255,43 @@ def _take(W, gamma, m, d, x, cw, ends, x_out, c_out):  # pragma: no cover - comp
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _try_polish(W, gamma, m, d, x0, E, w, mu, lam, R, V, beta, x, r, ends, x_out, c_out, rel_gap
-                ):  # pragma: no cover - compiled
-    """Polish from the centre (w, mu) with dual lam (:mod:`graspopt.batch._mf_polish`): first with the
-    contacts whose dual normal part is at least ACTIVE_SHARE of the largest, then (three contacts)
-    with the other sets of two or three; stops once ``ends`` (tightened) is settled."""
+def _active_sets(lam, m, d):  # pragma: no cover - compiled
+    """Rows of guesses of the active contacts, most likely first: those whose dual normal part is at
+    least ACTIVE_SHARE of the largest, then (three contacts) the other sets of two or three."""
     big = 0.0
     for i in range(m):
         big = max(big, lam[i * d])
-    guess = np.zeros(m, dtype=np.bool_)
+    rows = 5 if m == 3 else 1
+    sets = np.zeros((rows, m), dtype=np.bool_)
     for i in range(m):
-        guess[i] = lam[i * d] >= ACTIVE_SHARE * big
-    sets = [guess]
+        sets[0, i] = lam[i * d] >= ACTIVE_SHARE * big
     if m == 3:
-        for a0, a1, a2 in ((True, True, True), (True, True, False), (True, False, True), (False, True, True)):
-            other = np.array([a0, a1, a2])
-            if (other != guess).any():
-                sets.append(other)
-    mult = np.zeros(m)
-    for active in sets:
-        wp = w.copy()
-        mu_p, ok = polish(x0, E, m, wp, mu, mult, active, x)
+        sets[1:, :] = True
+        for r in range(3):
+            sets[2 + r, 2 - r] = False
+    return sets
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _try_polish(W, gamma, m, d, x0, E, w, mu, lam, R, V, beta, x, r, ends, x_out, c_out, rel_gap
+                ):  # pragma: no cover - compiled
+    """Polish from the centre (w, mu) with dual lam (:mod:`graspopt.batch._mf_polish`) for each guess of
+    :func:`_active_sets`; stops once ``ends`` (tightened) is settled."""
+    k = E.shape[1]
+    size = k + 1 + m
+    J, Fv, dz = np.zeros((size, size)), np.zeros(size), np.zeros(size)
+    G, A, b = np.zeros((k + 1, m)), np.zeros((m, m)), np.zeros(m)
+    wp, mult, g = np.zeros(k), np.zeros(m), np.zeros(x.shape[0])
+    sets = _active_sets(lam, m, d)
+    for row in range(sets.shape[0]):
+        if row > 0 and (sets[row] == sets[0]).all():
+            continue
+        wp[:] = w
+        mu_p, ok = polish(x0, E, m, wp, mu, mult, sets[row], x, J, Fv, dz, G, A, b)
         if not ok:
             continue
         cw = certificate(R, V, beta, x, mu_p, mult, m, r)
-        _take(W, gamma, m, d, x, cw, ends, x_out, c_out)
+        _take(W, gamma, m, d, x, cw, ends, x_out, c_out, g)
         if ends[1] > 0.0 and ends[0] <= ends[1] * (1.0 + TARGET_SHARE * rel_gap):
             return
 
@@ -336,7 +316,7 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pra
         xp, cp = np.zeros(n), np.zeros(p)
         if pair_bracket(P, F, xp, cp)[1]:
             ends[0], ends[1] = hi, lo
-            _take(W, gamma, m, d, xp, cp, ends, x_out, c_out)
+            _take(W, gamma, m, d, xp, cp, ends, x_out, c_out, np.zeros(n))
             hi, lo = ends[0], ends[1]
             if lo > 0.0 and hi <= lo * (1.0 + TARGET_SHARE * rel_gap):
                 return SETTLED, hi, lo, 0, 0

@@ -32,9 +32,34 @@ from ._linalg import _FAST
 EPS_SHARE = 4e-9   # the third contact's share of the witness's normal force (MIN_PUSH is 1e-9)
 
 
+# 3-vectors as tuples: numba keeps them in registers (no array temporaries on this per-grasp path)
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _row(A, i):  # pragma: no cover - compiled
+    return (A[i, 0], A[i, 1], A[i, 2])
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _dot(a, b):  # pragma: no cover - compiled
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _lin(alpha, a, beta, b):  # pragma: no cover - compiled
+    """alpha a + beta b."""
+    return (alpha * a[0] + beta * b[0], alpha * a[1] + beta * b[1], alpha * a[2] + beta * b[2])
+
+
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _cross(a, b):  # pragma: no cover - compiled
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _local(F, i, v):  # pragma: no cover - compiled
+    """The components of v in the frame of contact i (rows of F[i])."""
+    return (F[i, 0, 0] * v[0] + F[i, 0, 1] * v[1] + F[i, 0, 2] * v[2],
+            F[i, 1, 0] * v[0] + F[i, 1, 1] * v[1] + F[i, 1, 2] * v[2],
+            F[i, 2, 0] * v[0] + F[i, 2, 1] * v[1] + F[i, 2, 2] * v[2])
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -55,16 +80,17 @@ def _deepest(G0, G1, mu):  # pragma: no cover - compiled
         delta = np.sqrt(max(G0[1] ** 2 + G0[2] ** 2 - a0 * a0, 0.0))
         sigma = kappa * delta / np.sqrt(1.0 - kappa * kappa)
         beta = (sigma - a0) / g1t
-    g = G0 + beta * G1
+    g = _lin(1.0, G0, beta, G1)
     return beta, g[0] - mu * np.sqrt(g[1] ** 2 + g[2] ** 2)
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _squeeze(P, F, i, j):  # pragma: no cover - compiled
     """(sigma, tan theta_i, tan theta_j) of the squeeze of the pair (i, j); sigma 0 when it cannot push."""
-    u = P[j] - P[i]
-    u = u / np.sqrt((u * u).sum())
-    ci, cj = (u * F[i, 0]).sum(), -(u * F[j, 0]).sum()   # F[i, 0] = -n_i
+    u = _lin(1.0, _row(P, j), -1.0, _row(P, i))
+    ci, cj = _dot(u, _row(F[i], 0)), -_dot(u, _row(F[j], 0))   # F[i, 0] = -n_i
+    size = np.sqrt(_dot(u, u))
+    ci, cj = ci / size, cj / size
     sigma = 1.0 if ci > 0.0 else -1.0
     ci, cj = sigma * ci, sigma * cj
     if not (ci > 0.0 and cj > 0.0):
@@ -76,31 +102,30 @@ def _squeeze(P, F, i, j):  # pragma: no cover - compiled
 def _witness(P, F, i, j, k, sigma, x):  # pragma: no cover - compiled
     """Fill x (9,) with the squeeze of (i, j) plus a trace of the edge squeezes loading k; False when
     no edge squeeze pushes at k."""
-    u = P[j] - P[i]
-    u = sigma * u / np.sqrt((u * u).sum())
-    N = _cross(P[j] - P[i], P[k] - P[i])
-    N = N / np.sqrt((N * N).sum())
-    inward = F[k, 0]
-    q = inward - (inward * N).sum() * N
-    q2 = (q * q).sum()
+    pi, pj, pk = _row(P, i), _row(P, j), _row(P, k)
+    u = _lin(1.0, pj, -1.0, pi)
+    u = _lin(sigma / np.sqrt(_dot(u, u)), u, 0.0, u)
+    N = _cross(_lin(1.0, pj, -1.0, pi), _lin(1.0, pk, -1.0, pi))
+    inward = _row(F[k], 0)
+    q = _lin(1.0, inward, -_dot(inward, N) / _dot(N, N), N)
+    q2 = _dot(q, q)
     if not q2 > 0.0:
         return False
     # q = b_i (p_i - p_k) + b_j (p_j - p_k): the edge tensions, from the 2 x 2 normal equations
-    e1, e2 = P[i] - P[k], P[j] - P[k]
-    a11, a12, a22 = (e1 * e1).sum(), (e1 * e2).sum(), (e2 * e2).sum()
-    r1, r2 = (e1 * q).sum(), (e2 * q).sum()
+    e1, e2 = _lin(1.0, pi, -1.0, pk), _lin(1.0, pj, -1.0, pk)
+    a11, a12, a22 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
+    r1, r2 = _dot(e1, q), _dot(e2, q)
     det = a11 * a22 - a12 * a12
     if not det > 0.0:
         return False
     bi, bj = (a22 * r1 - a12 * r2) / det, (a11 * r2 - a12 * r1) / det
     eps = EPS_SHARE * 2.0 / q2
-    forces = np.zeros((3, 3))
-    forces[i] = u - eps * bi * e1
-    forces[j] = -u - eps * bj * e2
-    forces[k] = eps * (bi * e1 + bj * e2)
-    for c in range(3):
-        for r in range(3):
-            x[3 * c + r] = (F[c, r] * forces[c]).sum()
+    fi = _lin(1.0, u, -eps * bi, e1)
+    fj = _lin(-1.0, u, -eps * bj, e2)
+    fk = _lin(eps * bi, e1, eps * bj, e2)
+    for c, f in ((i, fi), (j, fj), (k, fk)):
+        loc = _local(F, c, f)
+        x[3 * c], x[3 * c + 1], x[3 * c + 2] = loc[0], loc[1], loc[2]
     return True
 
 
@@ -108,29 +133,27 @@ def _witness(P, F, i, j, k, sigma, x):  # pragma: no cover - compiled
 def _certificate(P, F, a, b, k, sigma_a, mu, cw):  # pragma: no cover - compiled
     """Fill cw (6,) with the twist of the module docstring for the limiting contact a; returns the
     margin ``h`` of its velocity at k in the dual cone (>= 0: a certificate at mu)."""
-    u = P[b] - P[a]
-    f = sigma_a * u / np.sqrt((u * u).sum())      # the squeeze's force at a
-    inward = F[a, 0]
-    tang = f - (f * inward).sum() * inward
-    tn = np.sqrt((tang * tang).sum())
+    pa, pb = _row(P, a), _row(P, b)
+    u = _lin(1.0, pb, -1.0, pa)
+    f = _lin(sigma_a / np.sqrt(_dot(u, u)), u, 0.0, u)      # the squeeze's force at a
+    inward = _row(F[a], 0)
+    tang = _lin(1.0, f, -_dot(f, inward), inward)
+    tn = np.sqrt(_dot(tang, tang))
     if not tn > 0.0:
         return -np.inf
-    V = mu * inward - tang / tn
-    d = P[a] - P[b]
-    dd = (d * d).sum()
-    ct0 = _cross(d, V) / dd
-    axis = d / np.sqrt(dd)
-    rel = P[k] - P[b]
-    A, B = _cross(ct0, rel), _cross(axis, rel)
-    G0, G1 = np.zeros(3), np.zeros(3)
-    for r in range(3):
-        G0[r] = (F[k, r] * A).sum()
-        G1[r] = (F[k, r] * B).sum()
+    V = _lin(mu, inward, -1.0 / tn, tang)
+    d = _lin(1.0, pa, -1.0, pb)
+    dd = _dot(d, d)
+    ct0 = _lin(1.0 / dd, _cross(d, V), 0.0, d)
+    axis = _lin(1.0 / np.sqrt(dd), d, 0.0, d)
+    rel = _lin(1.0, _row(P, k), -1.0, pb)
+    G0, G1 = _local(F, k, _cross(ct0, rel)), _local(F, k, _cross(axis, rel))
     beta, h = _deepest(G0, G1, mu)
-    ct = ct0 + beta * axis
-    cf = -_cross(ct, P[b])
-    cw[:3] = cf
-    cw[3:] = ct
+    ct = _lin(1.0, ct0, beta, axis)
+    cf = _cross(pb, ct)          # -ct x p_b
+    for r in range(3):
+        cw[r] = cf[r]
+        cw[3 + r] = ct[r]
     return h
 
 

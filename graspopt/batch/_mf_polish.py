@@ -101,12 +101,13 @@ def _system(x0, E, w, mu, lam, active, m, x, J, F):  # pragma: no cover - compil
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _multipliers(x0, E, w, mu, active, m, x, lam):  # pragma: no cover - compiled
+def _multipliers(x0, E, w, mu, active, m, x, lam, G, A, b):  # pragma: no cover - compiled
     """lam: least-squares multipliers of the stationarity conditions at (w, mu) for the active contacts
-    (the conditions are linear in lam; Newton then starts on consistent multipliers)."""
+    (the conditions are linear in lam; Newton then starts on consistent multipliers).  G (k + 1, m),
+    A (m, m), b (m,): work space."""
     n, k = E.shape
     d = 3
-    G = np.zeros((k + 1, m))
+    G[:, :] = 0.0
     for i in range(n):
         acc = x0[i]
         for j in range(k):
@@ -124,8 +125,8 @@ def _multipliers(x0, E, w, mu, active, m, x, lam):  # pragma: no cover - compile
             G[j, i] = (E[r0 + 1, j] * x[r0 + 1] + E[r0 + 2, j] * x[r0 + 2]) / rho - mu * E[r0, j]
         G[k, i] = x[r0]
     # normal equations on the active columns (the inactive ones carry an identity row)
-    A = np.zeros((m, m))
-    b = np.zeros(m)
+    A[:, :] = 0.0
+    b[:] = 0.0
     for i in range(m):
         if not active[i]:
             A[i, i] = 1.0
@@ -139,15 +140,12 @@ def _multipliers(x0, E, w, mu, active, m, x, lam):  # pragma: no cover - compile
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def polish(x0, E, m, w, mu, lam, active, x):  # pragma: no cover - compiled
+def polish(x0, E, m, w, mu, lam, active, x, J, F, dz, G, A, b):  # pragma: no cover - compiled
     """Newton steps on the optimality conditions from (w, mu, lam) (updated in place; x = x0 + E w of the
-    result).  Returns (mu, converged)."""
+    result).  Returns (mu, converged).  J (s, s), F (s,), dz (s,) with ``s = k + 1 + m``, G (k + 1, m),
+    A (m, m), b (m,): work space."""
     k = E.shape[1]
-    size = k + 1 + m
-    J = np.zeros((size, size))
-    F = np.zeros(size)
-    dz = np.zeros(size)
-    if not _multipliers(x0, E, w, mu, active, m, x, lam):
+    if not _multipliers(x0, E, w, mu, active, m, x, lam, G, A, b):
         return mu, False
     for _ in range(POLISH_STEPS):
         if not _system(x0, E, w, mu, lam, active, m, x, J, F):
