@@ -117,3 +117,36 @@ def test_bad_arrays():
     p[1, 0, 0] = np.nan
     with pytest.raises(GraspInputError, match="points"):
         gb.min_friction(p, n)
+
+
+def pair_roots(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """(N, 3): per pair of contacts (0 1, 0 2, 1 2), the friction a squeeze along their line needs
+    (the larger tangent of the angles between the squeeze and the inward normals; inf if it cannot push)."""
+    out = np.full((len(p), 3), np.inf)
+    for col, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        u = p[:, j] - p[:, i]
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        ci, cj = -(u * n[:, i]).sum(axis=1), (u * n[:, j]).sum(axis=1)
+        sign = np.where(ci > 0, 1.0, -1.0)
+        ci, cj = sign * ci, sign * cj
+        ok = (ci > 0) & (cj > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.maximum(np.sqrt(1 - ci ** 2) / ci, np.sqrt(1 - cj ** 2) / cj)
+        out[ok, col] = t[ok]
+    return out
+
+
+def test_three_point_contacts_closed_by_the_compiled_search():
+    """Three point contacts: the compiled search closes at least 99% of the brackets (the per-trial
+    search closed about 96%); where it needed no trial (the pair closed form) mu* is the best pair's
+    squeeze tangent, computed here independently, and the single-grasp path agrees."""
+    p, n = random_grasps(1500, 3, seed=21)
+    r = gb.min_friction(p, n, fallback=False)
+    assert r.kernel_fraction >= 0.99
+    closed = np.flatnonzero((r.status == "kernel") & (r.solves == 0))
+    assert len(closed) > 0.15 * len(p)
+    unit = n / np.linalg.norm(n, axis=2, keepdims=True)
+    np.testing.assert_allclose(r.mu[closed], pair_roots(p[closed], unit[closed]).min(axis=1), rtol=REL)
+    for i in closed[:25]:
+        s = go.min_friction(go.Grasp.from_arrays(p[i], n[i], mu=1.0))
+        assert r.lower[i] <= s.mu * (1 + REL) and s.lower <= r.mu[i] * (1 + REL)

@@ -56,6 +56,8 @@ PAD = 1e-3             # Newton trials stay this fraction of the bracket's log-w
 TARGET_SHARE = 0.25    # the search stops at this share of the caller's relative gap (rounding room)
 POLISH_GAP = 0.2       # point contacts: from centres with 2 m / t below this, Newton on the optimality conditions
 ACTIVE_SHARE = 1e-2    # ... with the contacts whose dual normal part is at least this share of the largest active
+FINAL_AFTER = 5        # trials after which the trial holds just below the upper end
+FINAL_SHARE = 0.125    # ... by this share of the caller's relative gap
 MAX_POLISHES = 4       # polishes per grasp
 
 
@@ -336,6 +338,7 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pra
     nb = 2.0 * m
     t = nb * T_START
     trials, steps, polishes = 1, 0, 0
+    final = False
     while steps < MAX_NEWTON:
         dec, ok = _newton(Es, c, q, t, m, d, H, g, u, L, z, dz)
         steps += 1
@@ -377,7 +380,15 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pra
         if slope < 0.0:
             nu_est = 1.0 / mu - 0.5 * (s + tau) / slope
             est = 1.0 / nu_est if nu_est > 0.0 else np.inf
-        mu_new = _next_mu(mu, est, lo, hi)
+        if final:
+            mu_new = mu
+        elif hi < np.inf and trials >= FINAL_AFTER:
+            # the upper end has settled while the lower one lags: hold the trial just below it, where the
+            # margin is negative and the path's dual wrench becomes a certificate at the trial
+            mu_new = hi / (1.0 + FINAL_SHARE * rel_gap)
+            final = True
+        else:
+            mu_new = _next_mu(mu, est, lo, hi)
         if mu_new != mu:
             if trials >= max_trials or not np.isfinite(mu_new):
                 break
