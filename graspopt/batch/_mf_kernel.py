@@ -325,7 +325,8 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pra
     mu = min(1.0, hi)
     sc, x0s, Es = np.zeros(n), np.zeros(n), np.zeros((n, k))
     _scale(1.0 / mu, gamma, m, d, x0, E, sc, x0s, Es)
-    y, c, q, x, lam, r, g_w = np.zeros(n), np.zeros((m, d)), np.zeros(m), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    y, c, q = np.zeros(n), np.zeros((m, d)), np.zeros(m)
+    x, lam, r, g_w = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     H, L = np.zeros((k + 1, k + 1)), np.zeros((k + 1, k + 1))
     g, u, z, dz = np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1)
     w, w_new, dy = np.zeros(k), np.zeros(k), np.zeros(n)
@@ -405,7 +406,8 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pra
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
 def search(W, gamma, P, F, m, d, rel_gap, max_trials):  # pragma: no cover - compiled
     """Every grasp of W (N, 6, n) (unscaled bases; gamma (N, m) normalised torsion lengths, unused for
-    point contacts; P (N, m, 3) normalised positions and F (N, m, 3, 3) contact frames): status (N,), upper (N,), lower (N,), trials (N,), Newton steps (N,), witnesses
+    point contacts; P (N, m, 3) normalised positions and F (N, m, 3, 3) contact frames): status (N,),
+    upper (N,), lower (N,), trials (N,), Newton steps (N,), witnesses
     x (N, n) and certificates c (N, 6) of the two ends."""
     N, p, n = W.shape
     status = np.zeros(N, dtype=np.int64)

@@ -1,5 +1,12 @@
 """Batched minimum friction: a certified bracket on ``mu*`` per grasp, from safeguarded Newton steps.
 
+First, one compiled search per grasp (:mod:`graspopt.batch._mf_kernel`) runs the whole search in
+numba: for three point contacts the closed form of a squeezed pair, then one barrier path whose trial
+coefficient follows Newton's estimate, and Newton on the optimality conditions for point contacts.  It
+returns one witness and one dual wrench per grasp; their roots (below) are computed again here, in
+numpy, from the witness after balancing and from the wrench, and only those give bracket ends.  The
+grasps whose checked bracket is not yet below ``rel_gap`` go on with the per-trial search below.
+
 Every kernel solve of the margin program at a trial coefficient ``mu`` (``nu
 = 1 / mu``) gives, after the numpy checks, up to two bracket ends in closed
 form and one Newton step:
@@ -71,7 +78,8 @@ class BatchMinFriction:
         ``"kernel"`` or ``"single grasp"`` (bracket from :func:`graspopt.min_friction`, or, with
         ``fallback=False``, the kernel's unfinished bracket).
     solves : ndarray (N,)
-        Kernel solves per grasp.
+        Trial coefficients per grasp: those of the compiled search (0 where the closed form of a
+        squeezed pair settled the bracket) plus the kernel solves of the per-trial search.
     """
 
     mu: NDArray[np.float64]
@@ -111,7 +119,8 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
     rel_gap : float
         Target ``mu / lower - 1`` (at least 1e-9).
     max_solves : int
-        Kernel solves per grasp before it goes to :func:`graspopt.min_friction`.
+        Trial coefficients of the compiled search, and kernel solves of the per-trial search after it,
+        per grasp before it goes to :func:`graspopt.min_friction`.
     fallback : bool
         Send unsettled grasps to :func:`graspopt.min_friction` (default); ``False`` returns their
         current bracket with ``status == "single grasp"``.
