@@ -41,6 +41,8 @@ from ..mesh import ObjectMesh, as_object_mesh
 from .._numbers import as_float
 from ..synthesis.collision import collider as mesh_collider
 from ..synthesis.gripper import ParallelJawGripper
+from .._optional import require
+from ._boxhit import boxes_collide
 from ._rays import RayHits, cast, hit_normals, hit_points, pad_grid, ray_frames
 from ._sweep import TOUCH_GAP, swept_boxes
 from ._validate import as_gripper, as_poses, as_resolution
@@ -49,6 +51,9 @@ F = NDArray[np.float64]
 
 #: mean distance from its centre of a point spread evenly over a unit square: ``(sqrt 2 + asinh 1) / 6``
 SQUARE_MEAN_RADIUS = (np.sqrt(2.0) + np.arcsinh(1.0)) / 6.0
+
+#: what the exact collision check needs (python-fcl), as :func:`graspopt.synthesis.collision.collider` asks
+FCL_NEED = ("fcl", "parallel-jaw synthesis (exact gripper collision checks)")
 
 STATUSES = ("ok", "no_contact", "collision", "too_narrow")
 
@@ -287,6 +292,15 @@ def _outcome(first: F, inside: NDArray[np.bool_], gripper: ParallelJawGripper) -
     return status, width, jaw_x
 
 
+def _collisions(obj: ObjectMesh, boxes: F, poses: F, outside: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """(P,) whether a swept box meets the object: the grouped numpy test when the poses are close together
+    (a perturbed pose's samples), else one fcl query per box; both exact."""
+    hit = boxes_collide(obj, boxes, poses, outside)
+    if hit is None:
+        hit = mesh_collider(obj).boxes_collide(boxes, poses, outside)
+    return hit
+
+
 def close_jaws_batch(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJawGripper | None = None, *,
                      rays_per_side: int = 5, patch_depth: float | None = None) -> JawClosureBatch:
     """Close a parallel-jaw gripper on ``obj`` from each of ``N`` poses (see :mod:`graspopt.poses.closure`).
@@ -322,7 +336,7 @@ def close_jaws_batch(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJ
     T = as_poses(poses)
     n = as_resolution(rays_per_side)
     depth = _patch_depth(patch_depth, gripper)
-    col = mesh_collider(obj)                      # needs python-fcl: fail before any work
+    require(*FCL_NEED, verb="needs")              # python-fcl: fail before any work
     t0 = time.perf_counter()
     grid, cell = pad_grid(gripper, n)
     origins, directions = ray_frames(T, gripper, grid)
@@ -341,7 +355,7 @@ def close_jaws_batch(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJ
     # its box holds a point outside the object
     outside = np.zeros((len(ask), 3), dtype=bool)
     outside[:, 1:] = ok[ask, None] & (first[ask] > gripper.pad_compliance + TOUCH_GAP * gripper.max_width)
-    status[ask[col.boxes_collide(boxes, T[ask], outside)]] = "collision"
+    status[ask[_collisions(obj, boxes, T[ask], outside)]] = "collision"
     t2 = time.perf_counter()
     bad = status != "ok"
     points[bad], normals[bad] = np.nan, np.nan

@@ -1,0 +1,183 @@
+"""Exact tests of many boxes against a mesh at once, in numpy (the swept boxes of :mod:`graspopt.poses._sweep`).
+
+A closed box meets the object when it meets a surface triangle or lies wholly inside the object.
+
+* Triangles: the separating-axis theorem for a box and a triangle (Akenine-Moeller 2001): they are
+  disjoint exactly when their projections on one of 13 axes are disjoint, the box's 3 axes, the
+  triangle's normal and the 9 cross products of a box axis with a triangle edge.
+* Which triangles to test: the boxes are split into groups of nearby boxes, each keeping the triangles
+  whose bounding boxes meet the group's (object frame); a group with too many box-triangle pairs is
+  halved along the widest spread of its box centres and cropped again.  In a group, every box tests
+  its candidates on its own 3 axes first (the triangle's bounding box in the box frame), then the
+  other 10 axes on the survivors.
+* A box that meets no triangle lies wholly inside or wholly outside the object, and its centre says
+  which: beyond a face plane of the object's convex hull it is outside, else the mesh's containment
+  test decides.  Boxes the caller knows to hold a point outside the object skip this test.
+"""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..mesh import ObjectMesh
+
+F = NDArray[np.float64]
+I = NDArray[np.int64]
+
+#: box-triangle pairs a group may hold before it is halved (bounds the (pairs, 3, 3) arrays of a group)
+PAIR_BUDGET = 1 << 16
+#: boxes times the faces near their parts above which the grouped numpy test is slower than one fcl query per
+#: box (poses spread over the object): :func:`boxes_collide` declines them
+SPREAD_PAIRS = 1 << 18
+#: a box centre this far (relative to the object's size) beyond a hull face plane is outside the object
+HULL_MARGIN = 1e-9
+
+__all__ = ["boxes_collide"]
+
+
+def _frames(boxes: F, poses: F) -> tuple[F, F, F, F, I]:
+    """Per box (K = P * B rows): centre (object frame), half sizes, object-frame bounding box, pose index."""
+    P, B = boxes.shape[:2]
+    R = poses[:, :3, :3]
+    half = (0.5 * (boxes[:, :, 1] - boxes[:, :, 0])).reshape(-1, 3)
+    local = 0.5 * (boxes[:, :, 1] + boxes[:, :, 0])
+    centre = (np.einsum("pij,pbj->pbi", R, local) + poses[:, None, :3, 3]).reshape(-1, 3)
+    reach = np.einsum("pij,pbj->pbi", np.abs(R), half.reshape(P, B, 3)).reshape(-1, 3)
+    return centre, half, centre - reach, centre + reach, np.repeat(np.arange(P), B)
+
+
+def _groups(lo: F, hi: F, kinds: int, tri_lo: F, tri_hi: F) -> Iterator[tuple[I, I]]:
+    """Groups of boxes ``(box ids, candidate faces)``: every face whose bounding box meets a box's is a
+    candidate of that box's group, and each group holds at most :data:`PAIR_BUDGET` pairs (or one box).
+
+    The boxes of each of the ``kinds`` parts (box ``k`` is part ``k % kinds``: the same part of nearby
+    poses overlaps most) start one group each."""
+    stack = [(np.arange(b, len(lo), kinds), np.arange(len(tri_lo))) for b in range(kinds)]
+    while stack:
+        ids, faces = stack.pop()
+        glo, ghi = lo[ids].min(axis=0), hi[ids].max(axis=0)
+        faces = faces[np.all((tri_lo[faces] <= ghi) & (tri_hi[faces] >= glo), axis=1)]
+        if len(faces) == 0:
+            continue
+        if len(ids) * len(faces) <= PAIR_BUDGET or len(ids) == 1:
+            yield ids, faces
+            continue
+        mid = 0.5 * (lo[ids] + hi[ids])
+        order = np.argsort(mid[:, int(np.argmax(np.ptp(mid, axis=0)))], kind="stable")
+        h = len(ids) // 2
+        stack += [(ids[order[:h]], faces), (ids[order[h:]], faces)]
+
+
+def _near_faces(V: F, faces: I, lo: F, hi: F) -> I:
+    """Faces whose bounding boxes meet the box ``[lo, hi]`` (a triangle misses it exactly when its three
+    vertices lie beyond one face plane of it)."""
+    code = np.zeros(len(V), dtype=np.uint8)
+    for axis in range(3):
+        code |= (V[:, axis] > hi[axis]).astype(np.uint8) << np.uint8(2 * axis)
+        code |= (V[:, axis] < lo[axis]).astype(np.uint8) << np.uint8(2 * axis + 1)
+    c = code[faces]
+    out: I = np.flatnonzero((c[:, 0] & c[:, 1] & c[:, 2]) == 0)
+    return out
+
+
+def _separated_off_box_axes(v: F, half: F) -> NDArray[np.bool_]:
+    """(M,) whether the triangle normal or one of the 9 edge cross products separates triangle ``v`` (M, 3, 3)
+    (box frame: box centred at the origin) from the box of half sizes ``half`` (M, 3)."""
+    e = np.roll(v, -1, axis=1) - v                                          # edges (M, 3 edges, 3)
+    n = np.cross(e[:, 0], e[:, 1])
+    r = (half * np.abs(n)).sum(axis=1)
+    out: NDArray[np.bool_] = np.abs((n * v[:, 0]).sum(axis=1)) > r
+    for a, b in ((1, 2), (2, 0), (0, 1)):   # axis e_i x f (i the third index): p = f_a v_b - f_b v_a
+        p = e[:, :, None, a] * v[:, None, :, b] - e[:, :, None, b] * v[:, None, :, a]   # (M, edge, vertex)
+        r = half[:, None, a] * np.abs(e[:, :, b]) + half[:, None, b] * np.abs(e[:, :, a])
+        out |= np.any((p.min(axis=2) > r) | (p.max(axis=2) < -r), axis=1)
+    return out
+
+
+def _outcodes(loc: F, half: F) -> NDArray[np.uint8]:
+    """Per point (k, n) of ``loc`` (k, n, 3) in the frame of box ``k`` (half sizes ``half`` (k, 3)): one bit per
+    face plane of the box the point lies strictly beyond (0: inside or on the box)."""
+    h = half[:, None, :]
+    code = np.zeros(loc.shape[:2], dtype=np.uint8)
+    for axis in range(3):
+        code |= (loc[..., axis] > h[..., axis]).astype(np.uint8) << np.uint8(2 * axis)
+        code |= (loc[..., axis] < -h[..., axis]).astype(np.uint8) << np.uint8(2 * axis + 1)
+    return code
+
+
+def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> NDArray[np.bool_]:
+    """(k,) whether each box ``ids`` of a group meets one of its candidate faces ``cand``."""
+    used, tri = np.unique(faces[cand], return_inverse=True)
+    tri = tri.reshape(-1, 3)                                                 # candidate faces, group's vertices
+    loc = np.matmul(V[used][None] - centre[ids][:, None, :], R)              # (k, v, 3) in each box's frame
+    code = _outcodes(loc, half[ids])
+    hit = np.any(code == 0, axis=1)                                          # a vertex in the box
+    c = code[~hit]
+    # the 3 box axes separate a triangle exactly when all its vertices lie beyond one face plane
+    bi, fi = np.nonzero((c[:, tri[:, 0]] & c[:, tri[:, 1]] & c[:, tri[:, 2]]) == 0)
+    if len(bi):
+        rows = np.flatnonzero(~hit)[bi]
+        v = loc[rows[:, None], tri[fi]]                                      # (M, 3, 3)
+        meets = ~_separated_off_box_axes(v, half[ids[rows]])
+        hit[rows[meets]] = True
+    return hit
+
+
+def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I, poses: F,
+                  kinds: int) -> NDArray[np.bool_] | None:
+    """(K,) whether each box meets a surface triangle (None: the boxes are too spread out)."""
+    m = obj.mesh
+    V, faces = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
+    near = [_near_faces(V, faces, lo[b::kinds].min(axis=0), hi[b::kinds].max(axis=0)) for b in range(kinds)]
+    if len(poses) * sum(len(f) for f in near) > SPREAD_PAIRS:
+        return None
+    faces = faces[np.unique(np.concatenate(near))]
+    tri = V[faces]                                                           # (T, 3, 3)
+    hit = np.zeros(len(centre), dtype=bool)
+    for ids, cand in _groups(lo, hi, kinds, tri.min(axis=1), tri.max(axis=1)):
+        hit[ids] = _group_hits(V, faces, ids, cand, centre, half, poses[pose_of[ids], :3, :3])
+    return hit
+
+
+def _inside(obj: ObjectMesh, points: F) -> NDArray[np.bool_]:
+    """(k,) whether each point is inside the object: beyond a hull face plane is outside, the rest is asked
+    of the mesh's containment test."""
+    out = np.zeros(len(points), dtype=bool)
+    if len(points) == 0:
+        return out
+    hull = obj.convex_hull
+    normals = np.asarray(hull.face_normals)
+    offsets = (normals * np.asarray(hull.vertices)[np.asarray(hull.faces)[:, 0]]).sum(axis=1)
+    size = float(np.ptp(np.asarray(obj.mesh.bounds), axis=0).max())
+    beyond = np.any(points @ normals.T - offsets > HULL_MARGIN * size, axis=1)
+    ask = np.flatnonzero(~beyond)
+    if len(ask):
+        out[ask] = obj.contains(points[ask])
+    return out
+
+
+def boxes_collide(obj: ObjectMesh, boxes: F, poses: F,
+                  outside: NDArray[np.bool_] | None = None) -> NDArray[np.bool_] | None:
+    """Whether any box of ``boxes`` (P, B, 2, 3: ``[lo, hi]`` corners in the gripper frame of each pose
+    ``poses`` (P, 4, 4)) meets the object (closed sets: touching counts), per pose (P,).
+
+    ``outside`` (P, B) marks boxes known to hold a point outside the object: they cannot lie wholly
+    inside it, so only their triangle tests run.  Returns None, having decided nothing, when the boxes
+    are spread out: the poses times the faces near each part's boxes (summed over the parts) exceed
+    :data:`SPREAD_PAIRS`.
+    """
+    P, B = boxes.shape[:2]
+    if P == 0:
+        return np.zeros(0, dtype=bool)
+    centre, half, lo, hi, pose_of = _frames(boxes, poses)
+    hit = _surface_hits(obj, centre, half, lo, hi, pose_of, poses, B)
+    if hit is None:
+        return None
+    ask = ~hit if outside is None else ~hit & ~outside.reshape(-1)
+    rows = np.flatnonzero(ask)
+    hit[rows] = _inside(obj, centre[rows])
+    out: NDArray[np.bool_] = hit.reshape(P, B).any(axis=1)
+    return out

@@ -1,0 +1,96 @@
+"""The grouped numpy box-against-mesh test of the closing motion (graspopt.poses._boxhit) against fcl's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import graspopt as go
+from graspopt.mesh import primitive
+from graspopt.poses import _boxhit
+from graspopt.poses._sweep import swept_boxes
+from graspopt.quality.robust_pose import pose_samples
+from graspopt.synthesis.collision import collider
+from graspopt.synthesis.gripper import ParallelJawGripper
+from needs import FCL
+
+pytestmark = FCL
+ROOT = Path(__file__).resolve().parents[1]
+TOP_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]).T   # x = world x, z = world -z
+
+
+@pytest.fixture(scope="module")
+def fuze():
+    return go.ObjectMesh.load(ROOT / "problems" / "meshes" / "tm_fuze.obj")
+
+
+def _nominal(obj):
+    return go.synthesize_antipodal(obj, mu=0.5, top_k=1, seed=0)[0].pose
+
+
+def _gripper_boxes(poses, rng):
+    """The swept boxes of the default gripper at random stops, parts ordered [palm, jaw 1, jaw 2]."""
+    stops = np.stack([-0.0425 + 0.04 * rng.random(len(poses)), 0.0425 - 0.04 * rng.random(len(poses))], axis=1)
+    return swept_boxes(ParallelJawGripper(), stops)[:, [2, 0, 1]]
+
+
+@pytest.mark.parametrize("spread", [1.0, 3.0])
+def test_numpy_test_agrees_with_fcl_on_perturbed_poses(fuze, spread):
+    """The samples of robust_pose (about 20 % of them collide at 3x the default sigmas)."""
+    rng = np.random.default_rng(5)
+    T = pose_samples(_nominal(fuze), 0.002 * spread, 0.035 * spread, 150, rng)
+    boxes = _gripper_boxes(T, rng)
+    outside = rng.random((len(T), 3)) < 0.5
+    for flags in (None, outside):
+        fast = _boxhit.boxes_collide(fuze, boxes, T, flags)
+        exact = collider(fuze).boxes_collide(boxes, T, flags)
+        assert fast is not None
+        np.testing.assert_array_equal(fast, exact)
+    assert 0 < exact.sum() < len(T)
+
+
+def test_numpy_test_agrees_with_fcl_on_random_boxes_around_a_box():
+    box = primitive("box", extents=(0.05, 0.04, 0.1))
+    rng = np.random.default_rng(2)
+    P = 400
+    T = np.tile(np.eye(4), (P, 1, 1))
+    T[:, :3, :3] = Rotation.random(P, random_state=3).as_matrix()
+    T[:, :3, 3] = (rng.random((P, 3)) - 0.5) * [0.1, 0.08, 0.16]
+    boxes = np.stack([-0.02 * rng.random((P, 3, 3)), 0.02 * rng.random((P, 3, 3))], axis=2)
+    fast = _boxhit.boxes_collide(box, boxes, T)
+    exact = collider(box).boxes_collide(boxes, T)
+    assert fast is not None
+    np.testing.assert_array_equal(fast, exact)
+    assert 0 < exact.sum() < P
+
+
+def test_touching_counts_a_gap_does_not_and_a_box_inside_collides():
+    """Face z = 0.05 of the box: a box resting on it meets it (closed sets), one 1 nm above does not; a box
+    wholly inside the object touches no triangle and still collides (its centre is inside)."""
+    obj = primitive("box", extents=(0.05, 0.04, 0.1))
+    T = np.tile(np.eye(4), (3, 1, 1))
+    T[:, 2, 3] = [0.06, 0.06 + 1e-9, 0.0]
+    boxes = np.tile(np.array([[-0.01, -0.01, -0.01], [0.01, 0.01, 0.01]]), (3, 1, 1, 1))
+    np.testing.assert_array_equal(_boxhit.boxes_collide(obj, boxes, T), [True, False, True])
+    # the caller's proof that the box holds an outside point skips the containment test
+    np.testing.assert_array_equal(_boxhit.boxes_collide(obj, boxes, T, np.ones((3, 1), dtype=bool)),
+                                  [True, False, False])
+
+
+def test_spread_out_poses_are_left_to_fcl_and_closures_do_not_change(fuze, monkeypatch):
+    """Poses all over the object are declined (None); close_jaws_batch gives the same closures either way."""
+    rng = np.random.default_rng(4)
+    P = 300
+    T = np.tile(np.eye(4), (P, 1, 1))
+    T[:, :3, :3] = Rotation.random(P, random_state=4).as_matrix()
+    T[:, :3, 3] = fuze.mesh.sample(P, seed=4)
+    assert _boxhit.boxes_collide(fuze, _gripper_boxes(T, rng), T) is None
+    near = pose_samples(_nominal(fuze), 0.006, 0.1, 100, rng)
+    fast = go.close_jaws_batch(fuze, near)
+    monkeypatch.setattr(_boxhit, "SPREAD_PAIRS", 0)        # every call declined: fcl decides
+    slow = go.close_jaws_batch(fuze, near)
+    np.testing.assert_array_equal(fast.status, slow.status)
+    assert 0 < (fast.status == "collision").sum() < 100
