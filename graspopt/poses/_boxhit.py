@@ -44,8 +44,9 @@ def _frames(boxes: F, poses: F) -> tuple[F, F, F, F, I]:
     R = poses[:, :3, :3]
     half = (0.5 * (boxes[:, :, 1] - boxes[:, :, 0])).reshape(-1, 3)
     local = 0.5 * (boxes[:, :, 1] + boxes[:, :, 0])
-    centre = (np.einsum("pij,pbj->pbi", R, local) + poses[:, None, :3, 3]).reshape(-1, 3)
-    reach = np.einsum("pij,pbj->pbi", np.abs(R), half.reshape(P, B, 3)).reshape(-1, 3)
+    Rt = R.transpose(0, 2, 1)                  # (small batched matmuls beat einsum here)
+    centre = (np.matmul(local, Rt) + poses[:, None, :3, 3]).reshape(-1, 3)
+    reach = np.matmul(half.reshape(P, B, 3), np.abs(Rt)).reshape(-1, 3)
     return centre, half, centre - reach, centre + reach, np.repeat(np.arange(P), B)
 
 

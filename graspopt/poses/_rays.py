@@ -80,29 +80,36 @@ def ray_frames(poses: F, gripper: ParallelJawGripper, yz: F) -> tuple[F, F]:
     return origins, directions
 
 
+def _dot(a: F, b: F) -> F:
+    """Row-wise dot products of (M, 3) arrays, summed in ``sum(axis=1)``'s order (3 columns: faster)."""
+    out: F = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+    return out
+
+
 def cast(obj: ObjectMesh, origins: F, directions: F, reach: float) -> RayHits:
     """First hits of rays ``origins`` (N, 2, K, 3) along ``directions`` (N, 2, 3) up to ``reach`` metres."""
     shape = origins.shape[:-1]
     K = shape[-1]
     o = origins.reshape(-1, 3)
     dirs = directions.reshape(-1, 3)
-    m = obj.mesh
     tri = obj.first_faces(o, np.repeat(dirs.astype(np.float32), K, axis=0))
     h = np.flatnonzero(tri >= 0)                       # the rest stays "no hit"
-    fn = np.asarray(m.face_normals)
-    offset = (fn * np.asarray(m.vertices)[np.asarray(m.faces)[:, 0]]).sum(axis=1)   # n . x on each face's plane
-    n = fn[tri[h]]
+    face = tri[h]
+    m = obj.mesh
+    n = obj.face_normals[face]
+    on_plane = np.asarray(m.vertices)[np.asarray(m.faces)[face, 0]]     # a point of each face hit
     d, oh = dirs[h // K], o[h]
-    nd = (n * d).sum(axis=1)
+    nd = _dot(n, d)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.maximum((offset[tri[h]] - (oh * n).sum(axis=1)) / nd, 0.0)   # the plane of the face hit, float64
+        t = np.maximum((_dot(n, on_plane) - _dot(oh, n)) / nd, 0.0)   # the plane of the face hit, float64
     fr = (nd < -GRAZING) & (t <= reach)
     front, back = np.zeros(len(o), dtype=bool), np.zeros(len(o), dtype=bool)
-    front[h[fr]] = True
+    hf = h[fr]
+    front[hf] = True
     back[h[nd > GRAZING]] = True
     travel = np.full(len(o), np.inf)
-    travel[h[fr]] = t[fr]
+    travel[hf] = t[fr]
     faces = np.full(len(o), -1, dtype=np.int64)
-    faces[h[fr]] = tri[h[fr]]
+    faces[hf] = face[fr]
     return RayHits(travel=travel.reshape(shape), front=front.reshape(shape), back=back.reshape(shape),
                    faces=faces.reshape(shape), origins=origins, directions=directions)

@@ -217,7 +217,7 @@ class JawClosureBatch:
                           pose=self.poses[i].copy())
 
 
-def _patch_depth(value: Any, gripper: ParallelJawGripper) -> float:
+def patch_depth_of(value: Any, gripper: ParallelJawGripper) -> float:
     if value is None:
         value = gripper.pad_compliance
     d = as_float(value, "patch_depth")
@@ -335,8 +335,15 @@ def close_jaws_batch(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJ
     gripper = as_gripper(gripper)
     T = as_poses(poses)
     n = as_resolution(rays_per_side)
-    depth = _patch_depth(patch_depth, gripper)
+    depth = patch_depth_of(patch_depth, gripper)
     require(*FCL_NEED, verb="needs")              # python-fcl: fail before any work
+    return close_checked_poses(obj, T, gripper, n, depth)
+
+
+def close_checked_poses(obj: ObjectMesh, T: F, gripper: ParallelJawGripper, n: int, depth: float) -> JawClosureBatch:
+    """:func:`close_jaws_batch` on arguments already checked: rigid poses ``T`` (N, 4, 4) with orthonormal
+    rotations (as :func:`graspopt.poses._validate.as_poses` returns them), ``n`` rays per side, ``depth`` the
+    patch depth (at least 1e-9 ``max_width``)."""
     t0 = time.perf_counter()
     grid, cell = pad_grid(gripper, n)
     origins, directions = ray_frames(T, gripper, grid)

@@ -100,9 +100,9 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
         A bad argument, named in the message.
     """
     from ..mesh import as_object_mesh
-    from ..poses import close_jaws_batch
-    from ..poses.closure import SQUARE_MEAN_RADIUS
-    from ..poses._validate import as_poses
+    from .._optional import require
+    from ..poses.closure import FCL_NEED, SQUARE_MEAN_RADIUS, close_checked_poses, patch_depth_of
+    from ..poses._validate import as_gripper, as_poses, as_resolution
 
     t0 = time.perf_counter()
     T = as_poses(pose, "pose")
@@ -116,6 +116,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
         sigma_mass, "sigma_mass")
     S, seed = as_int(samples, "samples", 1), as_int(seed, "seed", 0)
     g = check_gravity(gravity)
+    grip, rays = as_gripper(gripper), as_resolution(rays_per_side)
+    require(*FCL_NEED, verb="needs")
     mesh = as_object_mesh(obj)
     com0, M = checked_mass(mesh, mass, density)
     rng = np.random.default_rng(seed)
@@ -124,7 +126,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     com = com0[None] + scom * np.einsum("ij,sj->si", T[0, :3, :3], rng.standard_normal((S, 3)))
     masses = M * np.exp(smass * rng.standard_normal(S) - 0.5 * smass ** 2)
     t1 = time.perf_counter()
-    closed = close_jaws_batch(mesh, poses, gripper, rays_per_side=rays_per_side)
+    # the sampled poses are rigid by construction (products of the checked pose and rotations)
+    closed = close_checked_poses(mesh, poses, grip, rays, patch_depth_of(None, grip))
     t2 = time.perf_counter()
     ok = np.asarray(closed.ok)
     pts = np.where(ok[:, None, None], closed.points, 0.0)
