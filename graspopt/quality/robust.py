@@ -270,7 +270,8 @@ def _summary(s: Samples, fc: NDArray[np.bool_], margins: NDArray[np.float64], ho
              single: int, times: dict[str, float]) -> RobustQuality:
     """The statistics of the per-sample verdicts."""
     scored = np.where(fc, margins, FAILED_MARGIN)
-    quant = tuple((q, float(np.quantile(scored, q, method="inverted_cdf"))) for q in qs)
+    levels = np.quantile(scored, qs, method="inverted_cdf")   # one sort for all the levels (never empty)
+    quant = tuple((q, float(v)) for q, v in zip(qs, levels))
     p, se, ci = _proportion(fc)
     nan = float("nan")
     ph, ph_se, ph_ci = (nan, nan, (nan, nan)) if holds is None else _proportion(holds)
