@@ -302,7 +302,8 @@ def test_evaluate_poses_patch_contacts_and_extra_scores(cracker, planner_poses):
     assert rows_out[rows[0]]["status"] == "ok" and rows_out[rows[0]]["epsilon"] is None
     text = res.to_csv()
     assert text.splitlines()[0] == ("index,status,width,antipodal_angle,force_closure,margin,mu_star,epsilon,"
-                                    "robust_force_closure")
+                                    "robust_force_closure,robust_pose_force_closure,robust_pose_hold,"
+                                    "robust_pose_margin_q05,robust_pose_margin_q25")
 
 
 def test_antipodal_angle_of_a_box_grasp_is_zero(box):

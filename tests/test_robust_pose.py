@@ -97,3 +97,81 @@ def test_bad_pose(box):
         robust_pose(box, np.stack([np.eye(4)] * 2))
     with pytest.raises(GraspInputError, match="pose"):
         robust_pose(box, np.diag([1.0, 1.0, 2.0, 1.0]))
+
+
+# ------------------------------------------------------------------ the fast closing against the fcl path
+
+@pytest.mark.parametrize("name, valid, p_fc, p_hold", [("tm_fuze", 99, 0.99, 0.99),
+                                                       ("ycb_003_cracker_box", 82, 0.82, 0.0)])
+def test_grouped_collision_test_gives_the_fcl_path_numbers(name, valid, p_fc, p_hold, monkeypatch):
+    """The benchmark's poses (best antipodal pose, 100 samples, seed 0): the grouped numpy collision test of
+    the sampled closures gives every sample's verdicts of the per-box fcl queries, and the numbers the
+    fcl-only closing gave."""
+    from pathlib import Path
+
+    from graspopt.poses import _boxhit
+
+    obj = go.ObjectMesh.load(Path(__file__).resolve().parents[1] / "problems" / "meshes" / f"{name}.obj")
+    pose = go.synthesize_antipodal(obj, mu=0.5, top_k=1, seed=0)[0].pose
+    fast = robust_pose(obj, pose, None, 0.5, max_force=20.0, samples=100, seed=0)
+    monkeypatch.setattr(_boxhit, "SPREAD_PAIRS", 0)        # every collision test declined: fcl decides
+    slow = robust_pose(obj, pose, None, 0.5, max_force=20.0, samples=100, seed=0)
+    assert (fast.valid, fast.p_force_closure, fast.p_hold) == (valid, p_fc, p_hold)
+    assert (slow.valid, slow.p_force_closure, slow.p_hold) == (valid, p_fc, p_hold)
+    np.testing.assert_array_equal(fast.force_closure, slow.force_closure)
+    np.testing.assert_array_equal(fast.holds, slow.holds)
+    np.testing.assert_array_equal(fast.margins, slow.margins)
+
+
+# ------------------------------------------------------------------ evaluate_poses(scores=("robust_pose",))
+
+def test_evaluate_poses_robust_pose_columns(box):
+    """A centred pinch of the 5 cm faces always closes in force closure and holds the 0.2 kg box (2 mu F =
+    20 N against 1.96 N); pads overlapping the box's 4 cm side by only 3 mm lose it under the pose error
+    about half the time (nearly always by closing on air); a pose that does not close gets no values.  Each column is robust_pose's own on the same seed."""
+    poses = np.stack([_pose(TOP_DOWN, [0.0, 0.0, 0.03]), _pose(TOP_DOWN, [0.0, 0.027, 0.03]),
+                      _pose(TOP_DOWN, [0.0, 0.0, 0.3])])
+    res = go.evaluate_poses(box, poses, scores=("robust_pose",), robust_samples=100, seed=0, max_force=20.0)
+    assert list(res.status) == ["ok", "ok", "no_contact"]
+    assert res.robust_pose_force_closure[0] == 1.0 and res.robust_pose_hold[0] == 1.0
+    assert 0.2 < res.robust_pose_force_closure[1] < 0.7
+    for i in (0, 1):
+        q = robust_pose(box, poses[i], None, 0.5, samples=100, seed=0, max_force=20.0)
+        got = [res.robust_pose_force_closure[i], res.robust_pose_hold[i], res.robust_pose_margin_q05[i],
+               res.robust_pose_margin_q25[i]]
+        assert got == [q.p_force_closure, q.p_hold, q.margin_quantiles[0][1], q.margin_quantiles[1][1]]
+    assert q.valid - 5 <= 100 * q.p_force_closure <= q.valid          # the failures: mostly closing on air
+    assert res.robust_pose_margin_q05[0] > 0.5 and res.robust_pose_margin_q05[1] == 0.0   # q05: a failed sample
+    assert np.isnan([res.robust_pose_force_closure[2], res.robust_pose_hold[2], res.robust_pose_margin_q25[2]]).all()
+    plain = go.evaluate_poses(box, poses, scores=("force_closure",))
+    assert np.isnan(plain.robust_pose_force_closure).all()
+    no_weight = go.evaluate_poses(box, poses[:1], scores=("robust_pose",), robust_samples=10)
+    assert no_weight.robust_pose_force_closure[0] == 1.0 and np.isnan(no_weight.robust_pose_hold[0])
+    row = res.to_rows()[0]
+    assert row["robust_pose_force_closure"] == 1.0 and row["robust_pose_margin_q25"] > 0.5
+    with pytest.raises(GraspInputError, match="max_force"):
+        go.evaluate_poses(box, poses, scores=("robust_pose",), max_force=-1.0)
+    with pytest.raises(GraspInputError, match="sigma_rotation"):
+        go.evaluate_poses(box, poses, scores=("robust_pose",), sigma_rotation=-1.0)
+
+
+def test_evaluate_poses_cli_robust_pose(box, tmp_path, capsys):
+    import csv
+
+    from graspopt.cli import main
+
+    mesh = tmp_path / "box.stl"
+    box.mesh.export(mesh)
+    poses = np.stack([_pose(TOP_DOWN, [0.0, 0.0, 0.03]), _pose(TOP_DOWN, [0.0, 0.0, 0.3])])
+    np.save(tmp_path / "p.npy", poses)
+    out = tmp_path / "o.csv"
+    assert main(["evaluate-poses", str(mesh), str(tmp_path / "p.npy"), "--scores", "robust_pose",
+                 "--robust-samples", "20", "--seed", "2", "--max-force", "20", "--out", str(out)]) == 0
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    q = robust_pose(go.ObjectMesh.load(mesh), poses[0], None, 0.5, samples=20, seed=2, max_force=20.0)
+    assert float(rows[0]["robust_pose_force_closure"]) == q.p_force_closure == 1.0
+    assert float(rows[0]["robust_pose_hold"]) == q.p_hold == 1.0
+    assert float(rows[0]["robust_pose_margin_q05"]) == q.margin_quantiles[0][1]
+    assert rows[1]["robust_pose_force_closure"] == "" and rows[1]["status"] == "no_contact"
+    assert "mean pose-level robust force closure 1.000" in capsys.readouterr().out

@@ -112,10 +112,16 @@ def add_evaluate_poses_parser(subparsers: Any) -> Any:
     p.add_argument("--mu", type=_positive, default=0.5, help="friction coefficient")
     p.add_argument("--out", required=True, metavar="OUT.csv", help="output CSV file")
     p.add_argument("--scores", default="force_closure",
-                   help="comma-separated scores: force_closure, min_friction, epsilon, robust_contacts")
+                   help="comma-separated scores: force_closure, min_friction, epsilon, robust_contacts, robust_pose")
     p.add_argument("--robust-samples", type=int, default=32,
-                   help="robust_contacts: samples per pose (contacts slid along the surface, friction varied)")
-    p.add_argument("--seed", type=int, default=0, help="robust_contacts: seed of the samples")
+                   help="robust_contacts (contacts slid along the surface, friction varied) and robust_pose "
+                        "(gripper pose, friction, mass properties varied, jaws closed again): samples per pose")
+    p.add_argument("--seed", type=int, default=0, help="robust_contacts, robust_pose: seed of the samples")
+    p.add_argument("--max-force", type=_positive, default=None,
+                   help="robust_pose: each pad's largest normal force in newtons, for the weight test "
+                        "(robust_pose_hold; left empty without it)")
+    p.add_argument("--mass", type=_positive, default=None,
+                   help="robust_pose: object mass in kg (default: 1000 kg/m^3 times the mesh volume)")
     p.add_argument("--contacts", choices=("centroid", "patch"), default="centroid",
                    help="one soft contact per pad at its patch centroid, or every patch point")
     p.add_argument("--depth", type=float, default=0.02,
@@ -140,7 +146,7 @@ def evaluate_poses_command(args: argparse.Namespace) -> int:
     obj = ObjectMesh.load(args.mesh, units=args.units)
     t = time.perf_counter()
     res = evaluate_poses(obj, poses, gripper, args.mu, scores=scores, contacts=args.contacts,
-                         robust_samples=args.robust_samples, seed=args.seed)
+                         robust_samples=args.robust_samples, seed=args.seed, max_force=args.max_force, mass=args.mass)
     dt = time.perf_counter() - t
     text = res.to_csv()
     atomic_write(out, lambda fh: fh.write(text))
@@ -149,6 +155,8 @@ def evaluate_poses_command(args: argparse.Namespace) -> int:
     ok = res.status == "ok"
     if "robust_contacts" in scores and ok.any():
         fc += f"; mean robust force closure {float(res.robust_force_closure[ok].mean()):.3f}"
+    if "robust_pose" in scores and ok.any():
+        fc += f"; mean pose-level robust force closure {float(res.robust_pose_force_closure[ok].mean()):.3f}"
     print(f"{len(res)} poses in {dt:.2f} s: {counts}{fc}")
     print(f"wrote {args.out}")
     return 0

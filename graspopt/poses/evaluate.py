@@ -4,7 +4,9 @@ Each pose is closed on the object (:func:`graspopt.close_jaws_batch`); the poses
 "ok"``) are scored on their closed contacts: soft fingers with friction ``mu`` and torsion length
 ``mu * patch_radius`` (one contact per pad at its patch centroid), or every patch point as a soft contact.
 The robust score (``"robust_contacts"``) perturbs the two pad contacts as
-:func:`graspopt.quality.robust_contacts` does, every pose's samples decided in one batched call.
+:func:`graspopt.quality.robust_contacts` does, every pose's samples decided in one batched call; the
+pose-level robust scores (``"robust_pose"``) perturb the gripper pose, the friction and the mass properties
+and close the jaws again per sample, as :func:`graspopt.quality.robust_pose` does (one call per pose).
 Conventions: outward normals, SI units, torques about the object's centre of mass (uniform density).
 """
 
@@ -31,7 +33,9 @@ from .closure import SQUARE_MEAN_RADIUS, JawClosureBatch, close_jaws_batch
 
 F = NDArray[np.float64]
 
-SCORES = ("force_closure", "min_friction", "epsilon", "robust_contacts")
+SCORES = ("force_closure", "min_friction", "epsilon", "robust_contacts", "robust_pose")
+#: margin quantile levels of the ``"robust_pose"`` columns (those of :func:`graspopt.quality.robust_pose`)
+POSE_QUANTILES = (0.05, 0.25)
 CONTACTS = ("centroid", "patch")
 #: default share of each pad contact's position variance common to both jaws (a gripper pose error moves them
 #: together), as in the ``"robust"`` ranking of :func:`graspopt.synthesize_antipodal`
@@ -66,6 +70,13 @@ class PoseScores:
         Probability of force closure of the two pad contacts when they slide along the surface and the
         friction varies (:attr:`graspopt.quality.RobustQuality.p_force_closure` of
         :func:`graspopt.quality.robust_contacts`).
+    robust_pose_force_closure, robust_pose_hold : ndarray (N,)
+        :func:`graspopt.quality.robust_pose` on the pose (gripper pose, friction, centre of mass and mass
+        perturbed, the jaws closed again per sample): :attr:`~graspopt.quality.RobustQuality.p_force_closure`
+        and :attr:`~graspopt.quality.RobustQuality.p_hold` (NaN without ``max_force``).
+    robust_pose_margin_q05, robust_pose_margin_q25 : ndarray (N,)
+        Its margin quantiles at levels 0.05 and 0.25 (:attr:`~graspopt.quality.RobustQuality.margin_quantiles`;
+        a sample not in force closure counts as margin 0).
     scores : tuple of str
         The scores computed.
     mu : float
@@ -81,13 +92,18 @@ class PoseScores:
     mu_star: F
     epsilon: F
     robust_force_closure: F
+    robust_pose_force_closure: F
+    robust_pose_hold: F
+    robust_pose_margin_q05: F
+    robust_pose_margin_q25: F
     scores: tuple[str, ...]
     mu: float
     closure: JawClosureBatch
 
     #: the per-pose columns of :meth:`to_rows`, in order
     COLUMNS = ("status", "width", "antipodal_angle", "force_closure", "margin", "mu_star", "epsilon",
-               "robust_force_closure")
+               "robust_force_closure", "robust_pose_force_closure", "robust_pose_hold", "robust_pose_margin_q05",
+               "robust_pose_margin_q25")
 
     def __len__(self) -> int:
         return len(self.status)
@@ -169,22 +185,45 @@ def _force_closure(c: JawClosureBatch, rows: NDArray[np.int64], mu: float, conta
 
 @dataclass(frozen=True)
 class _Robust:
-    """The checked arguments of the ``"robust_contacts"`` score."""
+    """The checked arguments of the ``"robust_contacts"`` and ``"robust_pose"`` scores."""
 
     samples: int
     seed: int
     sigma_position: float
     position_correlation: float
     sigma_mu: float
+    sigma_translation: float
+    sigma_rotation: float
+    max_force: Optional[float]
+    mass: Optional[float]
 
 
-def _robust_arguments(samples: Any, seed: Any, sigma_position: Any, position_correlation: Any,
-                      sigma_mu: Any) -> _Robust:
-    from ..quality._robust_input import check_perturbation
+def _robust_arguments(samples: Any, seed: Any, sigma_position: Any, position_correlation: Any, sigma_mu: Any,
+                      sigma_translation: Any, sigma_rotation: Any, max_force: Any, mass: Any) -> _Robust:
+    from ..quality._robust_input import check_max_force, check_perturbation, check_sigma
 
     sig = check_perturbation(sigma_position, position_correlation, sigma_mu, 0.0, 0.0)
     return _Robust(samples=as_int(samples, "robust_samples", 1), seed=as_int(seed, "seed", 0),
-                   sigma_position=sig.position, position_correlation=sig.correlation, sigma_mu=sig.mu)
+                   sigma_position=sig.position, position_correlation=sig.correlation, sigma_mu=sig.mu,
+                   sigma_translation=check_sigma(sigma_translation, "sigma_translation"),
+                   sigma_rotation=check_sigma(sigma_rotation, "sigma_rotation"),
+                   max_force=check_max_force(max_force), mass=mass)
+
+
+def _robust_pose_scores(obj: ObjectMesh, c: JawClosureBatch, rows: NDArray[np.int64], mu: float,
+                        rays_per_side: int, r: _Robust) -> F:
+    """(4, len(rows)): P(force closure), P(hold), margin quantiles 0.05 and 0.25 of
+    :func:`graspopt.quality.robust_pose` on each pose of ``rows`` (every pose on the same seed)."""
+    from ..quality.robust_pose import robust_pose
+
+    out = np.full((4, len(rows)), np.nan)
+    for k, i in enumerate(rows):   # one call per pose: each is already a batch of closures and verdicts
+        q = robust_pose(obj, c.poses[i], c.gripper, mu, sigma_translation=r.sigma_translation,
+                        sigma_rotation=r.sigma_rotation, sigma_mu=r.sigma_mu, mass=r.mass, max_force=r.max_force,
+                        samples=r.samples, seed=r.seed, quantiles=POSE_QUANTILES,
+                        rays_per_side=rays_per_side, patch_depth=c.patch_depth)
+        out[:, k] = [q.p_force_closure, q.p_hold, q.margin_quantiles[0][1], q.margin_quantiles[1][1]]
+    return out
 
 
 def _robust_force_closure(obj: ObjectMesh, c: JawClosureBatch, rows: NDArray[np.int64], mu: float, r: _Robust) -> F:
@@ -220,7 +259,9 @@ def evaluate_poses(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJaw
                    mu: float = 0.5, *, scores: Sequence[str] = ("force_closure",), contacts: str = "centroid",
                    rays_per_side: int = 5, patch_depth: float | None = None, robust_samples: int = 32, seed: int = 0,
                    sigma_position: float = 0.002, sigma_mu: float = 0.1,
-                   position_correlation: float = POSITION_CORRELATION) -> PoseScores:
+                   position_correlation: float = POSITION_CORRELATION, sigma_translation: float = 0.002,
+                   sigma_rotation: float = 0.035, max_force: float | None = None,
+                   mass: float | None = None) -> PoseScores:
     """Label ``N`` gripper poses with graspopt's scores (see :mod:`graspopt.poses.evaluate`).
 
     Parameters
@@ -232,7 +273,7 @@ def evaluate_poses(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJaw
     gripper : ParallelJawGripper, optional
     mu : float
         Friction coefficient between pads and object.
-    scores : sequence of {"force_closure", "min_friction", "epsilon", "robust_contacts"}
+    scores : sequence of {"force_closure", "min_friction", "epsilon", "robust_contacts", "robust_pose"}
         What to compute besides the closure (status, width, antipodal angle), only on poses that close.
         ``"force_closure"`` uses :func:`graspopt.batch.force_closure` when numba is installed (every verdict
         certified there too), else :func:`graspopt.force_closure`; ``"min_friction"`` likewise uses
@@ -242,19 +283,32 @@ def evaluate_poses(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJaw
         (soft, torsion ``mu * patch_radius``, whatever ``contacts``): each contact slides along the surface
         (``sigma_position``, ``position_correlation``), the friction varies (``sigma_mu``); ``robust_samples``
         samples per pose, the same draws for every pose, all decided in one batched call (about
-        ``robust_samples`` times the cost of ``"force_closure"``).
+        ``robust_samples`` times the cost of ``"force_closure"``).  ``"robust_pose"``: the four
+        ``robust_pose_*`` columns of :func:`graspopt.quality.robust_pose` on each pose that closes
+        (``robust_samples`` samples, ``seed``; the gripper pose perturbed by ``sigma_translation`` and
+        ``sigma_rotation`` in the gripper frame, friction by ``sigma_mu``, the centre of mass by robust_pose's
+        default 2.5 mm; the jaws closed again per sample with this call's ``gripper``, ``rays_per_side`` and
+        ``patch_depth``); ``P(hold)`` needs ``max_force``.
     contacts : {"centroid", "patch"}
         One soft contact per pad at its patch centroid, or every patch point as a soft contact.
     rays_per_side, patch_depth
         As in :func:`graspopt.close_jaws_batch`.
     robust_samples : int
-        Samples per pose of ``"robust_contacts"``, ``>= 1``.
+        Samples per pose of ``"robust_contacts"`` and ``"robust_pose"``, ``>= 1``.
     seed : int
-        Seed of the ``"robust_contacts"`` draws, ``>= 0`` (same seed, same values).
+        Seed of the ``"robust_contacts"`` and ``"robust_pose"`` draws, ``>= 0`` (same seed, same values; every
+        pose gets the same draws).
     sigma_position, sigma_mu, position_correlation : float
         The perturbations of ``"robust_contacts"`` as in :func:`graspopt.quality.robust_contacts`
         (metres, friction coefficient; the share of the position variance common to both pads, in
         ``[0, 1]``).  All zero: the probability is the force-closure verdict of the pad contacts, 0 or 1.
+    sigma_translation, sigma_rotation : float
+        ``"robust_pose"``: standard deviations of the gripper pose error per axis (metres, radians), ``>= 0``.
+    max_force : float, optional
+        ``"robust_pose"``: each pad's largest normal force (newtons) in the weight test; without it
+        ``robust_pose_hold`` is NaN.
+    mass : float, optional
+        ``"robust_pose"``: the object's mass in kg (default 1000 kg/m^3 times the mesh volume).
 
     Returns
     -------
@@ -271,7 +325,8 @@ def evaluate_poses(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJaw
         raise GraspInputError(f"mu: must be a positive finite number, got {mu!r}")
     if contacts not in CONTACTS:
         raise GraspInputError(f"contacts: unknown {contacts!r}; use one of {CONTACTS}")
-    robust = _robust_arguments(robust_samples, seed, sigma_position, position_correlation, sigma_mu)
+    robust = _robust_arguments(robust_samples, seed, sigma_position, position_correlation, sigma_mu,
+                               sigma_translation, sigma_rotation, max_force, mass)
     obj = as_object_mesh(obj)
     c = close_jaws_batch(obj, poses, gripper, rays_per_side=rays_per_side, patch_depth=patch_depth)
     N = len(c)
@@ -292,8 +347,14 @@ def evaluate_poses(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJaw
     _per_grasp(c, rows, mu, contacts, ref, names, batched_mu, mu_star, eps)
     if "robust_contacts" in names:
         p_robust[rows] = _robust_force_closure(obj, c, rows, mu, robust)
+    pose_cols = np.full((4, N), np.nan)
+    if "robust_pose" in names:
+        pose_cols[:, rows] = _robust_pose_scores(obj, c, rows, mu, rays_per_side, robust)
     return PoseScores(status=c.status, width=c.width, antipodal_angle=angle, force_closure=fc, margin=margin,
-                      mu_star=mu_star, epsilon=eps, robust_force_closure=p_robust, scores=names, mu=mu, closure=c)
+                      mu_star=mu_star, epsilon=eps, robust_force_closure=p_robust,
+                      robust_pose_force_closure=pose_cols[0], robust_pose_hold=pose_cols[1],
+                      robust_pose_margin_q05=pose_cols[2], robust_pose_margin_q25=pose_cols[3], scores=names, mu=mu,
+                      closure=c)
 
 
 __all__ = ["PoseScores", "evaluate_poses", "SCORES"]

@@ -48,7 +48,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
                 sigma_com: float = 0.0025, sigma_mass: float = 0.0, mass: float | None = None,
                 density: float = 1000.0, max_force: float | None = None, gravity: ArrayLike = (0.0, 0.0, -1.0),
                 samples: int = 100, seed: int = 0, quantiles: Sequence[float] = (0.05, 0.25),
-                rays_per_side: int = 5, use_batch: bool | None = None) -> RobustQuality:
+                rays_per_side: int = 5, patch_depth: float | None = None,
+                use_batch: bool | None = None) -> RobustQuality:
     """Robust quality of one parallel-jaw gripper pose on a mesh.
 
     Per sample (``samples`` of them, drawn from ``numpy.random.default_rng(seed)`` in a fixed order):
@@ -88,6 +89,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
         ``>= 0``.
     rays_per_side : int
         Ray grid per pad (:func:`graspopt.close_jaws_batch`).
+    patch_depth : float, optional
+        Contact patch depth of :func:`graspopt.close_jaws_batch` (default ``gripper.pad_compliance``).
 
     Returns
     -------
@@ -117,6 +120,7 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     S, seed = as_int(samples, "samples", 1), as_int(seed, "seed", 0)
     g = check_gravity(gravity)
     grip, rays = as_gripper(gripper), as_resolution(rays_per_side)
+    depth = patch_depth_of(patch_depth, grip)
     require(*FCL_NEED, verb="needs")
     mesh = as_object_mesh(obj)
     com0, M = checked_mass(mesh, mass, density)
@@ -127,7 +131,7 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     masses = M * np.exp(smass * rng.standard_normal(S) - 0.5 * smass ** 2)
     t1 = time.perf_counter()
     # the sampled poses are rigid by construction (products of the checked pose and rotations)
-    closed = close_checked_poses(mesh, poses, grip, rays, patch_depth_of(None, grip))
+    closed = close_checked_poses(mesh, poses, grip, rays, depth)
     t2 = time.perf_counter()
     ok = np.asarray(closed.ok)
     pts = np.where(ok[:, None, None], closed.points, 0.0)
