@@ -99,21 +99,34 @@ def _separated_off_box_axes(v: F, half: F) -> NDArray[np.bool_]:
 
 
 def _outcodes(loc: F, half: F) -> NDArray[np.uint8]:
-    """Per point (k, n) of ``loc`` (k, n, 3) in the frame of box ``k`` (half sizes ``half`` (k, 3)): one bit per
-    face plane of the box the point lies strictly beyond (0: inside or on the box)."""
-    h = half[:, None, :]
-    code = np.zeros(loc.shape[:2], dtype=np.uint8)
+    """Per point (k, n) of ``loc`` (k, 3, n: coordinates first) in the frame of box ``k`` (half sizes ``half``
+    (k, 3)): one bit per face plane of the box the point lies strictly beyond (0: inside or on the box)."""
+    code = np.zeros((loc.shape[0], loc.shape[2]), dtype=np.uint8)
     for axis in range(3):
-        code |= (loc[..., axis] > h[..., axis]).astype(np.uint8) << np.uint8(2 * axis)
-        code |= (loc[..., axis] < -h[..., axis]).astype(np.uint8) << np.uint8(2 * axis + 1)
+        h = half[:, axis, None]
+        code |= (loc[:, axis] > h).view(np.uint8) << np.uint8(2 * axis)
+        code |= (loc[:, axis] < -h).view(np.uint8) << np.uint8(2 * axis + 1)
     return code
+
+
+def _box_frame_vertices(V: F, faces: I, centre: F, R: F) -> tuple[F, I]:
+    """The vertices of ``faces`` (n, 3) in the frame of each box (centre (k, 3), axes ``R`` (k, 3, 3)), as
+    (k, 3, v) (coordinates first), and the faces renumbered into them (n, 3)."""
+    used = np.zeros(len(V), dtype=bool)
+    used[faces] = True
+    ids = np.flatnonzero(used)
+    index = np.empty(len(V), dtype=np.int64)
+    index[ids] = np.arange(len(ids))
+    k = len(centre)
+    # one matrix product for all the boxes: rows (box, axis) of the stacked R^T
+    loc = (R.transpose(0, 2, 1).reshape(3 * k, 3) @ V[ids].T).reshape(k, 3, len(ids))
+    loc -= np.matmul(centre[:, None, :], R)[:, 0, :, None]
+    return loc, index[faces]
 
 
 def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> NDArray[np.bool_]:
     """(k,) whether each box ``ids`` of a group meets one of its candidate faces ``cand``."""
-    used, tri = np.unique(faces[cand], return_inverse=True)
-    tri = tri.reshape(-1, 3)                                                 # candidate faces, group's vertices
-    loc = np.matmul(V[used][None] - centre[ids][:, None, :], R)              # (k, v, 3) in each box's frame
+    loc, tri = _box_frame_vertices(V, faces[cand], centre[ids], R)
     code = _outcodes(loc, half[ids])
     hit = np.any(code == 0, axis=1)                                          # a vertex in the box
     c = code[~hit]
@@ -121,7 +134,7 @@ def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> ND
     bi, fi = np.nonzero((c[:, tri[:, 0]] & c[:, tri[:, 1]] & c[:, tri[:, 2]]) == 0)
     if len(bi):
         rows = np.flatnonzero(~hit)[bi]
-        v = loc[rows[:, None], tri[fi]]                                      # (M, 3, 3)
+        v = loc[rows[:, None], :, tri[fi]]                                   # (M, 3 vertices, 3)
         meets = ~_separated_off_box_axes(v, half[ids[rows]])
         hit[rows[meets]] = True
     return hit
