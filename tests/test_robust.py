@@ -421,3 +421,24 @@ def test_the_dual_bound_only_rejects_what_distribute_forces_rejects(model):
         [0, 0, -M * STANDARD_GRAVITY, 0, 0, 0], max_normal_force=F).feasible for k in range(S)])
     assert not (proven & feasible).any()
     assert proven.sum() >= 0.5 * (~feasible).sum() > 0
+
+
+def test_twist_search_bound_is_dual_need_along_the_axis():
+    """The lift-and-twist search evaluates the dual bound through its expansion in beta (v . n linear, |v|^2
+    quadratic): the same function as dual_need on the wrench (gravity, beta * axis), to rounding."""
+    from graspopt.quality._robust_dual import _need_along, dual_need
+
+    rng = np.random.default_rng(7)
+    S, m = 50, 3
+    r = 0.03 * rng.normal(size=(S, m, 3))
+    n = rng.normal(size=(S, m, 3))
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    mu, gamma = rng.random((S, m)), 0.005 * rng.random((S, m))
+    g = np.array([0.0, 0.6, -0.8])
+    axis = rng.normal(size=(S, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    need = _need_along(r, n, mu, gamma, g, axis)
+    for scale in (0.0, 1.0, 30.0, 2000.0):
+        beta = scale * rng.normal(size=S)
+        np.testing.assert_allclose(need(beta), dual_need(r, n, mu, gamma, g, beta[:, None] * axis),
+                                   rtol=1e-9, atol=1e-12)

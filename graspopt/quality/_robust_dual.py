@@ -20,6 +20,7 @@ recomputed and compared here, so the search needs no accuracy to be sound.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,6 +55,30 @@ def lift_bound(points: F, normals: F, mu: F, gamma: F, com: F, gravity: F, weigh
     return out
 
 
+def _need_along(r: F, normals: F, mu: F, gamma: F, gravity: F, axis: F) -> Callable[[F], F]:
+    """``beta -> dual_need(..., beta * axis)`` for the search: ``v = gravity + beta (axis x r)`` makes ``v . n``
+    linear and ``|v|^2`` quadratic in ``beta``, so each step costs a few (S, m) operations instead of (S, m, 3)
+    ones.  Rounding differs from :func:`dual_need`, which checks the final wrench."""
+    w = np.cross(axis[:, None, :], r)                                       # (S, m, 3)
+    g_n = normals @ gravity
+    w_n = (w * normals).sum(axis=2)
+    g_w = w @ gravity
+    w_w = (w * w).sum(axis=2)
+    a_n = (axis[:, None, :] * normals).sum(axis=2)
+    g2 = float(gravity @ gravity)
+    mu2, gam2 = mu * mu, gamma * gamma
+
+    def need(beta: F) -> F:
+        b = beta[:, None]
+        vn = g_n + b * w_n
+        vt2 = np.maximum(g2 + b * (2.0 * g_w + b * w_w) - vn * vn, 0.0)
+        tn = b * a_n
+        out: F = np.maximum(0.0, vn + np.sqrt(mu2 * vt2 + gam2 * tn * tn)).sum(axis=1)
+        return out
+
+    return need
+
+
 def cannot_hold(points: F, normals: F, mu: F, gamma: F, com: F, gravity: F, weight: F, max_force: float
                 ) -> NDArray[np.bool_]:
     """(S,) samples proven unable to hold ``weight`` (N) with normal forces ``<= max_force`` (module docstring):
@@ -65,10 +90,7 @@ def cannot_hold(points: F, normals: F, mu: F, gamma: F, com: F, gravity: F, weig
     size = np.maximum(np.abs(r).max(axis=(1, 2)), 1e-300)
     axis = np.where((norm > 1e-9 * size)[:, None], axis / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
     lo, hi = -BETA_SPAN / size, BETA_SPAN / size
-
-    def need(beta: F) -> F:
-        return dual_need(r, normals, mu, gamma, gravity, beta[:, None] * axis)
-
+    need = _need_along(r, normals, mu, gamma, gravity, axis)
     a, b = lo + (1 - _INV_PHI) * (hi - lo), lo + _INV_PHI * (hi - lo)
     fa, fb = need(a), need(b)
     for _ in range(GOLDEN_STEPS):   # a fixed number of golden-section steps, vectorised over the samples
@@ -78,6 +100,9 @@ def cannot_hold(points: F, normals: F, mu: F, gamma: F, com: F, gravity: F, weig
         f_new = need(new)
         a, b, fa, fb = (np.where(left, new, b), np.where(left, a, new), np.where(left, f_new, fb),
                         np.where(left, fa, f_new))
-    best = np.minimum(need(0.5 * (lo + hi)), need(np.zeros_like(lo)))   # the lift bound (beta = 0) too
+    # the bound of the final wrench, recomputed as dual_need states it, and the lift bound (beta = 0) too
+    beta = 0.5 * (lo + hi)
+    best = np.minimum(dual_need(r, normals, mu, gamma, gravity, beta[:, None] * axis),
+                      dual_need(r, normals, mu, gamma, gravity, np.zeros_like(axis)))
     out: NDArray[np.bool_] = weight > max_force * best * (1 + 1e-9)
     return out
