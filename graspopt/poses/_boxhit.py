@@ -10,9 +10,9 @@ A closed box meets the object when it meets a surface triangle or lies wholly in
   halved along the widest spread of its box centres and cropped again.  In a group, every box tests
   its candidates on its own 3 axes first (the triangle's bounding box in the box frame), then the
   other 10 axes on the survivors.
-* A box that meets no triangle lies wholly inside or wholly outside the object, and its centre says
-  which: beyond a face plane of the object's convex hull it is outside, else the mesh's containment
-  test decides.  Boxes the caller knows to hold a point outside the object skip this test.
+* A box that meets no triangle lies wholly inside or wholly outside the object: with a point beyond a
+  face plane of the object's convex hull it is outside, else the mesh's containment test of its centre
+  decides.  Boxes the caller knows to hold a point outside the object skip this test.
 """
 
 from __future__ import annotations
@@ -156,20 +156,26 @@ def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I,
     return hit
 
 
-def _inside(obj: ObjectMesh, points: F) -> NDArray[np.bool_]:
-    """(k,) whether each point is inside the object: beyond a hull face plane is outside, the rest is asked
-    of the mesh's containment test."""
-    out = np.zeros(len(points), dtype=bool)
-    if len(points) == 0:
+def _inside(obj: ObjectMesh, centre: F, half: F, R: F) -> NDArray[np.bool_]:
+    """(k,) whether each box (centre (k, 3), half sizes (k, 3), axes ``R`` (k, 3, 3)) that meets no triangle
+    lies inside the object: one with a point beyond a face plane of the convex hull is outside, the rest
+    inside exactly when the mesh's containment test says its centre is."""
+    out = np.zeros(len(centre), dtype=bool)
+    if len(centre) == 0:
         return out
     hull = obj.convex_hull
     normals = np.asarray(hull.face_normals)
     offsets = (normals * np.asarray(hull.vertices)[np.asarray(hull.faces)[:, 0]]).sum(axis=1)
     size = float(np.ptp(np.asarray(obj.mesh.bounds), axis=0).max())
-    beyond = np.any(points @ normals.T - offsets > HULL_MARGIN * size, axis=1)
-    ask = np.flatnonzero(~beyond)
+    tol = HULL_MARGIN * size
+    ask = np.flatnonzero(~np.any(centre @ normals.T - offsets > tol, axis=1))     # centre beyond a plane: out
+    if len(ask):   # the box's farthest point along each hull normal: centre + sum_i half_i |n . axis_i|
+        k = len(ask)
+        along = np.abs(normals @ R[ask].transpose(1, 0, 2).reshape(3, 3 * k)).reshape(len(normals), k, 3)
+        reach = (along * half[ask][None]).sum(axis=2).T                                  # (k, H)
+        ask = ask[~np.any(centre[ask] @ normals.T + reach - offsets > tol, axis=1)]
     if len(ask):
-        out[ask] = obj.contains(points[ask])
+        out[ask] = obj.contains(centre[ask])
     return out
 
 
@@ -192,6 +198,6 @@ def boxes_collide(obj: ObjectMesh, boxes: F, poses: F,
         return None
     ask = ~hit if outside is None else ~hit & ~outside.reshape(-1)
     rows = np.flatnonzero(ask)
-    hit[rows] = _inside(obj, centre[rows])
+    hit[rows] = _inside(obj, centre[rows], half[rows], poses[pose_of[rows], :3, :3])
     out: NDArray[np.bool_] = hit.reshape(P, B).any(axis=1)
     return out
