@@ -128,7 +128,7 @@ def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> ND
     """(k,) whether each box ``ids`` of a group meets one of its candidate faces ``cand``."""
     loc, tri = _box_frame_vertices(V, faces[cand], centre[ids], R)
     code = _outcodes(loc, half[ids])
-    hit = np.any(code == 0, axis=1)                                          # a vertex in the box
+    hit: NDArray[np.bool_] = np.any(code == 0, axis=1)                        # a vertex in the box
     c = code[~hit]
     # the 3 box axes separate a triangle exactly when all its vertices lie beyond one face plane
     bi, fi = np.nonzero((c[:, tri[:, 0]] & c[:, tri[:, 1]] & c[:, tri[:, 2]]) == 0)
@@ -196,8 +196,10 @@ def boxes_collide(obj: ObjectMesh, boxes: F, poses: F,
     hit = _surface_hits(obj, centre, half, lo, hi, pose_of, poses, B)
     if hit is None:
         return None
-    ask = ~hit if outside is None else ~hit & ~outside.reshape(-1)
+    ask = ~hit
+    if outside is not None:
+        ask &= ~outside.reshape(-1)
     rows = np.flatnonzero(ask)
     hit[rows] = _inside(obj, centre[rows], half[rows], poses[pose_of[rows], :3, :3])
-    out: NDArray[np.bool_] = hit.reshape(P, B).any(axis=1)
+    out: NDArray[np.bool_] = np.any(hit.reshape(P, B), axis=1)
     return out
