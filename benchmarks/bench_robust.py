@@ -80,7 +80,17 @@ def measure(go, obj, P, N, reps: int, use_batch: bool | None) -> tuple[float, fl
                                                           **SETTINGS), reps, PARTS)
 
 
-POSE_PARTS = ("sampling", "closing", "checks", "force_closure", "weight")
+POSE_PARTS = ("sampling", "closing", "closing_rays", "closing_collision", "checks", "force_closure", "weight")
+
+
+def cpu_per_call(call, reps: int) -> float:
+    """Median CPU time of this thread per call (the shared machine's load inflates the wall time)."""
+    out = []
+    for _ in range(reps):
+        c = time.thread_time()
+        call()
+        out.append(time.thread_time() - c)
+    return float(np.median(out))
 
 
 def pose_rows(go, reps: int) -> list[str]:
@@ -90,11 +100,14 @@ def pose_rows(go, reps: int) -> list[str]:
         path = HERE.parent / "problems" / "meshes" / f"{name}.obj"
         obj = go.ObjectMesh.load(path)
         pose = go.synthesize_antipodal(obj, mu=0.5, top_k=1, seed=0)[0].pose
-        total, fastest, parts, r = timed_calls(
-            lambda: go.quality.robust_pose(obj, pose, None, 0.5, max_force=20.0, samples=100, seed=0), reps, POSE_PARTS)
+        def call():
+            return go.quality.robust_pose(obj, pose, None, 0.5, max_force=20.0, samples=100, seed=0)
+
+        total, fastest, parts, r = timed_calls(call, reps, POSE_PARTS)
+        cpu = cpu_per_call(call, reps)
         split = " | ".join(f"{1e3 * parts[k]:.2f}" for k in POSE_PARTS)
-        out.append(f"| {name} ({len(obj.mesh.faces)} faces) | {1e3 * total:.2f} | {1e3 * fastest:.2f} | {split} | "
-                   f"{r.valid} | {r.p_force_closure:.2f} | {r.p_hold:.2f} |")
+        out.append(f"| {name} ({len(obj.mesh.faces)} faces) | {1e3 * total:.2f} | {1e3 * fastest:.2f} | "
+                   f"{1e3 * cpu:.2f} | {split} | {r.valid} | {r.p_force_closure:.2f} | {r.p_hold:.2f} |")
         print(out[-1], flush=True)
     return out
 
@@ -151,9 +164,11 @@ def main() -> None:
         "| rank_by | candidates scored | scoring stage | whole call |", "|---|---|---|---|", *synth, "",
         "`graspopt.quality.robust_pose` on the best antipodal pose (`synthesize_antipodal(mu=0.5, top_k=1, "
         "seed=0)`), 100 samples, default sigmas, `max_force=20` N; milliseconds, medians (closing: "
-        "`close_jaws_batch` on the 100 perturbed poses):", "",
-        "| mesh | total | fastest call | " + " | ".join(POSE_PARTS) + " | valid samples | P(fc) | P(hold) |",
-        "|---|---|---|" + "---|" * len(POSE_PARTS) + "---|---|---|", *poses, ""])
+        "the jaws closed on the 100 perturbed poses, its parts the pad rays with the contacts and the swept-box "
+        "collision test; CPU: this thread's CPU time per call, which the other jobs' load inflates less than the "
+        "wall time):", "",
+        "| mesh | total | fastest call | CPU | " + " | ".join(POSE_PARTS) + " | valid samples | P(fc) | P(hold) |",
+        "|---|---|---|---|" + "---|" * len(POSE_PARTS) + "---|---|---|", *poses, ""])
     Path(args.out).write_text(text)
     print(text)
 

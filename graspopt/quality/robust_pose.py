@@ -95,7 +95,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     Returns
     -------
     RobustQuality
-        ``valid`` counts the samples whose jaws closed (``"ok"``); ``timings`` adds ``"closing"``.
+        ``valid`` counts the samples whose jaws closed (``"ok"``); ``timings`` adds ``"closing"`` and its
+        parts ``"closing_rays"`` (the pad rays and contacts) and ``"closing_collision"`` (the swept boxes).
 
     Raises
     ------
@@ -139,7 +140,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     # a patch of one ray hit is smaller than the ray cell: its radius is taken as the cell's mean radius
     radius = np.maximum(np.nan_to_num(closed.patch_radius), SQUARE_MEAN_RADIUS * closed.cell)
     torsion = np.where(ok[:, None], radius * np.maximum(mus, MIN_TORSION_MU)[:, None], 1.0)
-    times = {"sampling": t1 - t0, "closing": t2 - t1}
+    times = {"sampling": t1 - t0, "closing": t2 - t1, "closing_rays": closed.timings["rays"],
+             "closing_collision": closed.timings["collision"]}
     return robust_quality(pts, nrm, np.repeat(mus[:, None], 2, axis=1), valid=ok, com=com, mass=masses,
                           model="soft", torsion=torsion, max_force=max_force, gravity=g, quantiles=quantiles,
                           seed=seed, use_batch=use_batch, timings=times)
