@@ -145,6 +145,7 @@ def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I,
     """(K,) whether each box meets a surface triangle (None: the boxes are too spread out)."""
     m = obj.mesh
     V, faces = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
+    faces = faces[_near_faces(V, faces, lo.min(axis=0), hi.max(axis=0))]     # one pass over the whole mesh
     near = [_near_faces(V, faces, lo[b::kinds].min(axis=0), hi[b::kinds].max(axis=0)) for b in range(kinds)]
     if len(poses) * sum(len(f) for f in near) > SPREAD_PAIRS:
         return None
