@@ -2,7 +2,8 @@
 
 Both jaws move only inwards along ``x`` and the palm only along ``x`` (the gripper floats along its
 closing axis), so the region each rigid part passes through between full opening and closure is one
-box in the gripper frame of the given pose.  The boxes are tested exactly against the mesh by
+box in the gripper frame of the given pose.  The boxes are tested exactly against the mesh: in numpy by
+:func:`graspopt.poses._boxhit.boxes_collide` when the poses lie close together, else by
 :meth:`graspopt.synthesis.collision.Collider.boxes_collide` (numpy shortcuts, then python-fcl).
 """
 
