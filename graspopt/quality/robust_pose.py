@@ -48,7 +48,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
                 sigma_com: float = 0.0025, sigma_mass: float = 0.0, mass: float | None = None,
                 density: float = 1000.0, max_force: float | None = None, gravity: ArrayLike = (0.0, 0.0, -1.0),
                 samples: int = 100, seed: int = 0, quantiles: Sequence[float] = (0.05, 0.25),
-                rays_per_side: int = 5, use_batch: bool | None = None) -> RobustQuality:
+                rays_per_side: int = 5, patch_depth: float | None = None,
+                use_batch: bool | None = None) -> RobustQuality:
     """Robust quality of one parallel-jaw gripper pose on a mesh.
 
     Per sample (``samples`` of them, drawn from ``numpy.random.default_rng(seed)`` in a fixed order):
@@ -88,11 +89,14 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
         ``>= 0``.
     rays_per_side : int
         Ray grid per pad (:func:`graspopt.close_jaws_batch`).
+    patch_depth : float, optional
+        Contact patch depth of :func:`graspopt.close_jaws_batch` (default ``gripper.pad_compliance``).
 
     Returns
     -------
     RobustQuality
-        ``valid`` counts the samples whose jaws closed (``"ok"``); ``timings`` adds ``"closing"``.
+        ``valid`` counts the samples whose jaws closed (``"ok"``); ``timings`` adds ``"closing"`` and its
+        parts ``"closing_rays"`` (the pad rays and contacts) and ``"closing_collision"`` (the swept boxes).
 
     Raises
     ------
@@ -100,9 +104,9 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
         A bad argument, named in the message.
     """
     from ..mesh import as_object_mesh
-    from ..poses import close_jaws_batch
-    from ..poses.closure import SQUARE_MEAN_RADIUS
-    from ..poses._validate import as_poses
+    from .._optional import require
+    from ..poses.closure import FCL_NEED, SQUARE_MEAN_RADIUS, close_checked_poses, patch_depth_of
+    from ..poses._validate import as_gripper, as_poses, as_resolution
 
     t0 = time.perf_counter()
     T = as_poses(pose, "pose")
@@ -116,6 +120,9 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
         sigma_mass, "sigma_mass")
     S, seed = as_int(samples, "samples", 1), as_int(seed, "seed", 0)
     g = check_gravity(gravity)
+    grip, rays = as_gripper(gripper), as_resolution(rays_per_side)
+    depth = patch_depth_of(patch_depth, grip)
+    require(*FCL_NEED, verb="needs")
     mesh = as_object_mesh(obj)
     com0, M = checked_mass(mesh, mass, density)
     rng = np.random.default_rng(seed)
@@ -124,7 +131,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     com = com0[None] + scom * np.einsum("ij,sj->si", T[0, :3, :3], rng.standard_normal((S, 3)))
     masses = M * np.exp(smass * rng.standard_normal(S) - 0.5 * smass ** 2)
     t1 = time.perf_counter()
-    closed = close_jaws_batch(mesh, poses, gripper, rays_per_side=rays_per_side)
+    # the sampled poses are rigid by construction (products of the checked pose and rotations)
+    closed = close_checked_poses(mesh, poses, grip, rays, depth)
     t2 = time.perf_counter()
     ok = np.asarray(closed.ok)
     pts = np.where(ok[:, None, None], closed.points, 0.0)
@@ -132,7 +140,8 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     # a patch of one ray hit is smaller than the ray cell: its radius is taken as the cell's mean radius
     radius = np.maximum(np.nan_to_num(closed.patch_radius), SQUARE_MEAN_RADIUS * closed.cell)
     torsion = np.where(ok[:, None], radius * np.maximum(mus, MIN_TORSION_MU)[:, None], 1.0)
-    times = {"sampling": t1 - t0, "closing": t2 - t1}
+    times = {"sampling": t1 - t0, "closing": t2 - t1, "closing_rays": closed.timings["rays"],
+             "closing_collision": closed.timings["collision"]}
     return robust_quality(pts, nrm, np.repeat(mus[:, None], 2, axis=1), valid=ok, com=com, mass=masses,
                           model="soft", torsion=torsion, max_force=max_force, gravity=g, quantiles=quantiles,
                           seed=seed, use_batch=use_batch, timings=times)
