@@ -4,21 +4,25 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._optional import require
 from ..errors import GraspInputError
-from ._check import dual_margins, witness_margins
-from ._frames import Batch, prepare, world_forces, world_wrenches
+from .._grasp_input import COINCIDENT_RTOL
+from ._frames import MU_RANGE, TORSION_RANGE, VARIABLES, Batch, checked_arrays, raise_coincident
 
 #: ``status`` values
 KERNEL, NO_INTERNAL_FORCE, SINGLE = "kernel", "no internal force", "single grasp"
 # numba's parallel region is entered by one thread at a time: its "workqueue" threading layer (used
 # where neither TBB nor OpenMP is present) aborts on concurrent launches, and one launch uses every core
 _KERNEL_LOCK = threading.Lock()
+_STATUS = np.array([KERNEL, NO_INTERNAL_FORCE, SINGLE])   # indexed by the codes of graspopt.batch._fused
+#: batches below this many grasps run on the calling thread: a parallel launch costs more than it saves there
+SERIAL_BELOW = 2000
+CHUNKS_PER_THREAD = 8   # blocks per thread of a parallel launch (grasps differ in their Newton steps)
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,8 +123,9 @@ def force_closure(points: ArrayLike, normals: ArrayLike, mu: ArrayLike = 0.5, *,
     """
     require("numba", "graspopt.batch")
     _check_tolerances(tol, margin_tol)
-    batch = prepare(points, normals, mu, model, torsion)
-    return _decide(batch, _reference(reference, batch.points), tol, margin_tol, fallback)
+    P, n, mu_a, tor = checked_arrays(points, normals, mu, model, torsion)
+    return decide_arrays(P, n, mu_a, tor, model, _reference_rows(reference, len(P)), tol, margin_tol,
+                         fallback)
 
 
 def _check_tolerances(tol: float, margin_tol: float) -> None:
@@ -130,28 +135,15 @@ def _check_tolerances(tol: float, margin_tol: float) -> None:
         raise GraspInputError(f"margin_tol: must be positive, got {margin_tol}")
 
 
-def _decide(batch: Batch, ref: NDArray[np.float64], tol: float, margin_tol: float,
-            fallback: bool) -> BatchForceClosure:
-    """Kernel, checks and the single-grasp path for one checked batch (all grasps with m contacts)."""
-    from . import _kernel
-
-    N, m = batch.mu.shape
-    exact = bool(np.isfinite(margin_tol))
-    gap_stop = margin_tol / (2.0 * m) if exact else 1e-3 * tol / m
-    decide = 0.0 if exact else tol / m
-    run = np.flatnonzero(batch.kernel_ok)
-    scaled = batch.scaled if len(run) == N else batch.scaled[run]
-    with _KERNEL_LOCK:
-        status_k, s, upper, y, c, _ = _kernel.margins(scaled, m, batch.d, gap_stop, _kernel.T_GROWTH, decide)
-    out = _Rows(batch, ref, tol)
-    out.take_kernel(run, status_k, s, upper, y, c)
-    todo = np.flatnonzero(~out.done)
-    if fallback and len(todo):
-        out.take_single(todo, batch.model)
-    return out.result()
+def _reference_rows(reference: ArrayLike | None, N: int) -> NDArray[np.float64]:
+    """(N, 3) torque reference points, or (0, 3) for each grasp's centroid (taken in the kernel)."""
+    if reference is None:
+        return np.zeros((0, 3))
+    return np.ascontiguousarray(_reference(reference, np.zeros((N, 1, 3))))
 
 
 def _reference(reference: ArrayLike | None, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N, 3) torque reference points: ``reference`` broadcast, or each grasp's centroid."""
     if reference is None:
         centroid: NDArray[np.float64] = points.mean(axis=1)
         return centroid
@@ -166,87 +158,68 @@ def _reference(reference: ArrayLike | None, points: NDArray[np.float64]) -> NDAr
     return out
 
 
-class _Rows:
-    """The result arrays while they are filled (local to one call)."""
+def decide_arrays(P: NDArray[np.float64], n: NDArray[np.float64], mu: NDArray[np.float64],
+                  tor: NDArray[np.float64], model: str, ref: NDArray[np.float64], tol: float, margin_tol: float,
+                  fallback: bool, rows: NDArray[np.intp] | None = None) -> BatchForceClosure:
+    """The fused kernel, then the single-grasp path, for the checked arrays of one contact count
+    (:func:`graspopt.batch._frames.checked_arrays`; ``rows`` maps grasps back to the caller's indices)."""
+    from . import _fused
+    from ._kernel import T_GROWTH
 
-    def __init__(self, batch: Batch, ref: NDArray[np.float64], tol: float) -> None:
-        N, m = batch.mu.shape
-        self.batch, self.ref, self.tol = batch, ref, tol
-        self.done = np.zeros(N, dtype=bool)
-        self.fc = np.zeros(N, dtype=bool)
-        self.margin = np.full(N, np.nan)
-        self.status = np.full(N, SINGLE, dtype=object)
-        self.forces = np.full((N, m, 3), np.nan)
-        self.moments = np.full((N, m), np.nan) if batch.d == 4 else None
-        self.cert = np.full((N, 6), np.nan)
+    N, m = mu.shape
+    d = VARIABLES[model]
+    exact = bool(np.isfinite(margin_tol))
+    gap_stop = margin_tol / (2.0 * m) if exact else 1e-3 * tol / m
+    opts = (gap_stop, T_GROWTH, 0.0 if exact else tol / m, tol, COINCIDENT_RTOL) + MU_RANGE + TORSION_RANGE
+    out = (np.empty(N, dtype=np.bool_), np.empty(N), np.empty(N, dtype=np.int8), np.empty((N, m, 3)),
+           np.empty((N if d == 4 else 0, m)), np.empty((N, 6)), np.empty(N, dtype=np.int64))
+    _launch(_fused, P, n, mu, tor, ref, d, opts, out)
+    raise_coincident(out[6], m, rows)
+    fc, margin, code, forces, moments, cert, _ = out
+    todo = np.flatnonzero(code == _fused.SINGLE)
+    if fallback and len(todo):
+        _decide_singly(todo, P, n, mu, tor, model, ref, tol, out)
+    return BatchForceClosure(is_force_closure=fc, margin=margin, status=_STATUS[code], forces=forces,
+                             torsion_moments=moments if d == 4 else None, certificate=cert,
+                             contacts=np.full(N, m, dtype=np.int64), tol=tol)
 
-    def take_kernel(self, run: NDArray[np.intp], status: NDArray[np.int64], s: NDArray[np.float64],
-                    upper: NDArray[np.float64], y: NDArray[np.float64], c: NDArray[np.float64]) -> None:
-        """Accept the kernel's answers that pass the numpy checks."""
-        from . import _kernel
 
-        b, tol = self.batch, self.tol
-        m = b.mu.shape[1]
-        sub = b if len(run) == len(b.mu) else _subset(b, run)
-        x = y * sub.scale
-        wm, wok = witness_margins(sub, x)
-        dm = dual_margins(sub, c)
-        decided = status == _kernel.DECIDED
-        yes = decided & wok & (wm > tol)
-        no = decided & ~yes & (m * upper <= tol) & (dm >= -10 * tol)
-        none = (status == _kernel.NO_INTERNAL) & (dm >= -10 * tol)
-        i_yes, i_no, i_none = run[yes], run[no], run[none]
-        self.fc[i_yes] = True
-        self.margin[i_yes] = wm[yes]
-        self.margin[i_no] = m * s[no]
-        self.margin[i_none] = -np.inf
-        self.status[i_yes] = self.status[i_no] = KERNEL
-        self.status[i_none] = NO_INTERNAL_FORCE
-        self.done[run[yes | no | none]] = True
-        self._world_forces(i_yes, sub, x[yes], yes)
-        self._world_certificates(run[no | none], c[no | none])
+def _launch(fused: Any, P: NDArray[np.float64], n: NDArray[np.float64], mu: NDArray[np.float64],
+            tor: NDArray[np.float64], ref: NDArray[np.float64], d: int, opts: tuple[float, ...],
+            out: tuple[NDArray[Any], ...]) -> None:
+    """One thread below ``SERIAL_BELOW`` grasps (no parallel launch), else all of numba's threads."""
+    import numba
 
-    def _world_forces(self, rows: NDArray[np.intp], sub: Batch, x: NDArray[np.float64],
-                      mask: NDArray[np.bool_]) -> None:
-        m, d = sub.mu.shape[1], sub.d
-        if not len(rows):
-            return
-        local = x.reshape(len(rows), m, d)
-        local = local / local[:, :, 0].sum(axis=1)[:, None, None]
-        self.forces[rows], moments = world_forces(sub, np.flatnonzero(mask), local)
-        if self.moments is not None and moments is not None:
-            self.moments[rows] = moments
+    N = len(P)
+    threads = numba.get_num_threads()
+    if N < SERIAL_BELOW or threads == 1:
+        fused.decide_range(P, n, mu, tor, ref, d, opts, 0, N, out)
+        return
+    with _KERNEL_LOCK:
+        fused.decide_parallel(P, n, mu, tor, ref, d, opts, min(N, CHUNKS_PER_THREAD * threads), out)
 
-    def _world_certificates(self, rows: NDArray[np.intp], c: NDArray[np.float64]) -> None:
-        if len(rows):
-            self.cert[rows] = world_wrenches(self.batch, rows, self.ref[rows], c)
 
-    def take_single(self, rows: NDArray[np.intp], model: str) -> None:
-        """Decide ``rows`` with :func:`graspopt.force_closure`, one grasp at a time."""
-        from ..analysis.force_closure import force_closure as single
-        from ..grasp import Grasp
+def _decide_singly(rows: NDArray[np.intp], P: NDArray[np.float64], n: NDArray[np.float64],
+                   mu: NDArray[np.float64], tor: NDArray[np.float64], model: str, ref: NDArray[np.float64],
+                   tol: float, out: tuple[NDArray[Any], ...]) -> None:
+    """Decide ``rows`` with :func:`graspopt.force_closure`, one grasp at a time, into ``out``."""
+    from ..analysis.force_closure import force_closure as single
+    from ..grasp import Grasp
 
-        b = self.batch
-        for g in rows:
-            tor = b.torsion[g] if model == "soft" else 0.0
-            grasp = Grasp.from_arrays(b.points[g], b.normals[g], mu=b.mu[g] if model != "frictionless" else 0.0,
-                                      model=model if model != "frictionless" else "point", torsion=tor,
-                                      reference=self.ref[g])
-            r = single(grasp, tol=self.tol)
-            self.fc[g], self.margin[g], self.done[g] = r.is_force_closure, r.margin, True
-            if r.forces is not None:
-                self.forces[g] = r.forces
-                if self.moments is not None and r.torsion_moments is not None:
-                    self.moments[g] = r.torsion_moments
-            if r.certificate is not None:
-                self.cert[g] = r.certificate / np.linalg.norm(r.certificate)
-
-    def result(self) -> BatchForceClosure:
-        fc = self.fc & self.done
-        N, m = self.batch.mu.shape
-        return BatchForceClosure(is_force_closure=fc, margin=self.margin, status=self.status.astype(str),
-                                 forces=self.forces, torsion_moments=self.moments, certificate=self.cert,
-                                 contacts=np.full(N, m, dtype=np.int64), tol=self.tol)
+    fc, margin, code, forces, moments, cert, _ = out
+    for g in rows:
+        grasp = Grasp.from_arrays(P[g], n[g], mu=mu[g] if model != "frictionless" else 0.0,
+                                  model=model if model != "frictionless" else "point",
+                                  torsion=tor[g] if model == "soft" else 0.0,
+                                  reference=ref[g] if len(ref) else P[g].mean(axis=0))
+        r = single(grasp, tol=tol)
+        fc[g], margin[g] = r.is_force_closure, r.margin
+        if r.forces is not None:
+            forces[g] = r.forces
+            if model == "soft" and r.torsion_moments is not None:
+                moments[g] = r.torsion_moments
+        if r.certificate is not None:
+            cert[g] = r.certificate / np.linalg.norm(r.certificate)
 
 
 def _subset(b: Batch, rows: NDArray[np.intp]) -> Batch:

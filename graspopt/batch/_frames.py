@@ -132,10 +132,11 @@ def _positions(points: object, normals: object, rows: NDArray[np.intp] | None = 
     return P, Nn / length[:, :, None]
 
 
-def prepare(points: object, normals: object, mu: object, model: str, torsion: object | None,
-            rows: NDArray[np.intp] | None = None) -> Batch:
-    """Check the inputs (``GraspInputError`` naming the field) and build the bases (module docstring;
-    compiled in :mod:`graspopt.batch._bases`)."""
+def checked_arrays(points: object, normals: object, mu: object, model: str, torsion: object | None,
+                   rows: NDArray[np.intp] | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                                 NDArray[np.float64], NDArray[np.float64]]:
+    """C-contiguous points, unit normals (N, m, 3), mu and torsion lengths (N, m; zeros where the model has
+    none), checked (``GraspInputError`` naming the field; ``rows`` maps grasp indices back to the caller's)."""
     if model not in MODELS:
         raise GraspInputError(f"model: expected one of {MODELS}, got {model!r}")
     P, n = _positions(points, normals, rows)
@@ -147,16 +148,30 @@ def prepare(points: object, normals: object, mu: object, model: str, torsion: ob
         tor = _per_grasp("torsion", torsion, N, m, rows)
     else:
         tor = np.zeros((N, m))
-    from ._bases import bases
+    return np.ascontiguousarray(P), n, mu_a, tor
 
-    d = VARIABLES[model]
-    centre, exponent, frames, basis, scaled, gamma, coincident = bases(P, n, mu_a, tor, d, COINCIDENT_RTOL)
+
+def raise_coincident(coincident: NDArray[np.int64], m: int, rows: NDArray[np.intp] | None = None) -> None:
+    """``GraspInputError`` for the first grasp with a coincident pair (``i * m + j``, -1 for none)."""
     if (coincident >= 0).any():
         g = int(np.argmax(coincident >= 0))
         i, j = divmod(int(coincident[g]), m)
         g = _gi(rows, g)
         raise GraspInputError(f"points[{g}, {j}]: coincides with points[{g}, {i}] (closer than "
                               f"{COINCIDENT_RTOL:g} of the grasp's size)")
+
+
+def prepare(points: object, normals: object, mu: object, model: str, torsion: object | None,
+            rows: NDArray[np.intp] | None = None) -> Batch:
+    """Check the inputs (``GraspInputError`` naming the field) and build the bases (module docstring;
+    compiled in :mod:`graspopt.batch._bases`)."""
+    P, n, mu_a, tor = checked_arrays(points, normals, mu, model, torsion, rows)
+    N, m, _ = P.shape
+    from ._bases import bases
+
+    d = VARIABLES[model]
+    centre, exponent, frames, basis, scaled, gamma, coincident = bases(P, n, mu_a, tor, d, COINCIDENT_RTOL)
+    raise_coincident(coincident, m, rows)
     fr = mu_a > 0
     ok = np.all((mu_a == 0) | ((mu_a >= MU_RANGE[0]) & (mu_a <= MU_RANGE[1])), axis=1)
     if d == 4:

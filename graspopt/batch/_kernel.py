@@ -41,7 +41,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._linalg import _FAST, _apply_qt, _cholesky_solve, _factored_solve, _qr_kernel, _rank_ratio, _solve_upper
+from ._linalg import (_FAST, _apply_qt, _cholesky_solve, _factored_solve, _qr_into, _rank_ratio_into,
+                      _solve_upper_into)
 
 DECIDED = 0        # the path converged: y, s, tau, c are set
 NO_INTERNAL = 1    # no internal force with positive normal force: c solves Wt' c = a
@@ -55,6 +56,7 @@ MAX_NEWTON = 200       # Newton steps per grasp, over the whole path
 CENTRED = 0.2          # Newton decrement below which an iterate counts as centred
 POLISHED = 1e-7        # ... and at the end, where the dual multipliers are read off the centre
 MAX_POLISH = 8         # Newton steps allowed for that last centring
+DUAL_SLACK = 1e-9      # relative cone margin an early separating wrench must have in the kernel's own test
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -182,40 +184,87 @@ def _newton(E, c, q, t, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _path(x0, E, m, d, gap_stop, growth, decide, y, c, q):  # pragma: no cover - compiled
-    """The barrier path from a strictly feasible start: (w, s, t, ok, Newton steps); y, c, q hold the
-    cone values of the returned point.  ``decide > 0``: stop as soon as ``s > decide`` (a witness of
-    ``m s > tol``, with ``t = inf``) or, at a centred point, ``s + 2 nu / t <= decide``."""
+    """:func:`_path_into` with its own scratch: (w, s, t, ok, Newton steps)."""
     k = E.shape[1]
     w = np.zeros(k)
+    n = x0.shape[0]
+    s, t, ok, steps = _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, np.zeros((k + 1, k + 1)),
+                                 np.zeros((k + 1, k + 1)), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1),
+                                 np.zeros(k + 1), np.zeros(k), np.zeros(n), False, np.zeros((n, 0)), np.zeros(n),
+                                 np.zeros(n), np.zeros(n), np.zeros(0))
+    return w, s, t, ok, steps
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _dual_separates(x0, K, a, c, q, m, d, lam, r, kr):  # pragma: no cover - compiled
+    """Whether the barrier's dual at the current point (cone values c, q), made orthogonal to ``ker Wt``,
+    lies strictly inside every cone: then ``r`` (n,) is ``Wt' c`` of a separating wrench c, a "no"
+    (``0 = c' Wt y = sum_i r_i . y_i >= s sum_i r_i0`` for every balanced y with margin s, so s* <= 0)."""
+    n, k0 = K.shape
+    tau = 0.0
+    for i in range(m):
+        inv = 1.0 / q[i]
+        lam[i * d] = c[i, 0] * inv
+        tau += x0[i * d] * lam[i * d]
+        for j in range(1, d):
+            lam[i * d + j] = -c[i, j] * inv
+            tau += x0[i * d + j] * lam[i * d + j]
+    for i in range(n):
+        r[i] = lam[i] - tau * a[i]
+    for j in range(k0):
+        acc = 0.0
+        for i in range(n):
+            acc += K[i, j] * r[i]
+        kr[j] = acc
+    size = 0.0
+    for i in range(n):
+        acc = r[i]
+        for j in range(k0):
+            acc -= K[i, j] * kr[j]
+        r[i] = acc
+        size = max(size, abs(acc))
+    for i in range(m):
+        tn = 0.0
+        for j in range(1, d):
+            tn += r[i * d + j] * r[i * d + j]
+        if not r[i * d] - np.sqrt(tn) > DUAL_SLACK * size:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z, dz, w_new, dy,
+               quick, K, a, lam, r, kr):  # pragma: no cover - compiled
+    """The barrier path from a strictly feasible start: (s, t, ok, Newton steps), w filled; y, c, q hold the
+    cone values of the returned point.  ``decide > 0``: stop as soon as ``s > decide`` (a witness of
+    ``m s > tol``, with ``t = inf``) or, at a centred point, ``s + 2 nu / t <= decide``; ``quick``: also
+    as soon as :func:`_dual_separates` (with ``t = 0``; r holds the certificate's ``Wt' c``).  The other
+    arguments are scratch of the sizes :func:`workspace` gives."""
+    k = E.shape[1]
+    w[:] = 0.0
     _cone_values(x0, E, w, 0.0, m, d, y, c, q)
     low = np.inf
     for i in range(m):
         low = min(low, c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
     if decide > 0.0 and low > decide:
-        return w, low, np.inf, True, 0
+        return low, np.inf, True, 0
     s = low - 1.0 / m
     nu = 2.0 * m
     t = nu * T_START
-    H = np.zeros((k + 1, k + 1))
-    L = np.zeros((k + 1, k + 1))
-    g = np.zeros(k + 1)
-    u = np.zeros(k + 1)
-    z = np.zeros(k + 1)
-    dz = np.zeros(k + 1)
-    w_new = np.zeros(k)
-    dy = np.zeros(x0.shape[0])
     steps = 0
     polish = 0
     _cone_values(x0, E, w, s, m, d, y, c, q)
     while steps < MAX_NEWTON:
+        if quick and _dual_separates(x0, K, a, c, q, m, d, lam, r, kr):
+            return s, 0.0, True, steps
         dec, ok = _newton(E, c, q, t, m, d, H, g, u, L, z, dz)
         steps += 1
         if not ok:
-            return w, s, t, False, steps
+            return s, t, False, steps
         if dec < CENTRED:
             if nu / t <= gap_stop or (decide > 0.0 and s + 2.0 * nu / t <= decide):
                 if dec < POLISHED or polish >= MAX_POLISH:
-                    return w, s, t, True, steps   # the numpy checks judge the result
+                    return s, t, True, steps   # the numpy checks judge the result
                 polish += 1   # centre tightly before leaving: the dual (certificate) is read off the centre
             else:
                 # predictor: the tangent of the central path, dz/dt = H^-1 e_s (H factored in L), to t growth
@@ -249,47 +298,63 @@ def _path(x0, E, m, d, gap_stop, growth, decide, y, c, q):  # pragma: no cover -
             alpha *= 0.5
         if not inside:
             _cone_values(x0, E, w, s, m, d, y, c, q)
-            return w, s, t, False, steps
+            return s, t, False, steps
         w[:] = w_new
         s = s_new
         if decide > 0.0 and s > decide:
-            return w, s, np.inf, True, steps
-    return w, s, t, False, steps
+            return s, np.inf, True, steps
+    return s, t, False, steps
+
+
+@njit(cache=True)
+def workspace(m, d):  # pragma: no cover - compiled
+    """Scratch arrays of :func:`_solve_into` for grasps of m contacts with d variables each."""
+    n, p = m * d, 6
+    k0 = max(n - p, 0)
+    k = max(k0 - 1, 0)
+    return (np.zeros((n, p)), np.zeros(p), np.zeros((n, k0)), np.zeros(n), np.zeros(p), np.zeros(n),
+            np.zeros(k0), np.zeros(n), np.zeros(k0), np.zeros(n), np.zeros((n, k)), np.zeros(n), np.zeros((m, d)),
+            np.zeros(m), np.zeros(n), np.zeros(n), np.zeros(k), np.zeros((k + 1, k + 1)), np.zeros((k + 1, k + 1)),
+            np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k), np.zeros(n))
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover - compiled
-    """One grasp: fills y_out (n,) and c_out (6,); returns (status, s, upper, Newton steps) with
-    ``upper = s + 2 nu / t`` the bound on ``s*`` of an approximately centred point."""
-    n = Wt.shape[1]
-    p = Wt.shape[0]
-    A = Wt.T.copy()
+    """:func:`_solve_into` of the basis Wt (6, n) with its own scratch."""
+    return _solve_into(Wt.T.copy(), m, d, gap_stop, growth, decide, False, workspace(m, d), y_out, c_out)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
+    """QR of A = Wt' (n, 6) in place, the rank bound, and x0, E of the module docstring (step 2) in ws.
+    Returns ILL, NO_INTERNAL (the certificate in ws's ``qa``: Q' a) or DECIDED (x0, E set)."""
+    V, beta, K, e, xr, a, b, x0, v, Kv, E = ws[:11]
+    qa = ws[15]
+    n, p = A.shape
+    if n < p:
+        return ILL
     for i in range(n):
         for j in range(p):
             if not np.isfinite(A[i, j]):
-                return ILL, np.nan, np.nan, 0
-    R, K, V, beta = _qr_kernel(A, p)
-    if _rank_ratio(R) < RANK_FLOOR:
-        return ILL, np.nan, np.nan, 0
-    a = np.zeros(n)
+                return ILL
+    _qr_into(A, p, V, beta, K, e)
+    if _rank_ratio_into(A, xr) < RANK_FLOOR:
+        return ILL
+    a[:] = 0.0
     for i in range(m):
         a[i * d] = 1.0
     k0 = n - p
-    b = np.zeros(k0)
+    nb2 = 0.0
     for j in range(k0):
         acc = 0.0
         for i in range(n):
             acc += K[i, j] * a[i]
         b[j] = acc
-    nb2 = 0.0
-    for j in range(k0):
-        nb2 += b[j] * b[j]
+        nb2 += acc * acc
     if nb2 <= 1e-24 * n:
-        qa = _apply_qt(V, beta, a.copy())
-        c = _solve_upper(R, qa[:p])
-        c_out[:] = c
-        return NO_INTERNAL, -np.inf, -np.inf, 0
-    x0 = np.zeros(n)
+        qa[:] = a
+        _apply_qt(V, beta, qa)
+        return NO_INTERNAL
     for i in range(n):
         acc = 0.0
         for j in range(k0):
@@ -297,47 +362,77 @@ def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover 
         x0[i] = acc / nb2
     # E = K H[:, 1:] with H the reflector taking b to -sign(b_0) ||b|| e_1
     nb = np.sqrt(nb2)
-    v = b.copy()
+    v[:] = b
     v[0] += nb if b[0] >= 0.0 else -nb
     vv = 0.0
     for j in range(k0):
         vv += v[j] * v[j]
-    Kv = np.zeros(n)
     for i in range(n):
         acc = 0.0
         for j in range(k0):
             acc += K[i, j] * v[j]
         Kv[i] = acc
-    E = np.zeros((n, k0 - 1))
     for i in range(n):
         for j in range(1, k0):
             E[i, j - 1] = K[i, j] - 2.0 * Kv[i] * v[j] / vv
-    y = np.zeros(n)
-    c = np.zeros((m, d))
-    q = np.zeros(m)
-    lam = np.zeros(n)
-    if k0 == 1:
-        # the kernel is x0 alone: s* is its smallest cone margin, and the dual is the (unit axis) normal
-        # of that contact's cone at x0
-        y_out[:] = x0
-        _cone_values(x0, E, np.zeros(0), 0.0, m, d, y, c, q)
-        s, jmin = np.inf, 0
-        for i in range(m):
-            si = c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0))
-            if si < s:
-                s, jmin = si, i
-        tn = np.sqrt(max(c[jmin, 0] * c[jmin, 0] - q[jmin], 0.0))
-        lam[jmin * d] = 1.0
+    return DECIDED
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _single_point_kernel(x0, m, d, c, q, lam):  # pragma: no cover - compiled
+    """``ker Wt`` is x0 alone: s* is its smallest cone margin, and the dual (lam) the unit-axis normal of
+    that contact's cone at x0."""
+    n = x0.shape[0]
+    s, jmin = np.inf, 0
+    for i in range(m):
+        c[i, 0] = x0[i * d]
+        acc = c[i, 0] * c[i, 0]
         for j in range(1, d):
-            lam[jmin * d + j] = -c[jmin, j] / tn if tn > 0.0 else 0.0
+            c[i, j] = x0[i * d + j]
+            acc -= c[i, j] * c[i, j]
+        q[i] = acc
+        si = c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0))
+        if si < s:
+            s, jmin = si, i
+    tn = np.sqrt(max(c[jmin, 0] * c[jmin, 0] - q[jmin], 0.0))
+    for i in range(n):
+        lam[i] = 0.0
+    lam[jmin * d] = 1.0
+    for j in range(1, d):
+        lam[jmin * d + j] = -c[jmin, j] / tn if tn > 0.0 else 0.0
+    return s
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _solve_into(A, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out):  # pragma: no cover - compiled
+    """One grasp from A = Wt' (n, 6; overwritten) with the scratch ws of :func:`workspace`: fills y_out (n,)
+    and c_out (6,); returns (status, s, upper, Newton steps) with ``upper = s + 2 nu / t`` the bound on
+    ``s*`` of an approximately centred point (0 where ``quick`` found a separating wrench on the way,
+    see :func:`_path_into`)."""
+    V, beta, K, e, xr, a, b, x0, v, Kv, E, y, c, q, lam, qa, w, H, L, g, u, z, dz, w_new, dy = ws
+    n = A.shape[0]
+    status = _kernel_coordinates(A, m, d, ws)
+    if status == ILL:
+        return ILL, np.nan, np.nan, 0
+    if status == NO_INTERNAL:
+        _solve_upper_into(A, qa, c_out)
+        return NO_INTERNAL, -np.inf, -np.inf, 0
+    if n - A.shape[1] == 1:
+        y_out[:] = x0
+        s = _single_point_kernel(x0, m, d, c, q, lam)
         upper, steps = s, 0
     else:
-        w, s, t, ok, steps = _path(x0, E, m, d, gap_stop, growth, decide, y, c, q)
+        s, t, ok, steps = _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z, dz,
+                                     w_new, dy, quick, K, a, lam, qa, b)
         y_out[:] = y
         if not ok:
             return STALLED, s, np.nan, steps
         if not np.isfinite(t):   # stopped early at a witness: no dual
             return DECIDED, s, np.inf, steps
+        if t == 0.0:             # stopped early at a separating wrench: qa holds Wt' c
+            _apply_qt(V, beta, qa)
+            _solve_upper_into(A, qa, c_out)
+            return DECIDED, s, 0.0, steps
         for i in range(m):
             scale = 2.0 / (t * q[i])
             lam[i * d] = scale * c[i, 0]
@@ -347,9 +442,10 @@ def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover 
     tau = 0.0
     for i in range(n):
         tau += x0[i] * lam[i]
-    r = lam - tau * a
-    qr = _apply_qt(V, beta, r)
-    c_out[:] = _solve_upper(R, qr[:p])
+    for i in range(n):
+        qa[i] = lam[i] - tau * a[i]
+    _apply_qt(V, beta, qa)
+    _solve_upper_into(A, qa, c_out)
     return DECIDED, s, upper, steps
 
 

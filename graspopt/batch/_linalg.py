@@ -16,7 +16,25 @@ def _qr_kernel(A, p):  # pragma: no cover - compiled
     n = A.shape[0]
     V = np.zeros((n, p))
     beta = np.zeros(p)
+    K = np.zeros((n, n - p))
+    _qr_into(A, p, V, beta, K, np.zeros(n))
+    R = np.zeros((p, p))
+    for i in range(p):
+        for j in range(i, p):
+            R[i, j] = A[i, j]
+    return R, K, V, beta
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _qr_into(A, p, V, beta, K, e):  # pragma: no cover - compiled
+    """Householder QR of A (n, p), n >= p, in place: R is the upper triangle of A's first p rows,
+    the reflectors go to V (n, p) and beta (p,), an orthonormal basis of the kernel of A' to K
+    (n, n - p); e (n,) is scratch."""
+    n = A.shape[0]
     for j in range(p):
+        beta[j] = 0.0
+        for i in range(n):
+            V[i, j] = 0.0
         norm = 0.0
         for i in range(j, n):
             norm += A[i, j] * A[i, j]
@@ -40,17 +58,11 @@ def _qr_kernel(A, p):  # pragma: no cover - compiled
             dot *= beta[j]
             for i in range(j, n):
                 A[i, col] -= dot * V[i, j]
-    R = np.zeros((p, p))
-    for i in range(p):
-        for j in range(i, p):
-            R[i, j] = A[i, j]
-    K = np.zeros((n, n - p))
-    e = np.zeros(n)
     for col in range(n - p):     # the last n - p columns of Q
         e[:] = 0.0
         e[p + col] = 1.0
-        K[:, col] = _apply_q(V, beta, e)
-    return R, K, V, beta
+        _apply_q(V, beta, e)
+        K[:, col] = e
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -87,20 +99,32 @@ def _apply_qt(V, beta, x):  # pragma: no cover - compiled
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _solve_upper(R, y):  # pragma: no cover - compiled
-    p = R.shape[0]
-    x = np.zeros(p)
+    x = np.zeros(R.shape[0])
+    _solve_upper_into(R, y, x)
+    return x
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _solve_upper_into(R, y, x):  # pragma: no cover - compiled
+    """x (p,) solving U x = y for U the upper triangle of R's first p = len(x) rows."""
+    p = x.shape[0]
     for i in range(p - 1, -1, -1):
         acc = y[i]
         for j in range(i + 1, p):
             acc -= R[i, j] * x[j]
         x[i] = acc / R[i, i]
-    return x
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _rank_ratio(R):  # pragma: no cover - compiled
     """1 / (||R||_F ||R^-1||_F): a lower bound on sigma_min / sigma_max (0 when R is singular)."""
-    p = R.shape[0]
+    return _rank_ratio_into(R, np.zeros(R.shape[1]))
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _rank_ratio_into(R, x):  # pragma: no cover - compiled
+    """:func:`_rank_ratio` of the upper triangle of R's first p = R.shape[1] rows; x (p,) is scratch."""
+    p = R.shape[1]
     fro = 0.0
     for i in range(p):
         if R[i, i] == 0.0 or not np.isfinite(R[i, i]):
@@ -109,7 +133,6 @@ def _rank_ratio(R):  # pragma: no cover - compiled
             fro += R[i, j] * R[i, j]
     # R^-1 is upper triangular: column by column by back substitution, in place
     inv = 0.0
-    x = np.zeros(p)
     for col in range(p):
         for i in range(col, -1, -1):
             acc = 1.0 if i == col else 0.0

@@ -9,8 +9,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._optional import require
 from ..errors import GraspInputError
-from ._force_closure import BatchForceClosure, _check_tolerances, _decide, _reference
-from ._frames import prepare
+from ._force_closure import BatchForceClosure, _check_tolerances, _reference_rows, decide_arrays
+from ._frames import checked_arrays
 
 
 def _per_grasp_values(name: str, value: object, counts: NDArray[np.int64]) -> list[object]:
@@ -63,7 +63,7 @@ def force_closure_mixed(points: Sequence[ArrayLike], normals: Sequence[ArrayLike
     counts = np.array([len(p) for p in P], dtype=np.int64)
     mus, tors = _per_grasp_values("mu", mu, counts), _per_grasp_values("torsion", torsion, counts)
     N = len(P)
-    ref = _reference(reference, np.zeros((N, 1, 3))) if reference is not None else None
+    ref = _reference_rows(reference, N)
     width = int(counts.max()) if N else 2
     margin, fc = np.full(N, np.nan), np.zeros(N, dtype=bool)
     status = np.empty(N, dtype=object)
@@ -74,9 +74,9 @@ def force_closure_mixed(points: Sequence[ArrayLike], normals: Sequence[ArrayLike
         mu_g = np.array([np.broadcast_to(np.asarray(mus[g], dtype=float), (m,)) for g in rows])
         tor_g = None if model != "soft" or tors[0] is None else np.array(
             [np.broadcast_to(np.asarray(tors[g], dtype=float), (m,)) for g in rows])
-        batch = prepare(np.stack([P[g] for g in rows]), np.stack([Nn[g] for g in rows]), mu_g, model, tor_g,
-                        rows=rows)
-        r = _decide(batch, batch.points.mean(axis=1) if ref is None else ref[rows], tol, margin_tol, fallback)
+        arrays = checked_arrays(np.stack([P[g] for g in rows]), np.stack([Nn[g] for g in rows]), mu_g, model,
+                                tor_g, rows=rows)
+        r = decide_arrays(*arrays, model, ref[rows] if len(ref) else ref, tol, margin_tol, fallback, rows=rows)
         margin[rows], fc[rows], status[rows], cert[rows] = r.margin, r.is_force_closure, r.status, r.certificate
         forces[rows, :m] = r.forces
         if moments is not None and r.torsion_moments is not None:
