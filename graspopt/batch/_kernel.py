@@ -51,6 +51,7 @@ STALLED = 3        # Newton failed to stay feasible or to converge: left to the 
 
 RANK_FLOOR = 1e-7      # certified sigma_min / sigma_max above which the basis has full rank for certain
 T_START = 10.0         # first barrier parameter, in units of nu (about 10% fewer Newton steps than 1)
+T_START_QUICK = 1000.0  # ... in verdict-only mode
 T_GROWTH = 10.0        # barrier parameter growth per centring (a tangent predictor follows the path)
 MAX_NEWTON = 200       # Newton steps per grasp, over the whole path
 CENTRED = 0.2          # Newton decrement below which an iterate counts as centred
@@ -250,7 +251,7 @@ def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z,
         return low, np.inf, True, 0
     s = low - 1.0 / m
     nu = 2.0 * m
-    t = nu * T_START
+    t = nu * (T_START_QUICK if quick else T_START)
     steps = 0
     polish = 0
     _cone_values(x0, E, w, s, m, d, y, c, q)
@@ -328,7 +329,7 @@ def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover 
 def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
     """QR of A = Wt' (n, 6) in place, the rank bound, and x0, E of the module docstring (step 2) in ws.
     Returns ILL, NO_INTERNAL (the certificate in ws's ``qa``: Q' a) or DECIDED (x0, E set)."""
-    V, beta, K, e, xr, a, b, x0, v, Kv, E = ws[:11]
+    V, beta, K, e, xr, a, b, x0, v, _, E = ws[:11]
     qa = ws[15]
     n, p = A.shape
     if n < p:
@@ -344,23 +345,18 @@ def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
     for i in range(m):
         a[i * d] = 1.0
     k0 = n - p
+    b[:] = 0.0
+    for i in range(m):   # b = K' a: the normal-force rows of K
+        for j in range(k0):
+            b[j] += K[i * d, j]
     nb2 = 0.0
     for j in range(k0):
-        acc = 0.0
-        for i in range(n):
-            acc += K[i, j] * a[i]
-        b[j] = acc
-        nb2 += acc * acc
+        nb2 += b[j] * b[j]
     if nb2 <= 1e-24 * n:
         qa[:] = a
         _apply_qt(V, beta, qa)
         return NO_INTERNAL
-    for i in range(n):
-        acc = 0.0
-        for j in range(k0):
-            acc += K[i, j] * b[j]
-        x0[i] = acc / nb2
-    # E = K H[:, 1:] with H the reflector taking b to -sign(b_0) ||b|| e_1
+    # x0 = K b / |b|^2; E = K H[:, 1:] with H the reflector taking b to -sign(b_0) ||b|| e_1
     nb = np.sqrt(nb2)
     v[:] = b
     v[0] += nb if b[0] >= 0.0 else -nb
@@ -369,12 +365,14 @@ def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
         vv += v[j] * v[j]
     for i in range(n):
         acc = 0.0
+        kv = 0.0
         for j in range(k0):
-            acc += K[i, j] * v[j]
-        Kv[i] = acc
-    for i in range(n):
+            acc += K[i, j] * b[j]
+            kv += K[i, j] * v[j]
+        x0[i] = acc / nb2
+        kv *= 2.0 / vv
         for j in range(1, k0):
-            E[i, j - 1] = K[i, j] - 2.0 * Kv[i] * v[j] / vv
+            E[i, j - 1] = K[i, j] - kv * v[j]
     return DECIDED
 
 
@@ -409,7 +407,7 @@ def _solve_into(A, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out):  # 
     and c_out (6,); returns (status, s, upper, Newton steps) with ``upper = s + 2 nu / t`` the bound on
     ``s*`` of an approximately centred point (0 where ``quick`` found a separating wrench on the way,
     see :func:`_path_into`)."""
-    V, beta, K, e, xr, a, b, x0, v, Kv, E, y, c, q, lam, qa, w, H, L, g, u, z, dz, w_new, dy = ws
+    V, beta, K, e, xr, a, b, x0, v, _, E, y, c, q, lam, qa, w, H, L, g, u, z, dz, w_new, dy = ws
     n = A.shape[0]
     status = _kernel_coordinates(A, m, d, ws)
     if status == ILL:

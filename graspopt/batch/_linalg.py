@@ -27,9 +27,10 @@ def _qr_kernel(A, p):  # pragma: no cover - compiled
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _qr_into(A, p, V, beta, K, e):  # pragma: no cover - compiled
-    """Householder QR of A (n, p), n >= p, in place: R is the upper triangle of A's first p rows,
-    the reflectors go to V (n, p) and beta (p,), an orthonormal basis of the kernel of A' to K
-    (n, n - p); e (n,) is scratch."""
+    """Householder QR of A (n, p), n >= p, in place: R is the upper triangle of A's first p rows, the
+    reflectors go to V (n, p) and beta (p,), an orthonormal basis of the kernel of A' (the last n - p
+    columns of Q) to K (n, n - p); e (n,) is scratch.  Rows outer, columns inner: the products of one
+    reflector with all columns are independent sums over contiguous rows."""
     n = A.shape[0]
     for j in range(p):
         beta[j] = 0.0
@@ -51,18 +52,30 @@ def _qr_into(A, p, V, beta, K, e):  # pragma: no cover - compiled
         if vv == 0.0:
             continue
         beta[j] = 2.0 / vv
-        for col in range(j, p):
-            dot = 0.0
-            for i in range(j, n):
-                dot += V[i, j] * A[i, col]
-            dot *= beta[j]
-            for i in range(j, n):
-                A[i, col] -= dot * V[i, j]
-    for col in range(n - p):     # the last n - p columns of Q
-        e[:] = 0.0
-        e[p + col] = 1.0
-        _apply_q(V, beta, e)
-        K[:, col] = e
+        _reflect(V, j, beta[j], A, j, e)
+    k0 = n - p
+    for i in range(n):
+        for col in range(k0):
+            K[i, col] = 1.0 if i == p + col else 0.0
+    for j in range(p - 1, -1, -1):   # Q [0; I] = H_1 ... H_p [0; I]: H_p first
+        if beta[j] != 0.0:
+            _reflect(V, j, beta[j], K, 0, e)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _reflect(V, j, bj, X, first, e):  # pragma: no cover - compiled
+    """Columns first.. of X (n, k) times the reflector I - bj v v' (v = V[:, j], zero above row j)."""
+    n, k = X.shape
+    for col in range(first, k):
+        e[col] = 0.0
+    for i in range(j, n):
+        vi = V[i, j]
+        for col in range(first, k):
+            e[col] += vi * X[i, col]
+    for i in range(j, n):
+        vi = bj * V[i, j]
+        for col in range(first, k):
+            X[i, col] -= vi * e[col]
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
