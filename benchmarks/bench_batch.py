@@ -40,12 +40,14 @@ def grasps(N: int, m: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return p, p / 0.05 + 0.4 * rng.normal(size=(N, m, 3)), rng.uniform(0.05, 1.0, size=(N, m))
 
 
-def timed(fn, reps: int) -> float:
+def timed(fn, reps: int, cpu: bool = False) -> float:
+    """Median seconds per call: wall clock, or with ``cpu`` this process's CPU time (all its threads)."""
+    clock = time.process_time if cpu else time.perf_counter
     ts = []
     for _ in range(reps):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        ts.append(time.perf_counter() - t)
+        ts.append(clock() - t)
     return float(np.median(ts))
 
 
@@ -55,15 +57,18 @@ def single_call(go, p, n, mu, model, torsion):
     return go.Grasp.from_arrays(p, n, mu=mu, model=model, torsion=torsion or 0.0)
 
 
-def compile_seconds() -> float:
-    """Seconds of the first call in a fresh process with an empty numba cache (import excluded)."""
+def compile_seconds() -> tuple[float, float]:
+    """Seconds of the first call (4 grasps: one thread) and then of the first large one (20,000 grasps:
+    the parallel launch) in a fresh process with an empty numba cache (import excluded)."""
     code = ("import time, numpy as np, graspopt.batch as gb\n"
-            "p = np.random.default_rng(0).normal(size=(4, 3, 3))\n"
+            "p = np.random.default_rng(0).normal(size=(20000, 3, 3))\n"
+            "t = time.perf_counter(); gb.force_closure(p[:4], p[:4], 0.5); print(time.perf_counter() - t)\n"
             "t = time.perf_counter(); gb.force_closure(p, p, 0.5); print(time.perf_counter() - t)\n")
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp, PYTHONPATH=str(HERE.parent))
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    return float(out.stdout.strip().splitlines()[-1])
+    small, large = out.stdout.strip().splitlines()[-2:]
+    return float(small), float(large)
 
 
 def distribution_rows(go, gb, args) -> list[str]:
@@ -120,6 +125,8 @@ def main() -> None:
             for th in (threads, 1):
                 numba.set_num_threads(th)
                 res[name, th] = args.n / timed(lambda: gb.force_closure(p, n, mu, margin_tol=mt, **kw), args.reps)
+            res[name, "cpu"] = args.n / timed(lambda: gb.force_closure(p, n, mu, margin_tol=mt, **kw), args.reps,
+                                              cpu=True)
         numba.set_num_threads(threads)
         sg = [single_call(go, p[i], n[i], mu[i], model, torsion) for i in range(args.single)]
         per = []
@@ -141,24 +148,30 @@ def main() -> None:
         print(rows[-1][:2], {k: round(v) for k, v in res.items()}, round(single_rate), agree, args.agree - band,
               flush=True)
     dist_rows = distribution_rows(go, gb, args)
-    compile_s = compile_seconds()
+    compile_small, compile_large = compile_seconds()
     lines = ["# bench_batch: graspopt.batch.force_closure against graspopt.force_closure", "",
              f"`python benchmarks/bench_batch.py --n {args.n} --reps {args.reps} --single {args.single} "
              f"--agree {args.agree}`; numba threads: {threads}, cores available: {cores}, load average at the "
              f"end: {load:.2f} (the machine is shared: a busy neighbour halves the all-core column).", "",
-             "Verdicts per second (median of the batch calls of N grasps; the single path: 1 / median per call):",
-             "", f"| class | batch, verdict only, {threads} threads | 1 thread | batch with margins (1e-7), "
-             f"{threads} threads | 1 thread | single path | ratio (verdict, all threads / single) | agreement "
-             "outside the band | kernel decided | force closure |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "Verdicts per second (median of the batch calls of N grasps; the single path: 1 / median per call; "
+             "per CPU second: N / the process's CPU time of one 1-thread call, the per-core rate a busy "
+             "neighbour disturbs least):",
+             "", f"| class | batch, verdict only, {threads} threads | 1 thread | per CPU second | batch with margins "
+             f"(1e-7), {threads} threads | 1 thread | per CPU second | single path | ratio (verdict, all threads / "
+             "single) | agreement outside the band | kernel decided | force closure |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for model, m, res, single_rate, agree, outside, kf, fc in rows:
         lines.append(f"| {model}, m = {m} | {res['verdict', threads]:,.0f} | {res['verdict', 1]:,.0f} | "
-                     f"{res['margin', threads]:,.0f} | {res['margin', 1]:,.0f} | {single_rate:,.0f} | "
+                     f"{res['verdict', 'cpu']:,.0f} | {res['margin', threads]:,.0f} | {res['margin', 1]:,.0f} | "
+                     f"{res['margin', 'cpu']:,.0f} | {single_rate:,.0f} | "
                      f"{res['verdict', threads] / single_rate:.0f}x | {agree} / {outside} | {kf:.2%} | {fc:.0%} |")
     lines += ["", "`graspopt.batch.distribute_forces` (least total normal force for the wrench "
               "(0.3, -0.1, -1.962, 0.01, 0, -0.02) about the origin, mu uniform in [0.2, 1]), grasps per second:", "",
               "| class | batch | single path | ratio | kernel decided | feasible | objective agreement (1e-6) |",
               "|---|---|---|---|---|---|---|"] + dist_rows
-    lines += ["", f"First call in a fresh environment (compiling the kernel, then cached on disk): {compile_s:.0f} s."]
+    lines += ["", f"First call in a fresh environment (compiling the kernel, then cached on disk): {compile_small:.0f} s "
+              f"for a small batch (one thread), then {compile_large:.0f} s more for the first batch of "
+              f"`SERIAL_BELOW` grasps or more (the parallel launch)."]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

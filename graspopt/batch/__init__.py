@@ -7,9 +7,10 @@ counts differ; :func:`min_friction` brackets the smallest common friction
 coefficient giving force closure; :func:`distribute_forces` gives the contact
 forces of least total normal force that balance one external wrench per grasp.  A compiled kernel
 (numba, ``pip install "graspopt[batch]"``) solves the margin program of
-every grasp; every answer is re-checked in numpy, and the grasps it cannot
-settle are decided by :func:`graspopt.force_closure` one by one, so each
-verdict has a checked witness or certificate whichever path produced it.
+every grasp; every answer is measured again from the input arrays by checks
+separate from the solver, and the grasps it cannot settle are decided by
+:func:`graspopt.force_closure` one by one, so each verdict has a checked
+witness or certificate whichever path produced it.
 The first call in a fresh environment compiles the kernel (20-40 s,
 cached on disk afterwards).
 """

@@ -1,4 +1,4 @@
-"""Batched force closure: the compiled kernel decides, numpy certifies, the single-grasp path takes the rest."""
+"""Batched force closure: one compiled pass per grasp decides and certifies, the single-grasp path takes the rest."""
 
 from __future__ import annotations
 
@@ -21,13 +21,13 @@ KERNEL, NO_INTERNAL_FORCE, SINGLE = "kernel", "no internal force", "single grasp
 _KERNEL_LOCK = threading.Lock()
 _STATUS = np.array([KERNEL, NO_INTERNAL_FORCE, SINGLE])   # indexed by the codes of graspopt.batch._fused
 #: batches below this many grasps run on the calling thread: a parallel launch costs more than it saves there
-SERIAL_BELOW = 2000
+SERIAL_BELOW = 10_000
 CHUNKS_PER_THREAD = 8   # blocks per thread of a parallel launch (grasps differ in their Newton steps)
 
 
 @dataclass(frozen=True, eq=False)
 class BatchForceClosure:
-    """Verdicts of :func:`graspopt.batch.force_closure`, one row per grasp (every row checked in numpy).
+    """Verdicts of :func:`graspopt.batch.force_closure`, one row per grasp (every row checked).
 
     Attributes
     ----------
@@ -78,7 +78,7 @@ def force_closure(points: ArrayLike, normals: ArrayLike, mu: ArrayLike = 0.5, *,
 
     Decides the program of :func:`graspopt.force_closure` (``max s`` over internal forces with unit
     total normal force, every contact force at least ``s`` inside its cone) for every grasp at once
-    with a compiled barrier method; each answer is re-checked in numpy from the input arrays (a
+    with a compiled barrier method; each answer is re-checked from the input arrays (a
     witness that balances, with unit total normal force and its cone margin measured from the forces;
     or a unit wrench inside every dual cone up to ``10 tol``), and a grasp the kernel cannot settle goes to
     :func:`graspopt.force_closure` itself, so every verdict carries a checked witness or certificate.

@@ -27,12 +27,18 @@ second-order cone ``y_0 >= ||y_1:||``):
    2 m / t`` there), and ``c`` solving ``Wt' c = lam - tau a`` in the least
    squares sense is the separating wrench: ``Wt' c`` in every (self-dual)
    cone when ``tau <= 0``.
+5. **Verdict only** (``decide > 0``, ``quick``): the path stops at the first
+   iterate with ``m s > tol`` (a witness; ``x0`` itself often is one), or at the
+   first whose barrier dual, made orthogonal to ``ker Wt``, lies strictly in
+   every cone (a separating wrench, often already at the start); it starts at
+   ``t = T_START_QUICK nu``.
 
-Nothing here is trusted: :mod:`graspopt.batch._check` re-measures every
-witness and certificate in numpy before a verdict is returned.
+Nothing here is trusted: :mod:`graspopt.batch._certify` (force closure) and
+:mod:`graspopt.batch._check` (the other analyses) measure every witness and
+certificate again from the input arrays before a verdict is returned.
 
 numba's disk cache (``cache=True``) does not notice edits to the functions
-this module calls in :mod:`graspopt.batch._linalg`: after changing those,
+this module calls in :mod:`graspopt.batch._linalg` or ``_coords``: after changing those,
 delete ``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
 """
 
@@ -41,15 +47,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._linalg import (_FAST, _apply_qt, _cholesky_solve, _factored_solve, _qr_into, _rank_ratio_into,
-                      _solve_upper_into)
+from ._coords import (DECIDED, ILL, NO_INTERNAL, RANK_FLOOR, STALLED, _dual_separates, _kernel_coordinates,
+                      _single_point_kernel)
+from ._linalg import _FAST, _apply_qt, _cholesky_solve, _factored_solve, _solve_upper_into
 
-DECIDED = 0        # the path converged: y, s, tau, c are set
-NO_INTERNAL = 1    # no internal force with positive normal force: c solves Wt' c = a
-ILL = 2            # rank not certain, or a non-finite basis: left to the single-grasp path
-STALLED = 3        # Newton failed to stay feasible or to converge: left to the single-grasp path
+__all__ = ["DECIDED", "ILL", "NO_INTERNAL", "RANK_FLOOR", "STALLED", "margins", "workspace"]
 
-RANK_FLOOR = 1e-7      # certified sigma_min / sigma_max above which the basis has full rank for certain
 T_START = 10.0         # first barrier parameter, in units of nu (about 10% fewer Newton steps than 1)
 T_START_QUICK = 1000.0  # ... in verdict-only mode
 T_GROWTH = 10.0        # barrier parameter growth per centring (a tangent predictor follows the path)
@@ -57,7 +60,6 @@ MAX_NEWTON = 200       # Newton steps per grasp, over the whole path
 CENTRED = 0.2          # Newton decrement below which an iterate counts as centred
 POLISHED = 1e-7        # ... and at the end, where the dual multipliers are read off the centre
 MAX_POLISH = 8         # Newton steps allowed for that last centring
-DUAL_SLACK = 1e-9      # relative cone margin an early separating wrench must have in the kernel's own test
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -197,43 +199,6 @@ def _path(x0, E, m, d, gap_stop, growth, decide, y, c, q):  # pragma: no cover -
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _dual_separates(x0, K, a, c, q, m, d, lam, r, kr):  # pragma: no cover - compiled
-    """Whether the barrier's dual at the current point (cone values c, q), made orthogonal to ``ker Wt``,
-    lies strictly inside every cone: then ``r`` (n,) is ``Wt' c`` of a separating wrench c, a "no"
-    (``0 = c' Wt y = sum_i r_i . y_i >= s sum_i r_i0`` for every balanced y with margin s, so s* <= 0)."""
-    n, k0 = K.shape
-    tau = 0.0
-    for i in range(m):
-        inv = 1.0 / q[i]
-        lam[i * d] = c[i, 0] * inv
-        tau += x0[i * d] * lam[i * d]
-        for j in range(1, d):
-            lam[i * d + j] = -c[i, j] * inv
-            tau += x0[i * d + j] * lam[i * d + j]
-    for i in range(n):
-        r[i] = lam[i] - tau * a[i]
-    for j in range(k0):
-        acc = 0.0
-        for i in range(n):
-            acc += K[i, j] * r[i]
-        kr[j] = acc
-    size = 0.0
-    for i in range(n):
-        acc = r[i]
-        for j in range(k0):
-            acc -= K[i, j] * kr[j]
-        r[i] = acc
-        size = max(size, abs(acc))
-    for i in range(m):
-        tn = 0.0
-        for j in range(1, d):
-            tn += r[i * d + j] * r[i * d + j]
-        if not r[i * d] - np.sqrt(tn) > DUAL_SLACK * size:
-            return False
-    return True
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z, dz, w_new, dy,
                quick, K, a, lam, r, kr):  # pragma: no cover - compiled
     """The barrier path from a strictly feasible start: (s, t, ok, Newton steps), w filled; y, c, q hold the
@@ -304,6 +269,12 @@ def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z,
         s = s_new
         if decide > 0.0 and s > decide:
             return s, np.inf, True, steps
+        if quick:   # the iterate's own margin is at least s, often above it
+            own = np.inf
+            for i in range(m):
+                own = min(own, c[i, 0] + s - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
+            if own > decide:
+                return own, np.inf, True, steps
     return s, t, False, steps
 
 
@@ -323,82 +294,6 @@ def workspace(m, d):  # pragma: no cover - compiled
 def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover - compiled
     """:func:`_solve_into` of the basis Wt (6, n) with its own scratch."""
     return _solve_into(Wt.T.copy(), m, d, gap_stop, growth, decide, False, workspace(m, d), y_out, c_out)
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
-    """QR of A = Wt' (n, 6) in place, the rank bound, and x0, E of the module docstring (step 2) in ws.
-    Returns ILL, NO_INTERNAL (the certificate in ws's ``qa``: Q' a) or DECIDED (x0, E set)."""
-    V, beta, K, e, xr, a, b, x0, v, _, E = ws[:11]
-    qa = ws[15]
-    n, p = A.shape
-    if n < p:
-        return ILL
-    for i in range(n):
-        for j in range(p):
-            if not np.isfinite(A[i, j]):
-                return ILL
-    _qr_into(A, p, V, beta, K, e)
-    if _rank_ratio_into(A, xr) < RANK_FLOOR:
-        return ILL
-    a[:] = 0.0
-    for i in range(m):
-        a[i * d] = 1.0
-    k0 = n - p
-    b[:] = 0.0
-    for i in range(m):   # b = K' a: the normal-force rows of K
-        for j in range(k0):
-            b[j] += K[i * d, j]
-    nb2 = 0.0
-    for j in range(k0):
-        nb2 += b[j] * b[j]
-    if nb2 <= 1e-24 * n:
-        qa[:] = a
-        _apply_qt(V, beta, qa)
-        return NO_INTERNAL
-    # x0 = K b / |b|^2; E = K H[:, 1:] with H the reflector taking b to -sign(b_0) ||b|| e_1
-    nb = np.sqrt(nb2)
-    v[:] = b
-    v[0] += nb if b[0] >= 0.0 else -nb
-    vv = 0.0
-    for j in range(k0):
-        vv += v[j] * v[j]
-    for i in range(n):
-        acc = 0.0
-        kv = 0.0
-        for j in range(k0):
-            acc += K[i, j] * b[j]
-            kv += K[i, j] * v[j]
-        x0[i] = acc / nb2
-        kv *= 2.0 / vv
-        for j in range(1, k0):
-            E[i, j - 1] = K[i, j] - kv * v[j]
-    return DECIDED
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _single_point_kernel(x0, m, d, c, q, lam):  # pragma: no cover - compiled
-    """``ker Wt`` is x0 alone: s* is its smallest cone margin, and the dual (lam) the unit-axis normal of
-    that contact's cone at x0."""
-    n = x0.shape[0]
-    s, jmin = np.inf, 0
-    for i in range(m):
-        c[i, 0] = x0[i * d]
-        acc = c[i, 0] * c[i, 0]
-        for j in range(1, d):
-            c[i, j] = x0[i * d + j]
-            acc -= c[i, j] * c[i, j]
-        q[i] = acc
-        si = c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0))
-        if si < s:
-            s, jmin = si, i
-    tn = np.sqrt(max(c[jmin, 0] * c[jmin, 0] - q[jmin], 0.0))
-    for i in range(n):
-        lam[i] = 0.0
-    lam[jmin * d] = 1.0
-    for j in range(1, d):
-        lam[jmin * d + j] = -c[jmin, j] / tn if tn > 0.0 else 0.0
-    return s
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
