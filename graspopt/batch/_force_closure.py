@@ -20,8 +20,10 @@ KERNEL, NO_INTERNAL_FORCE, SINGLE = "kernel", "no internal force", "single grasp
 # where neither TBB nor OpenMP is present) aborts on concurrent launches, and one launch uses every core
 _KERNEL_LOCK = threading.Lock()
 _STATUS = np.array([KERNEL, NO_INTERNAL_FORCE, SINGLE])   # indexed by the codes of graspopt.batch._fused
-#: batches below this many grasps run on the calling thread: a parallel launch costs more than it saves there
-SERIAL_BELOW = 10_000
+#: batches below this many grasps run on the calling thread: with busy neighbours a parallel launch
+#: costs up to ~15 ms (one thread won up to 10,000 grasps at a load average of 8), while on a quiet
+#: machine two threads win from ~100 grasps; 2,000 bounds the loss under load to about 1.5x
+SERIAL_BELOW = 2_000
 CHUNKS_PER_THREAD = 8   # blocks per thread of a parallel launch (grasps differ in their Newton steps)
 
 
