@@ -132,13 +132,13 @@ def main() -> None:
         per = []
         for g in sg:
             t = time.perf_counter()
-            go.force_closure(g)
+            go.force_closure(g, backend="clarabel")
             per.append(time.perf_counter() - t)
         single_rate = 1.0 / float(np.median(per))
         r = gb.force_closure(p[:args.agree], n[:args.agree], mu[:args.agree], **kw)
         agree = band = 0
         for i in range(args.agree):
-            s = go.force_closure(single_call(go, p[i], n[i], mu[i], model, torsion))
+            s = go.force_closure(single_call(go, p[i], n[i], mu[i], model, torsion), backend="clarabel")
             if abs(s.margin) <= 10 * s.tol:
                 band += 1
             else:

@@ -2,9 +2,10 @@
 
 With the ``batch`` extra (numba) installed, :func:`graspopt.force_closure` with its default backend
 and exact cones first hands a spatial grasp of at most :data:`MAX_CONTACTS` point, frictionless or
-soft contacts to the compiled kernel of :mod:`graspopt.batch` (:func:`graspopt.batch._single.decide`):
-one barrier solve and an independent check of the witness or the separating wrench, about a tenth
-of a Clarabel call.  Whatever the kernel does not settle (rank not certain, friction or torsion
+soft contacts to the compiled pass of :mod:`graspopt.batch` (:func:`graspopt.batch._fused.decide_range`
+on one grasp, on the calling thread): the normalised basis, one barrier solve, and the checks of
+:mod:`graspopt.batch._certify`, which measure the returned witness or separating wrench again from
+the input arrays.  Whatever the kernel does not settle (rank not certain, friction or torsion
 outside its range, a margin within ``tol`` of the boundary, a check that fails) goes on to the
 general path, so the answer and its checks are those of :func:`graspopt.force_closure` either way.
 
@@ -55,11 +56,20 @@ def _numba() -> bool:
     return available("numba")
 
 
-@lru("kernel_route.decide", 1)
-def _compiled() -> Any:
-    """:mod:`graspopt.batch._single` (imported on first use: it imports numba)."""
-    from ..batch import _single
-    return _single
+class _Compiled(NamedTuple):
+    decide_range: Any
+    single: int                    # status code: the general path must decide
+    no_internal_force: int         # status code: no internal force at all (certificate only)
+    growth: float                  # the kernel's barrier growth per centring
+    ranges: tuple[float, ...]      # mu and normalised torsion ranges the kernel takes
+
+
+@lru("kernel_route.fused", 1)
+def _compiled() -> _Compiled:
+    """:func:`graspopt.batch._fused.decide_range` and its constants (imported on first use: numba)."""
+    from ..batch import _frames, _fused, _kernel
+    return _Compiled(_fused.decide_range, _fused.SINGLE, _fused.NO_INTERNAL_FORCE, _kernel.T_GROWTH,
+                     _frames.MU_RANGE + _frames.TORSION_RANGE)
 
 
 def _variables(grasp: Grasp) -> tuple[int, NDArray[np.float64]] | None:
@@ -85,14 +95,18 @@ def force_closure(grasp: Grasp, tol: float) -> Optional[KernelVerdict]:
     if dm is None:
         return None
     d, mu = dm
-    single = _compiled()
+    fused = _compiled()
     t0 = time.perf_counter()
-    verdict, margin, forces, moments, cert = single.decide(
-        grasp.points, grasp.normals, mu, grasp.torsion, d, grasp.reference, COINCIDENT_RTOL,
-        MARGIN_TOL / (2.0 * m), tol)
-    if verdict == single.UNDECIDED:
+    out = (np.empty(1, dtype=np.bool_), np.empty(1), np.empty(1, dtype=np.int8), np.empty((1, m, 3)),
+           np.empty((1 if d == 4 else 0, m)), np.empty((1, 6)), np.empty(1, dtype=np.int64))
+    opts = (MARGIN_TOL / (2.0 * m), fused.growth, 0.0, tol, COINCIDENT_RTOL) + fused.ranges
+    fused.decide_range(grasp.points[None], grasp.normals[None], mu[None], grasp.torsion[None],
+                       grasp.reference[None], d, opts, 0, 1, out)
+    fc, margin, code, forces, moments, cert, _ = out
+    if code[0] == fused.single:
         return None
-    yes = bool(verdict == single.YES)
-    return KernelVerdict(yes, float(margin), forces if yes else None, moments if yes and d == 4 else None,
-                         None if yes else cert, "no internal force" if verdict == single.NONE else Status.SOLVED,
+    yes = bool(fc[0])
+    return KernelVerdict(yes, float(margin[0]), forces[0] if yes else None, moments[0] if yes and d == 4 else None,
+                         None if yes else cert[0],
+                         "no internal force" if code[0] == fused.no_internal_force else Status.SOLVED,
                          time.perf_counter() - t0)

@@ -47,63 +47,6 @@ def _first_coincident(P, g, rtol):  # pragma: no cover - compiled
     return -1
 
 
-@njit(cache=True, nogil=True)
-def grasp_basis(P, n, mu, tor, d, g, rtol, centre, exponent, frames, basis, scaled, gamma):  # pragma: no cover
-    """Fill row ``g`` of the output arrays of :func:`bases` for grasp ``g``; returns its ``coincident``."""
-    m = P.shape[1]
-    spread = 0.0
-    for a in range(3):
-        lo = P[g, 0, a]
-        hi = P[g, 0, a]
-        for i in range(1, m):
-            lo = min(lo, P[g, i, a])
-            hi = max(hi, P[g, i, a])
-        centre[g, a] = lo * 0.5 + hi * 0.5
-        for i in range(m):
-            spread = max(spread, abs(P[g, i, a] - centre[g, a]))
-    e = math.frexp(spread)[1] if spread > 0.0 else 0
-    exponent[g] = e
-    for i in range(m):
-        nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
-        if abs(nz) > 0.9:
-            t1x, t1y, t1z = 0.0, nz, -ny
-        else:
-            t1x, t1y, t1z = ny, -nx, 0.0
-        tn = math.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
-        t1x, t1y, t1z = t1x / tn, t1y / tn, t1z / tn
-        F = frames[g, i]
-        F[0, 0], F[0, 1], F[0, 2] = -nx, -ny, -nz
-        F[1, 0], F[1, 1], F[1, 2] = t1x, t1y, t1z
-        F[2, 0] = nz * t1y - ny * t1z
-        F[2, 1] = nx * t1z - nz * t1x
-        F[2, 2] = ny * t1x - nx * t1y
-        rx = math.ldexp(P[g, i, 0] - centre[g, 0], -e)
-        ry = math.ldexp(P[g, i, 1] - centre[g, 1], -e)
-        rz = math.ldexp(P[g, i, 2] - centre[g, 2], -e)
-        gamma[g, i] = math.ldexp(tor[g, i], -e)
-        k = min(d, 3)
-        for j in range(k):
-            col = i * d + j
-            fx, fy, fz = F[j, 0], F[j, 1], F[j, 2]
-            basis[g, 0, col] = fx
-            basis[g, 1, col] = fy
-            basis[g, 2, col] = fz
-            basis[g, 3, col] = ry * fz - rz * fy
-            basis[g, 4, col] = rz * fx - rx * fz
-            basis[g, 5, col] = rx * fy - ry * fx
-            w = 1.0 if j == 0 else mu[g, i]
-            for row in range(6):
-                scaled[g, row, col] = w * basis[g, row, col]
-        if d == 4:
-            col = i * d + 3
-            basis[g, 3, col] = -nx
-            basis[g, 4, col] = -ny
-            basis[g, 5, col] = -nz
-            for row in range(3, 6):
-                scaled[g, row, col] = gamma[g, i] * basis[g, row, col]
-    return _first_coincident(P, g, rtol)
-
-
 @njit(cache=True, parallel=True)
 def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
     """(centre (N, 3), exponent (N,), frames (N, m, 3, 3), basis (N, 6, m d), scaled (N, 6, m d),
@@ -119,5 +62,55 @@ def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
     gamma = np.zeros((N, m))
     coincident = np.zeros(N, dtype=np.int64)
     for g in prange(N):
-        coincident[g] = grasp_basis(P, n, mu, tor, d, g, rtol, centre, exponent, frames, basis, scaled, gamma)
+        coincident[g] = _first_coincident(P, g, rtol)
+        spread = 0.0
+        for a in range(3):
+            lo = P[g, 0, a]
+            hi = P[g, 0, a]
+            for i in range(1, m):
+                lo = min(lo, P[g, i, a])
+                hi = max(hi, P[g, i, a])
+            centre[g, a] = lo * 0.5 + hi * 0.5
+            for i in range(m):
+                spread = max(spread, abs(P[g, i, a] - centre[g, a]))
+        e = math.frexp(spread)[1] if spread > 0.0 else 0
+        exponent[g] = e
+        for i in range(m):
+            nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
+            if abs(nz) > 0.9:
+                t1x, t1y, t1z = 0.0, nz, -ny
+            else:
+                t1x, t1y, t1z = ny, -nx, 0.0
+            tn = math.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
+            t1x, t1y, t1z = t1x / tn, t1y / tn, t1z / tn
+            F = frames[g, i]
+            F[0, 0], F[0, 1], F[0, 2] = -nx, -ny, -nz
+            F[1, 0], F[1, 1], F[1, 2] = t1x, t1y, t1z
+            F[2, 0] = nz * t1y - ny * t1z
+            F[2, 1] = nx * t1z - nz * t1x
+            F[2, 2] = ny * t1x - nx * t1y
+            rx = math.ldexp(P[g, i, 0] - centre[g, 0], -e)
+            ry = math.ldexp(P[g, i, 1] - centre[g, 1], -e)
+            rz = math.ldexp(P[g, i, 2] - centre[g, 2], -e)
+            gamma[g, i] = math.ldexp(tor[g, i], -e)
+            k = min(d, 3)
+            for j in range(k):
+                col = i * d + j
+                fx, fy, fz = F[j, 0], F[j, 1], F[j, 2]
+                basis[g, 0, col] = fx
+                basis[g, 1, col] = fy
+                basis[g, 2, col] = fz
+                basis[g, 3, col] = ry * fz - rz * fy
+                basis[g, 4, col] = rz * fx - rx * fz
+                basis[g, 5, col] = rx * fy - ry * fx
+                w = 1.0 if j == 0 else mu[g, i]
+                for row in range(6):
+                    scaled[g, row, col] = w * basis[g, row, col]
+            if d == 4:
+                col = i * d + 3
+                basis[g, 3, col] = -nx
+                basis[g, 4, col] = -ny
+                basis[g, 5, col] = -nz
+                for row in range(3, 6):
+                    scaled[g, row, col] = gamma[g, i] * basis[g, row, col]
     return centre, exponent, frames, basis, scaled, gamma, coincident

@@ -34,7 +34,8 @@ import numpy as np
 from numba import njit, prange
 
 from ._linalg import _FAST, _apply_qt, _qr_kernel, _rank_ratio, _solve_upper
-from ._mf_barrier import _cone_values, _damped_step, _newton, _predict
+from ._kernel import _cone_values, _newton
+from ._mf_barrier import _damped_step, _predict
 from ._mf_pairs import pair_bracket
 from ._mf_polish import certificate, polish
 
