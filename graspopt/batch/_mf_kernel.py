@@ -23,9 +23,9 @@ optimality conditions (:mod:`graspopt.batch._mf_polish`), which ends on both bra
 The search stops when the bracket is below the target; its witness and certificate are returned for
 the numpy checks, which decide everything (nothing here is trusted).
 
-numba's disk cache (``cache=True``) does not notice edits to the functions this module calls in other
-modules (``_mf_barrier``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after changing those, delete
-``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
+numba's disk cache (``cache=True``) does not notice edits to the functions this module calls in
+other modules (``_kernel``, ``_mf_barrier``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after
+changing those, delete ``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
 """
 
 from __future__ import annotations
