@@ -72,8 +72,8 @@ class PoseScores:
         :func:`graspopt.quality.robust_contacts`).
     robust_pose_force_closure, robust_pose_hold : ndarray (N,)
         :func:`graspopt.quality.robust_pose` on the pose (gripper pose, friction, centre of mass and mass
-        perturbed, the jaws closed again per sample): :attr:`~graspopt.quality.RobustQuality.p_force_closure`
-        and :attr:`~graspopt.quality.RobustQuality.p_hold` (NaN without ``max_force``).
+        perturbed, the jaws closed again per sample): ``p_force_closure`` and ``p_hold`` of its
+        :class:`~graspopt.quality.RobustQuality` (``p_hold`` NaN without ``max_force``).
     robust_pose_margin_q05, robust_pose_margin_q25 : ndarray (N,)
         Its margin quantiles at levels 0.05 and 0.25 (:attr:`~graspopt.quality.RobustQuality.margin_quantiles`;
         a sample not in force closure counts as margin 0).
