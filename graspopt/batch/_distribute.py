@@ -11,7 +11,8 @@ from numpy.typing import ArrayLike, NDArray
 from .._optional import require
 from ..errors import GraspInputError
 from ._check import EQ_RTOL, cone_margins, dual_margins, wrench_residual
-from ._force_closure import KERNEL, SINGLE, _KERNEL_LOCK, _reference
+from ._force_closure import KERNEL, SINGLE, _reference
+from ._launch import launch
 from ._frames import Batch, prepare, world_forces, world_wrenches
 
 CONE_RTOL = 1e-12     # a force may leave its cone by this share of the largest force (rounding)
@@ -99,7 +100,7 @@ def distribute_forces(points: ArrayLike, normals: ArrayLike, wrench: ArrayLike, 
     wn = _to_frame(batch, ref, w_ext)
     size = np.sqrt((wn * wn).sum(axis=1))
     unit = wn / np.where(size > 0, size, 1.0)[:, None]
-    with _KERNEL_LOCK:
+    with launch(N):
         status, y, c, _ = _dist_kernel.distribute(batch.scaled, unit, m, batch.d, rel_gap)
     out = _Rows(batch, ref, size)
     out.take_kernel(status, y, c, unit, tol)

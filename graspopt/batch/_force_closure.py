@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 from typing import Any, Optional
 
@@ -12,18 +11,12 @@ from numpy.typing import ArrayLike, NDArray
 from .._optional import require
 from ..errors import GraspInputError
 from .._grasp_input import COINCIDENT_RTOL
+from ._launch import KERNEL_LOCK, SERIAL_BELOW
 from ._frames import MU_RANGE, TORSION_RANGE, VARIABLES, Batch, checked_arrays, raise_coincident
 
 #: ``status`` values
 KERNEL, NO_INTERNAL_FORCE, SINGLE = "kernel", "no internal force", "single grasp"
-# numba's parallel region is entered by one thread at a time: its "workqueue" threading layer (used
-# where neither TBB nor OpenMP is present) aborts on concurrent launches, and one launch uses every core
-_KERNEL_LOCK = threading.Lock()
 _STATUS = np.array([KERNEL, NO_INTERNAL_FORCE, SINGLE])   # indexed by the codes of graspopt.batch._fused
-#: batches below this many grasps run on the calling thread: with busy neighbours a parallel launch
-#: costs up to ~15 ms (one thread won up to 10,000 grasps at a load average of 8), while on a quiet
-#: machine two threads win from ~100 grasps; 2,000 bounds the loss under load to about 1.5x
-SERIAL_BELOW = 2_000
 CHUNKS_PER_THREAD = 8   # blocks per thread of a parallel launch (grasps differ in their Newton steps)
 
 
@@ -189,7 +182,8 @@ def decide_arrays(P: NDArray[np.float64], n: NDArray[np.float64], mu: NDArray[np
 def _launch(fused: Any, P: NDArray[np.float64], n: NDArray[np.float64], mu: NDArray[np.float64],
             tor: NDArray[np.float64], ref: NDArray[np.float64], d: int, opts: tuple[float, ...],
             out: tuple[NDArray[Any], ...]) -> None:
-    """One thread below ``SERIAL_BELOW`` grasps (no parallel launch), else all of numba's threads."""
+    """On the calling thread below ``SERIAL_BELOW`` grasps (:mod:`graspopt.batch._launch`; the serial
+    entry needs no lock), else all of numba's threads."""
     import numba
 
     N = len(P)
@@ -197,7 +191,7 @@ def _launch(fused: Any, P: NDArray[np.float64], n: NDArray[np.float64], mu: NDAr
     if N < SERIAL_BELOW or threads == 1:
         fused.decide_range(P, n, mu, tor, ref, d, opts, 0, N, out)
         return
-    with _KERNEL_LOCK:
+    with KERNEL_LOCK:
         fused.decide_parallel(P, n, mu, tor, ref, d, opts, min(N, CHUNKS_PER_THREAD * threads), out)
 
 

@@ -168,9 +168,11 @@ def prepare(points: object, normals: object, mu: object, model: str, torsion: ob
     P, n, mu_a, tor = checked_arrays(points, normals, mu, model, torsion, rows)
     N, m, _ = P.shape
     from ._bases import bases
+    from ._launch import launch
 
     d = VARIABLES[model]
-    centre, exponent, frames, basis, scaled, gamma, coincident = bases(P, n, mu_a, tor, d, COINCIDENT_RTOL)
+    with launch(N):
+        centre, exponent, frames, basis, scaled, gamma, coincident = bases(P, n, mu_a, tor, d, COINCIDENT_RTOL)
     raise_coincident(coincident, m, rows)
     fr = mu_a > 0
     ok = np.all((mu_a == 0) | ((mu_a >= MU_RANGE[0]) & (mu_a <= MU_RANGE[1])), axis=1)

@@ -45,7 +45,8 @@ from numpy.typing import ArrayLike, NDArray
 from .._optional import require
 from ..errors import GraspInputError
 from ._check import witness_margins
-from ._force_closure import SINGLE, _KERNEL_LOCK, _subset
+from ._force_closure import SINGLE, _subset
+from ._launch import launch
 from ._frames import MU_RANGE, Batch, prepare
 
 KERNEL = "kernel"
@@ -158,7 +159,7 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
         if not len(act):
             break
         sub = _at(batch, act, st.trial[act])
-        with _KERNEL_LOCK:
+        with launch(len(act)):
             status, s, _, y, c, _ = _kernel.margins(sub.scaled, m, sub.d, GAP_STOP / m)
         st.update(act, sub, status == _kernel.DECIDED, s, y * sub.scale, c)
     out_status = np.full(N, KERNEL, dtype=object)
@@ -187,7 +188,7 @@ def _compiled_search(st: "_Search", max_solves: int) -> None:
     sub = b if len(run) == N else _subset(b, run)
     gamma = np.ascontiguousarray(np.ldexp(sub.torsion, -sub.exponent[:, None]))
     local = np.ascontiguousarray(np.ldexp(sub.points - sub.centre[:, None, :], -sub.exponent[:, None, None]))
-    with _KERNEL_LOCK:
+    with launch(len(run)):
         _, _, _, trials, _, x, c = _mf_kernel.search(np.ascontiguousarray(sub.basis), gamma, local,
                                                      np.ascontiguousarray(sub.frames), m, sub.d,
                                                      st.rel_gap, max_solves)

@@ -31,7 +31,6 @@ from numpy.typing import NDArray
 
 from ._robust_dual import cannot_hold, lift_bound
 from ._robust_input import Samples
-from ._robust_threads import kernel_threads
 
 STANDARD_GRAVITY = 9.80665   # m / s^2
 _ROUNDING = 1e-12            # relative allowance for rounding in the numpy comparisons
@@ -106,9 +105,8 @@ def _least_total(s: Samples, rows: NDArray[np.intp], weight: NDArray[np.float64]
 
     assert s.com is not None
     tor = None if s.torsion is None else s.torsion[rows]
-    with kernel_threads(len(rows)):
-        r = batch.distribute_forces(s.points[rows], s.normals[rows], _wrenches(rows, weight, gravity), s.mu[rows],
-                                    model=s.model, torsion=tor, reference=s.com[rows])
+    r = batch.distribute_forces(s.points[rows], s.normals[rows], _wrenches(rows, weight, gravity), s.mu[rows],
+                                model=s.model, torsion=tor, reference=s.com[rows])
     within = r.feasible & (np.nanmax(np.where(r.feasible[:, None], r.normal_forces, 0.0), axis=1)
                            <= max_force * (1 + _ROUNDING))
     holds[rows[within]] = True

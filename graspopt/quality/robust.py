@@ -42,7 +42,6 @@ from .._optional import available
 from ..errors import GraspInputError
 from ._robust_input import (Samples, check_contacts, check_gravity, check_max_force, check_perturbation,
                             check_quantiles, check_samples, checked_mass, torsion_rows)
-from ._robust_threads import kernel_threads
 from ._robust_weight import STANDARD_GRAVITY, WeightDecisions, holds_weight
 
 __all__ = ["RobustQuality", "WeightDecisions", "robust_quality", "robust_contacts", "STANDARD_GRAVITY"]
@@ -142,9 +141,7 @@ def _force_closure(s: Samples, tol: float, use_batch: bool) -> tuple[NDArray[np.
         from .. import batch
 
         tor = None if s.torsion is None else s.torsion[rows]
-        with kernel_threads(len(rows)):
-            r = batch.force_closure(s.points[rows], s.normals[rows], s.mu[rows], model=s.model, torsion=tor,
-                                    tol=tol)
+        r = batch.force_closure(s.points[rows], s.normals[rows], s.mu[rows], model=s.model, torsion=tor, tol=tol)
         fc[rows], margins[rows] = r.is_force_closure, r.margin
         return fc, margins, int((r.status == "single grasp").sum())
     from ..analysis.force_closure import force_closure

@@ -18,9 +18,9 @@ direction at a time, in a second call made only for the sets the search keeps.  
 batch's certified ones (accurate to its ``margin_tol`` of 1e-7), so a displacement of ``1e-4`` of the
 object size leaves a relative error of about 1e-3 in the gradient, far below the jitter the moves add.
 
-The batches here are small (a few hundred sets), so their kernels run on one numba thread
-(:func:`graspopt.quality._robust_threads.kernel_threads`): a parallel launch waits until every worker
-thread is scheduled, which on a busy machine costs more than the work.
+The batches here are small (a few hundred sets), so :mod:`graspopt.batch` runs them on one thread
+(a parallel launch waits until every worker thread is scheduled, which on a busy machine costs more
+than the work).
 """
 
 from __future__ import annotations
@@ -47,11 +47,9 @@ def batch_force_closure(s: "_Settings", P: F, N: F) -> tuple[F, F] | None:
     sets ``P, N`` (K, m, 3) by :func:`graspopt.batch.force_closure`; None when the batch refuses the
     input as a whole."""
     from ..batch import force_closure
-    from ..quality._robust_threads import kernel_threads
 
     try:
-        with kernel_threads(len(P)):   # small batches: one numba thread (a parallel launch waits for every core)
-            r = force_closure(P, N, s.mu, model=s.model, torsion=s.torsion if s.model == "soft" else None)
+        r = force_closure(P, N, s.mu, model=s.model, torsion=s.torsion if s.model == "soft" else None)
     except GraspInputError:
         return None
     margins: F = np.where(np.isnan(r.margin), -np.inf, r.margin)
