@@ -130,7 +130,8 @@ def main() -> None:
             elif backend == "cvxpy(Parameter)":
                 fns[key] = CvxpyParametric(random_grasps(m, 1, seed=m, model=model)[0])
             elif analysis.endswith("(with Grasp.from_arrays)"):
-                fns[key] = lambda a: go.force_closure(go.Grasp.from_arrays(*a[:2], **a[2]))  # noqa: E731
+                fns[key] = lambda a, b=backend: go.force_closure(go.Grasp.from_arrays(*a[:2], **a[2]),  # noqa: E731
+                                                                 backend=b)
             else:
                 fns[key] = lambda g, f=analyses[analysis], b=backend: f(g, b)  # noqa: E731
         return fns[key]

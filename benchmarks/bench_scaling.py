@@ -64,7 +64,8 @@ def main() -> None:
 def run(args: argparse.Namespace) -> None:
     gravity = np.array([0, 0, -9.81 * 0.2, 0, 0, 0])
     analyses = {
-        "force_closure": (SIZES, lambda g: go.force_closure(g)),
+        # Clarabel throughout (the compiled single-grasp route uses no BLAS): this measures BLAS threads
+        "force_closure": (SIZES, lambda g: go.force_closure(g, backend="clarabel")),
         "min_friction": (SIZES, lambda g: go.min_friction(g)),
         "distribute_forces": (SIZES, lambda g: go.distribute_forces(g, gravity, max_normal_force=50.0)),
         "epsilon (exact, rtol 1e-2)": (EPS_SIZES, lambda g: go.quality.epsilon(g, rtol=1e-2)),
