@@ -178,3 +178,19 @@ def test_threads_give_the_serial_answers():
     for t in threads:
         t.join()
     assert all(out[k] == serial for k in range(4))
+
+
+def test_loose_certificates_go_to_the_general_path(monkeypatch):
+    # four frictionless contacts, the margin at 0: the barrier's separating wrench misses a dual cone by
+    # ~1e-7 (inside the general criterion of 10 tol, but far less accurate than Clarabel's)
+    p = [[1, 0, 0], [0, -1, 0], [0, 0, 1], [0, 1, 1], [-1, 0, 0], [1, 1, 0]]
+    n = [[0.95782629, 0, -0.28734789], [0, -1, 0], [0, 0, 1], [0, 0.70710678, 0.70710678],
+         [-0.95782629, 0, 0.28734789], [0.70710678, 0.70710678, 0]]
+    g = go.Grasp.from_arrays(p, n, mu=[0, 1, 0, 0, 0, 1])
+    r = go.force_closure(g)
+    assert r.backend == "clarabel" and not r.is_force_closure
+    assert (primitive_wrenches(g) @ r.certificate).min() >= -1e-8
+    monkeypatch.setattr(_kernel_route, "CERTIFICATE_ATOL", np.inf)
+    loose = go.force_closure(g)
+    assert loose.backend == "kernel" and not loose.is_force_closure
+    assert (primitive_wrenches(g) @ loose.certificate).min() < -1e-8
