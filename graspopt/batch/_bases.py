@@ -47,6 +47,31 @@ def _first_coincident(P, g, rtol):  # pragma: no cover - compiled
     return -1
 
 
+@njit(cache=True)
+def frame_of(P, g):  # pragma: no cover - compiled
+    """(centre x, y, z, exponent e) of grasp g: the bounding-box midpoint and ``L = 2**e``."""
+    m = P.shape[1]
+    cx = cy = cz = 0.0
+    spread = 0.0
+    for a in range(3):
+        lo = P[g, 0, a]
+        hi = P[g, 0, a]
+        for i in range(1, m):
+            lo = min(lo, P[g, i, a])
+            hi = max(hi, P[g, i, a])
+        mid = lo * 0.5 + hi * 0.5
+        for i in range(m):
+            spread = max(spread, abs(P[g, i, a] - mid))
+        if a == 0:
+            cx = mid
+        elif a == 1:
+            cy = mid
+        else:
+            cz = mid
+    e = math.frexp(spread)[1] if spread > 0.0 else 0
+    return cx, cy, cz, e
+
+
 @njit(cache=True, parallel=True)
 def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
     """(centre (N, 3), exponent (N,), frames (N, m, 3, 3), basis (N, 6, m d), scaled (N, 6, m d),
@@ -63,17 +88,7 @@ def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
     coincident = np.zeros(N, dtype=np.int64)
     for g in prange(N):
         coincident[g] = _first_coincident(P, g, rtol)
-        spread = 0.0
-        for a in range(3):
-            lo = P[g, 0, a]
-            hi = P[g, 0, a]
-            for i in range(1, m):
-                lo = min(lo, P[g, i, a])
-                hi = max(hi, P[g, i, a])
-            centre[g, a] = lo * 0.5 + hi * 0.5
-            for i in range(m):
-                spread = max(spread, abs(P[g, i, a] - centre[g, a]))
-        e = math.frexp(spread)[1] if spread > 0.0 else 0
+        centre[g, 0], centre[g, 1], centre[g, 2], e = frame_of(P, g)
         exponent[g] = e
         for i in range(m):
             nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]

@@ -29,34 +29,10 @@ import numpy as np
 from numba import njit
 
 from ._check import EQ_RTOL
+from ._bases import frame_of as _frame_of
 from ._linalg import _FAST
 
 TANGENT_RTOL = 1e-14
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _frame_of(P, g):  # pragma: no cover - compiled
-    """(centre x, y, z, exponent e) of grasp g: the bounding-box midpoint and ``L = 2**e``."""
-    m = P.shape[1]
-    cx = cy = cz = 0.0
-    spread = 0.0
-    for a in range(3):
-        lo = P[g, 0, a]
-        hi = P[g, 0, a]
-        for i in range(1, m):
-            lo = min(lo, P[g, i, a])
-            hi = max(hi, P[g, i, a])
-        mid = lo * 0.5 + hi * 0.5
-        for i in range(m):
-            spread = max(spread, abs(P[g, i, a] - mid))
-        if a == 0:
-            cx = mid
-        elif a == 1:
-            cy = mid
-        else:
-            cz = mid
-    e = math.frexp(spread)[1] if spread > 0.0 else 0
-    return cx, cy, cz, e
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)

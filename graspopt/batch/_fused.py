@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._bases import _first_coincident
+from ._bases import _first_coincident, frame_of
 from ._certify import certificate_margin, witness_margin
 from ._kernel import DECIDED, NO_INTERNAL, _solve_into, workspace
 from ._linalg import _FAST
@@ -31,23 +31,7 @@ def _basis_into(P, n, mu, tor, g, d, ranges, A, F):  # pragma: no cover - compil
     """A = Wt' (m d, 6) of grasp g (scaled variables) and its frames F (m, 3, 3); returns (centre x, y, z,
     exponent, kernel takes it): ``ranges`` = (mu low, mu high, torsion low, torsion high)."""
     m = P.shape[1]
-    cx, cy, cz, spread = 0.0, 0.0, 0.0, 0.0
-    for a in range(3):
-        lo = P[g, 0, a]
-        hi = P[g, 0, a]
-        for i in range(1, m):
-            lo = min(lo, P[g, i, a])
-            hi = max(hi, P[g, i, a])
-        mid = lo * 0.5 + hi * 0.5
-        for i in range(m):
-            spread = max(spread, abs(P[g, i, a] - mid))
-        if a == 0:
-            cx = mid
-        elif a == 1:
-            cy = mid
-        else:
-            cz = mid
-    e = math.frexp(spread)[1] if spread > 0.0 else 0
+    cx, cy, cz, e = frame_of(P, g)
     ok = True
     for i in range(m):
         nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
