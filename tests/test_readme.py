@@ -44,9 +44,10 @@ def test_the_readme_starts_with_the_two_setup_commands():
     lines = first[1].strip().splitlines()
     assert first[0] == "bash" and len(lines) == 2
     assert lines[0].startswith("python3 -m pip install") and lines[0].endswith("&& graspopt demo")
-    assert lines[1] == 'python3 -m pip install ".[all,test]" && python3 -m pytest -q'
-    ci = (ROOT / ".ci" / "run").read_text()
-    assert "python3 -m pytest -q" in ci and '".[all,test]"' in ci
+    install, run = lines[1].split(" && ")
+    assert install == 'python3 -m pip install ".[all,test]"' and run.startswith("python3 -m pytest -q")
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert 'python3 -m pip install --quiet ".[all,test]"' in ci and run in ci   # CI runs this very command
 
 
 def test_there_are_snippets():

@@ -107,19 +107,8 @@ def _path_min(x0, E, obj, w, m, d, gap_stop, y, c, q):  # pragma: no cover - com
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _one(Wt, wr, m, d, gap_stop, y_out, c_out):  # pragma: no cover - compiled
-    """One grasp and unit wrench wr: fills y_out (n,) or c_out (6,); returns (status, steps)."""
-    n = Wt.shape[1]
-    p = Wt.shape[0]
-    A = Wt.T.copy()
-    for i in range(n):
-        for j in range(p):
-            if not np.isfinite(A[i, j]):
-                return ILL, 0
-    R, K, V, beta = _qr_kernel(A, p)
-    if _rank_ratio(R) < RANK_FLOOR:
-        return ILL, 0
-    # y_p = Q [z; 0] with R' z = -wr
+def _particular(R, V, beta, wr, n, p):  # pragma: no cover - compiled
+    """A particular solution of the balance: y_p = Q [z; 0] with R' z = -wr."""
     zz = np.zeros(p)
     for i in range(p):
         acc = -wr[i]
@@ -129,15 +118,16 @@ def _one(Wt, wr, m, d, gap_stop, y_out, c_out):  # pragma: no cover - compiled
     yp = np.zeros(n)
     yp[:p] = zz
     _apply_q(V, beta, yp)
-    k0 = n - p
-    y = np.zeros(n)
-    c = np.zeros((m, d))
-    q = np.zeros(m)
-    if k0 == 0:
-        return STALLED, 0
-    # phase 1 on the contacts plus one pseudo-contact (Y - sum y_n - s, 0, ...) in the cone, i.e. a bound
-    # on the total normal force: without it an internal force on a cone's boundary makes the barrier
-    # unbounded where no internal force is strictly inside
+    return yp
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _phase1(yp, K, m, d, c, q):  # pragma: no cover - compiled
+    """The largest margin over yp + K v on the contacts plus one pseudo-contact (Y - sum y_n - s, 0, ...)
+    in the cone, i.e. a bound on the total normal force: without it an internal force on a cone's
+    boundary makes the barrier unbounded where no internal force is strictly inside.  Returns
+    (v, s, t, ok, steps), the contacts' cone values copied into c, q."""
+    n, k0 = K.shape
     x1 = np.zeros(n + d)
     E1 = np.zeros((n + d, k0))
     x1[:n] = yp
@@ -151,12 +141,46 @@ def _one(Wt, wr, m, d, gap_stop, y_out, c_out):  # pragma: no cover - compiled
     c1 = np.zeros((m + 1, d))
     q1 = np.zeros(m + 1)
     v, s, t, ok, steps = _path(x1, E1, m + 1, d, 1e-12, T_GROWTH, 1e-9, y1, c1, q1)
+    c[:, :] = c1[:m]
+    q[:] = q1[:m]
+    return v, s, t, ok, steps
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _centre_dual(R, V, beta, c, q, t, m, d, p):  # pragma: no cover - compiled
+    """The separating wrench read off the barrier's centre (cone values c, q at parameter t)."""
+    lam = np.zeros(m * d)
+    for i in range(m):
+        scale = 2.0 / (t * q[i])
+        lam[i * d] = scale * c[i, 0]
+        for j in range(1, d):
+            lam[i * d + j] = -scale * c[i, j]
+    qr = _apply_qt(V, beta, lam)
+    return _solve_upper(R, qr[:p])
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _one(Wt, wr, m, d, gap_stop, y_out, c_out):  # pragma: no cover - compiled
+    """One grasp and unit wrench wr: fills y_out (n,) or c_out (6,); returns (status, steps)."""
+    n = Wt.shape[1]
+    p = Wt.shape[0]
+    A = Wt.T.copy()
+    for i in range(n):
+        for j in range(p):
+            if not np.isfinite(A[i, j]):
+                return ILL, 0
+    R, K, V, beta = _qr_kernel(A, p)
+    if _rank_ratio(R) < RANK_FLOOR:
+        return ILL, 0
+    yp = _particular(R, V, beta, wr, n, p)
+    k0 = n - p
+    if k0 == 0:
+        return STALLED, 0
+    c = np.zeros((m, d))
+    q = np.zeros(m)
+    v, s, t, ok, steps = _phase1(yp, K, m, d, c, q)
     if not ok:
         return STALLED, steps
-    for i in range(m):
-        for j in range(d):
-            c[i, j] = c1[i, j]
-        q[i] = q1[i]
     if s > 1e-9 or not np.isfinite(t):   # strictly feasible: phase 2 from here
         obj = np.zeros(k0)
         for j in range(k0):
@@ -164,18 +188,12 @@ def _one(Wt, wr, m, d, gap_stop, y_out, c_out):  # pragma: no cover - compiled
             for i in range(m):
                 acc += K[i * d, j]
             obj[j] = acc
+        y = np.zeros(n)
         t2, ok2, steps2 = _path_min(yp, K, obj, v, m, d, gap_stop, y, c, q)
         y_out[:] = y
         return (FEASIBLE if ok2 else STALLED), steps + steps2
     # the best margin is not positive: the dual at the centre separates
-    lam = np.zeros(n)
-    for i in range(m):
-        scale = 2.0 / (t * q[i])
-        lam[i * d] = scale * c[i, 0]
-        for j in range(1, d):
-            lam[i * d + j] = -scale * c[i, j]
-    qr = _apply_qt(V, beta, lam)
-    c_out[:] = _solve_upper(R, qr[:p])
+    c_out[:] = _centre_dual(R, V, beta, c, q, t, m, d, p)
     return INFEASIBLE, steps
 
 

@@ -186,6 +186,53 @@ def _newton(E, c, q, t, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _lowest_gap(c, q, m, s):  # pragma: no cover - compiled
+    """The smallest cone margin ``c_i0 + s - sqrt(c_i0^2 - q_i)`` over the contacts (cone values c, q of
+    the point at slack s)."""
+    low = np.inf
+    for i in range(m):
+        low = min(low, c[i, 0] + s - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
+    return low
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _predict(x0, E, m, d, y, c, q, w, L, g, z, dz, w_new, dy, s, dt):  # pragma: no cover - compiled
+    """Predictor: move (w, s) along the tangent of the central path, dz/dt = H^-1 e_s (H factored in L), for
+    a step dt of t, halved until the point is strictly inside; returns the new s (w, y, c, q updated)."""
+    k = E.shape[1]
+    g[:] = 0.0
+    g[k] = 1.0
+    _factored_solve(L, g, z, dz)
+    alpha = min(dt, 0.9 * _max_step(E, c, dz, m, d, dy))
+    for _ in range(8):
+        for j in range(k):
+            w_new[j] = w[j] + alpha * dz[j]
+        s_new = s + alpha * dz[k]
+        if _cone_values(x0, E, w_new, s_new, m, d, y, c, q):
+            w[:] = w_new
+            s = s_new
+            break
+        alpha *= 0.5
+    _cone_values(x0, E, w, s, m, d, y, c, q)
+    return s
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _damped_move(x0, E, m, d, y, c, q, w, dz, w_new, s, alpha):  # pragma: no cover - compiled
+    """The damped Newton move from (w, s) along dz, step alpha halved until strictly inside: the new s with
+    w_new filled (y, c, q its cone values), or NaN after 30 halvings."""
+    k = E.shape[1]
+    for _ in range(30):
+        for j in range(k):
+            w_new[j] = w[j] + alpha * dz[j]
+        s_new = s + alpha * dz[k]
+        if _cone_values(x0, E, w_new, s_new, m, d, y, c, q):
+            return s_new
+        alpha *= 0.5
+    return np.nan
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _path(x0, E, m, d, gap_stop, growth, decide, y, c, q):  # pragma: no cover - compiled
     """:func:`_path_into` with its own scratch: (w, s, t, ok, Newton steps)."""
     k = E.shape[1]
@@ -209,9 +256,7 @@ def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z,
     k = E.shape[1]
     w[:] = 0.0
     _cone_values(x0, E, w, 0.0, m, d, y, c, q)
-    low = np.inf
-    for i in range(m):
-        low = min(low, c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
+    low = _lowest_gap(c, q, m, 0.0)
     if decide > 0.0 and low > decide:
         return low, np.inf, True, 0
     s = low - 1.0 / m
@@ -233,36 +278,14 @@ def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z,
                     return s, t, True, steps   # the numpy checks judge the result
                 polish += 1   # centre tightly before leaving: the dual (certificate) is read off the centre
             else:
-                # predictor: the tangent of the central path, dz/dt = H^-1 e_s (H factored in L), to t growth
-                g[:] = 0.0
-                g[k] = 1.0
-                _factored_solve(L, g, z, dz)
                 t_new = growth * t
-                alpha = min(t_new - t, 0.9 * _max_step(E, c, dz, m, d, dy))
-                for _ in range(8):
-                    for j in range(k):
-                        w_new[j] = w[j] + alpha * dz[j]
-                    s_new = s + alpha * dz[k]
-                    if _cone_values(x0, E, w_new, s_new, m, d, y, c, q):
-                        w[:] = w_new
-                        s = s_new
-                        break
-                    alpha *= 0.5
-                _cone_values(x0, E, w, s, m, d, y, c, q)
+                s = _predict(x0, E, m, d, y, c, q, w, L, g, z, dz, w_new, dy, s, t_new - t)
                 t = t_new
                 continue
         alpha = 1.0 if dec < 0.25 else 1.0 / (1.0 + dec)
         alpha = min(alpha, 0.99 * _max_step(E, c, dz, m, d, dy))
-        inside = False
-        for _ in range(30):
-            for j in range(k):
-                w_new[j] = w[j] + alpha * dz[j]
-            s_new = s + alpha * dz[k]
-            if _cone_values(x0, E, w_new, s_new, m, d, y, c, q):
-                inside = True
-                break
-            alpha *= 0.5
-        if not inside:
+        s_new = _damped_move(x0, E, m, d, y, c, q, w, dz, w_new, s, alpha)
+        if np.isnan(s_new):
             _cone_values(x0, E, w, s, m, d, y, c, q)
             return s, t, False, steps
         w[:] = w_new
@@ -270,9 +293,7 @@ def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z,
         if decide > 0.0 and s > decide:
             return s, np.inf, True, steps
         if quick:   # the iterate's own margin is at least s, often above it
-            own = np.inf
-            for i in range(m):
-                own = min(own, c[i, 0] + s - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
+            own = _lowest_gap(c, q, m, s)
             if own > decide:
                 return own, np.inf, True, steps
     return s, t, False, steps
