@@ -14,11 +14,13 @@ import threading
 import warnings
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._closest import SurfaceIndex, closest_points, surface_index
 from ._repair import MeshError as MeshError, repair  # MeshError is public here (graspopt.mesh.MeshError)
 from .errors import GraspInputError
 
@@ -60,9 +62,10 @@ class ObjectMesh:
     Notes
     -----
     Every method and property may be called from several threads at once on one object and gives
-    the answers of serial calls.  The rtree index behind trimesh's closest-point query (and behind
-    its ray tracer when Embree is not installed) must not be queried by two threads at once, so
-    :meth:`project`, :meth:`box_faces` and, without Embree, the ray queries hold :attr:`lock`.
+    the answers of serial calls.  :meth:`project` queries k-d trees (scipy, built on first use and
+    kept with the object), which answer several threads at once.  The rtree index behind trimesh's
+    box queries (and behind its ray tracer when Embree is not installed) must not be queried by two
+    threads at once, so :meth:`box_faces` and, without Embree, the ray queries hold :attr:`lock`.
     Embree answers several threads at once once its scene is built and committed: that happens
     once, under the lock, and the ray queries (:meth:`first_hits`, :meth:`first_faces`,
     :meth:`contains`) then run without it.  trimesh's cheap cached arrays (face normals, triangles,
@@ -272,14 +275,18 @@ class ObjectMesh:
 
     def project(self, points: ArrayLike
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
-        """Closest surface points: ``(points, outward normals, distances, face ids)``."""
-        import trimesh
+        """Closest surface points: ``(points, outward normals, distances, face ids)``.
 
-        p = np.asarray(points, dtype=float).reshape(-1, 3)
-        with self.lock:   # trimesh's query goes through the rtree index (one thread at a time)
-            q, dist, fid = trimesh.proximity.closest_point(self.mesh, p)
-        fid = np.asarray(fid)
-        return np.asarray(q), self.face_normals[fid], np.asarray(dist), fid
+        Exact (see :mod:`graspopt._closest`): k-d trees of covering samples of the triangles, built
+        on the first call and kept with this object; queries then run in several threads at once.
+        """
+        q, dist, fid = closest_points(self._surface_index, np.asarray(points, dtype=float).reshape(-1, 3))
+        return q, self.face_normals[fid], dist, fid
+
+    @cached_property
+    def _surface_index(self) -> SurfaceIndex:
+        # a pure function of the mesh: two threads asking first at most build it twice
+        return surface_index(np.asarray(self.mesh.triangles, dtype=float), self.face_normals)
 
     def box_faces(self, lower: ArrayLike, upper: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Faces whose bounding boxes meet each box ``[lower[i], upper[i]]`` (n, 3), from the rtree index.
