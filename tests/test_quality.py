@@ -532,7 +532,8 @@ class TestErrors:
         def broken(*a, **k):
             raise QhullError("QH6154 simulated failure")
 
-        monkeypatch.setattr(hull_mod, "ConvexHull", broken)
+        monkeypatch.setattr(hull_mod, "ConvexHull", broken)   # the volume's hulls
+        monkeypatch.setattr(hull_mod, "raw_hull", broken)     # epsilon's (facets only)
         with pytest.raises(SolverError, match="qhull"):
             go.quality.epsilon(g)
         with pytest.raises(SolverError, match="qhull"):
@@ -545,14 +546,14 @@ class TestErrors:
         import graspopt.quality._hull as hull_mod
 
         want = go.quality.epsilon(g)
-        real = hull_mod.ConvexHull
+        real = hull_mod.raw_hull
 
         def flaky(P, qhull_options=None):
             if qhull_options == "Q0":
                 raise QhullError("QH6271 simulated topology error")
             return real(P, qhull_options=qhull_options)
 
-        monkeypatch.setattr(hull_mod, "ConvexHull", flaky)
+        monkeypatch.setattr(hull_mod, "raw_hull", flaky)
         q = go.quality.epsilon(g)
         assert q.lower <= want.upper * (1 + 1e-9) and want.lower <= q.upper * (1 + 1e-9)
 
@@ -639,3 +640,19 @@ def test_epsilon_counts_its_hull_work():
     assert (q.hull_builds, q.facets, q.points) == (1, 4, 4)
     e = go.quality.epsilon(g)
     assert e.hull_builds == e.iterations >= 1 and e.facets >= 4 * e.hull_builds
+
+
+def test_raw_hull_has_convexhull_facets():
+    """hull_facets reads qhull's facets without ConvexHull's volume and area: the same planes (as sets) and
+    the same simplices, and the hull passes the numpy checks."""
+    from scipy.spatial import ConvexHull
+
+    from graspopt.quality._hull import check_hull, raw_hull
+
+    P = np.random.default_rng(4).normal(size=(40, 6))
+    a, b = raw_hull(P, "Q0"), ConvexHull(P, qhull_options="Q0")
+    assert len(a.equations) == len(b.equations) > 100
+    key = lambda h: sorted(map(tuple, np.round(h.equations, 9)))   # noqa: E731
+    assert key(a) == key(b)
+    assert sorted(map(tuple, np.sort(a.simplices, axis=1))) == sorted(map(tuple, np.sort(b.simplices, axis=1)))
+    assert check_hull(a, P) == ""

@@ -20,6 +20,12 @@ keeps it in the set, so hulls of the moved points still lie inside the grasp
 wrench space and their smallest facet offset is still a lower bound on
 epsilon (smaller by at most the relative shrink).
 
+Hulls for offsets only (:func:`hull_facets`) are read straight from qhull's
+triangulated facet list (scipy's ``_Qhull``, the object behind
+``ConvexHull``; plain ``ConvexHull`` when that is not available), without
+the volume and area ``ConvexHull`` always computes: for the hulls of a few
+dozen points in 6-D with a thousand facets that is about 40 % of the call.
+
 Every hull is checked in numpy before it is used (:func:`check_hull`): the
 facets form a closed surface (every facet has all its neighbours), every
 point lies on the inner side of every facet, and every facet's vertices lie
@@ -34,11 +40,16 @@ never turned into a quality of 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Callable, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
+
+try:   # qhull without ConvexHull's volume and area (module docstring); checked like any hull
+    from scipy.spatial._qhull import _Qhull
+except ImportError:  # pragma: no cover - a scipy without it: ConvexHull throughout
+    _Qhull = None
 
 from ..errors import SolverError
 
@@ -46,7 +57,43 @@ _ATTEMPTS = ((None, 0.0), ("Q0", 1e-9), (None, 1e-9), ("Qx Q12", 1e-7), ("Qx Q12
 CHECK_RTOL = 1e-10
 
 
-def check_hull(h: ConvexHull, P: NDArray[np.float64]) -> str:
+class HullLike(Protocol):
+    """What the checks and :class:`Facets` read of a hull (a ``ConvexHull`` or a :class:`RawHull`)."""
+
+    @property
+    def equations(self) -> NDArray[np.float64]: ...
+    @property
+    def neighbors(self) -> NDArray[np.intc]: ...
+    @property
+    def simplices(self) -> NDArray[np.intc]: ...
+
+
+@dataclass(frozen=True)
+class RawHull:
+    """qhull's triangulated facets (rows of ``equations`` are ``(unit normal, -offset)``)."""
+
+    simplices: NDArray[np.intc]
+    neighbors: NDArray[np.intc]
+    equations: NDArray[np.float64]
+
+
+def raw_hull(P: NDArray[np.float64], qhull_options: str | None = None) -> HullLike:
+    """The facets of qhull's hull of ``P`` without volume and area (``ConvexHull`` when scipy lacks
+    ``_Qhull``); options as ``ConvexHull``'s (``Qt`` is always added)."""
+    if _Qhull is None:  # pragma: no cover
+        h: HullLike = ConvexHull(P, qhull_options=qhull_options)
+        return h
+    q = _Qhull(b"i", np.ascontiguousarray(P, dtype=np.float64), (qhull_options or "").encode(),
+               required_options=b"Qt")
+    try:
+        q.triangulate()
+        simplices, neighbors, equations = q.get_simplex_facet_array()[:3]
+    finally:
+        q.close()
+    return RawHull(simplices=simplices, neighbors=neighbors, equations=equations)
+
+
+def check_hull(h: HullLike, P: NDArray[np.float64]) -> str:
     """Empty string if ``h`` passes the checks of the module docstring, else the reason."""
     eq = h.equations
     if not np.isfinite(eq).all():
@@ -78,12 +125,21 @@ def hull(points: NDArray[np.float64], *, shrink_first: bool = True,
 
     ``shrink_first`` skips attempt 1 (the sample sets of exact cones nearly always need the shrink).
     """
+    h, shrink = _checked_hull(points, shrink_first, what, ConvexHull)
+    assert isinstance(h, ConvexHull)
+    return h, shrink
+
+
+def _checked_hull(points: NDArray[np.float64], shrink_first: bool, what: str,
+                  build: Callable[..., HullLike]) -> tuple[HullLike, float]:
+    """The attempts of the module docstring with the hull builder ``build`` (``ConvexHull`` or
+    :func:`raw_hull`); the first hull that passes :func:`check_hull`."""
     rng = np.random.default_rng(0)
     msgs = []
     for opts, shrink in (_ATTEMPTS[1:] if shrink_first else _ATTEMPTS):
         P = points if shrink == 0.0 else points * (1.0 - shrink * rng.random(len(points)))[:, None]
         try:
-            h = ConvexHull(P, qhull_options=opts)
+            h = build(P, qhull_options=opts)
         except (QhullError, ValueError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             msgs.append(f"options={opts or 'default'}, shrink={shrink:g}: {first}")
@@ -119,12 +175,14 @@ class Facets:
     offsets: NDArray[np.float64]
     shrink: float
     vertices: int
-    simplices: NDArray[np.intp] | None = None
+    simplices: NDArray[np.intc] | None = None
 
 
-def hull_facets(points: NDArray[np.float64], **kw: Any) -> Facets:
-    """The facets of the checked hull of ``points`` (keywords as :func:`hull`)."""
-    h, shrink = hull(points, **kw)
+def hull_facets(points: NDArray[np.float64], *, shrink_first: bool = True,
+                what: str = "grasp wrench space") -> Facets:
+    """The facets of the checked hull of ``points`` (keywords as :func:`hull`; no volume or area)."""
+    h, shrink = _checked_hull(points, shrink_first, what, raw_hull)
     eq = h.equations
-    return Facets(normals=eq[:, :-1], offsets=-eq[:, -1], shrink=shrink, vertices=len(h.vertices),
+    nvert = int(np.count_nonzero(np.bincount(h.simplices.ravel(), minlength=len(points))))
+    return Facets(normals=eq[:, :-1], offsets=-eq[:, -1], shrink=shrink, vertices=nvert,
                   simplices=h.simplices)

@@ -68,11 +68,11 @@ def covering_caps(normals: NDArray[np.float64], offsets: NDArray[np.float64], le
     return out
 
 
-def facet_vertices(normals: NDArray[np.float64], simplices: NDArray[np.intp], own: int,
+def facet_vertices(normals: NDArray[np.float64], simplices: NDArray[np.intc], own: int,
                    center: NDArray[np.float64], radius: float) -> NDArray[np.intp]:
     """The hull's own points (rows below ``own``) that are vertices of a facet whose normal lies in the cap
     ``(center, radius)``: the points that shape the hull's boundary there."""
     near = angles(normals, center) <= radius
-    v = np.unique(simplices[near])
+    v = np.unique(simplices[near]).astype(np.intp)
     out: NDArray[np.intp] = v[v < own]
     return out
