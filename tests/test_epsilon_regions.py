@@ -26,7 +26,7 @@ def test_ring_120_is_certified_with_few_facets():
     outer = go.quality.epsilon(g, cones=("outer", 64), method="hull").value
     assert q.converged and q.lower <= q.upper and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
-    assert q.facets < 75_000       # about 53 000 (105 000 before the radial cap bound)
+    assert q.facets < 75_000       # about 18 000 with the symmetry's image caps (53 000 without)
 
 
 @pytest.mark.parametrize("m, max_facets", [(5, 160_000), (6, 270_000)])
@@ -36,7 +36,8 @@ def test_larger_rings_converge_with_few_facets(m, max_facets):
     outer = go.quality.epsilon(ring(m), cones=("outer", 48), method="hull").value
     assert q.converged and q.upper - q.lower <= 1e-3 * q.upper
     assert q.lower <= outer * (1 + 1e-9) and q.upper >= inner * (1 - 1e-9)
-    # one hull of all points: about 800 000; regional: about 90 000 (m = 5) and 215 000 (m = 6)
+    # one hull of all points: about 800 000; regional: about 56 000 (m = 5) and 34 000 (m = 6) with the
+    # symmetry's image caps (90 000 and 215 000 without)
     assert q.facets < max_facets
 
 

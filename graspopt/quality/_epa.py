@@ -59,21 +59,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import backends
 from ..errors import SolverError
-from ..formulations.resistance import resistance_program
-from ..formulations.task import linf_radial_program
-from ..program import SOLVED_LIKE
+from ._accelerator import accelerate, fold
 from ._hull import Facets, hull_facets
 from ._model import WrenchModel, initial_z
 from ._points import Points
 from ._regions import CAP_RADIUS, Cap, cap_of, virtual_points
 from ._subcaps import covering_caps, facet_vertices
+from ._symmetry import MARGIN, set_size, wrench_symmetries
 
 MAX_POINTS = 800          # refinement stops (converged=False) beyond this many hull points
 MAX_QUERY = 400           # support queries per round (lowest facets first)
-TAU_START = 0.05          # accelerator starts: facets within this fraction of the upper bound
-MAX_STARTS = 12           # accelerator starts per round
 COARSE = 0.3              # first round: angle tolerance (rad) for the far facets' support points
 TAU_FAR = 0.05            # first round: "far" facets have h above (1 + TAU_FAR) * upper
 REGIONAL_POINTS = 60      # exact cones, L1: beyond this many points, regional hulls (graspopt.quality._regions)
@@ -120,6 +116,9 @@ class _Search:
     global_lower: float | None = None                          # certified bound outside the caps
     cap_lower: dict[int, float] = field(default_factory=dict)  # certified bounds on the caps
     cap_rho: dict[int, float] = field(default_factory=dict)    # latest local inradius per cap
+    images: dict[int, tuple[int, NDArray[np.float64]]] = field(default_factory=dict)  # image cap: (source, T)
+    sym: NDArray[np.float64] | None = None                     # the symmetries, once a cap needs them
+    regional: bool = False                                     # the regional rounds have begun
 
     @property
     def target(self) -> float:
@@ -144,6 +143,16 @@ class _Search:
         rhos = [self.global_lower] + [self.cap_rho.get(j, 0.0) for j in range(len(self.caps))]
         return max(min(rhos), 0.0)
 
+    def symmetries(self) -> NDArray[np.float64]:
+        """The checked symmetries of the contact wrench sets (:mod:`graspopt.quality._symmetry`), found once."""
+        if self.sym is None:
+            self.sym = wrench_symmetries(self.model)
+        return self.sym
+
+    def margin(self) -> float:
+        """What a bound loses on its way to an image cap (rounding of the symmetry)."""
+        return MARGIN * set_size(self.model)
+
     def offer(self, val: NDArray[np.float64], U: NDArray[np.float64]) -> None:
         """Support values ``val`` at unit directions ``U``: keep the smallest as the upper bound."""
         if len(val):
@@ -160,9 +169,10 @@ def expanding_polytope(model: WrenchModel, norm: str, rtol: float, max_iter: int
     lower, converged, regional = 0.0, False, False
     for it in range(max_iter):
         if not regional and s.regional_ok and len(pts.P) > REGIONAL_POINTS:
-            regional = pts.by_tag = True
+            regional = pts.by_tag = s.regional = True
             for j, cap in enumerate(s.caps):   # points a cap lost to duplicates of other caps' ones
-                pts.add_local(cap.center, s.spread, tag=j)
+                if j not in s.images:
+                    pts.add_local(cap.center, s.spread, tag=j)
         if regional:   # many points: a coarse global hull and small local ones (graspopt.quality._regions)
             converged = _regional_round(s, pts)
             lower = s.regional_lower()
@@ -214,8 +224,10 @@ def _regional_round(s: _Search, pts: Points) -> bool:
             if s.global_lower is None:
                 _refine(s, pts, f, first=False)
     scale = float(np.linalg.norm(pts.P, axis=1).max())
+    margin = s.margin() if s.images else 0.0
+    sources = {j for j, _ in s.images.values()}
     for j, cap in enumerate(s.caps):
-        if j in s.cap_lower:
+        if j in s.cap_lower or j in s.images:
             continue
         idx = np.flatnonzero(pts.tag == j)
         f = _counted_hull(s, np.vstack([pts.P[idx], _center_points(s, cap), cap.far_points(scale)]))
@@ -223,10 +235,15 @@ def _regional_round(s: _Search, pts: Points) -> bool:
                    vertices=f.vertices)
         rho = float(f.offsets.min())
         s.cap_rho[j] = rho
-        if rho >= level:
+        if rho >= level + (margin if j in sources else 0.0):   # its images must reach the level too
             s.cap_lower[j] = rho
         else:
             _refine(s, pts, f, first=False, tag=j)
+    for k, (j, _) in s.images.items():   # an image cap: its source's bound, less the rounding margin
+        if j in s.cap_rho:
+            s.cap_rho[k] = s.cap_rho[j] - margin
+        if j in s.cap_lower:
+            s.cap_lower[k] = s.cap_lower[j] - margin
     return s.global_lower is not None and len(s.cap_lower) == len(s.caps)
 
 
@@ -298,50 +315,34 @@ def _refine(s: _Search, pts: Points, f: Facets, first: bool, tag: int | None = N
     """Query ``h`` at the low facets, run the accelerator, add the support points.
 
     ``tag``: the cap whose local hull ``f`` is (its points get that tag; no accelerator there), or None
-    for the global hull (a point's tag is the cap containing its facet normal, -1 outside the caps)."""
+    for the global hull (a point's tag is the cap containing its facet normal, -1 outside the caps; once
+    points are compared by tag, a normal in an image cap is folded into its source cap,
+    :func:`graspopt.quality._accelerator.fold`)."""
     sel = np.argsort(f.offsets)[:MAX_QUERY]
     if np.isfinite(s.upper):
         sel = sel[f.offsets[sel] < s.target]
     N, off = f.normals[sel], f.offsets[sel]
     val, hc, Z = s.model.support(N, s.norm)
     s.offer(val, N)
+    tags = np.full(len(N), -1 if tag is None else tag, dtype=np.int64)
     if tag is None:
-        _accelerate(s, pts, N, val)
+        accelerate(s, pts, N, val)
         # many weak directions (symmetric grasps): the run is about to go regional, so from now on a cap keeps the
         # points it needs even when another cap or the global hull has a close one (its hull lacks them)
         pts.by_tag = pts.by_tag or len(s.caps) >= TAG_CAPS
-    tags = cap_of(s.caps, N) if tag is None else np.full(len(N), tag, dtype=np.int64)
+        tags = cap_of(s.caps, N)
+        moved = np.isin(tags, list(s.images))
+        # the same support values (permuted contacts) at the folded directions; one hull of all points
+        # (before the regional rounds) needs its points where its facets are
+        if s.regional and moved.any():
+            N, tags = fold(s, N, tags)
+            val, hc, Z = s.model.support(N, s.norm)
     keep = off < s.target
     if first:  # the coarse hull's far facets get their support point, coarsely
         far = keep & (val > (1.0 + TAU_FAR) * s.upper)
         pts.add_support(N[far], hc[far], Z[far], COARSE, dist=0.5 * (val[far] - off[far]), tag=tags[far])
     elif keep.any():
         _add_support_points(s, pts, N[keep], hc[keep], Z[keep], val[keep], off[keep], tags[keep])
-
-
-def _accelerate(s: _Search, pts: Points, N: NDArray[np.float64], val: NDArray[np.float64]) -> None:
-    """Local minima of ``h`` from the critical facets not near a known minimum, and the points there."""
-    crit = np.flatnonzero(val <= (1.0 + TAU_START) * s.upper)
-    crit = crit[np.argsort(val[crit], kind="stable")]
-    starts = 0
-    for k in crit:       # at most MAX_STARTS radial searches
-        if starts >= MAX_STARTS:
-            break
-        if s.known and float(np.max(np.asarray(s.known) @ N[k])) > np.cos(0.2):
-            continue
-        if cap_of(s.caps, N[k][None])[0] >= 0:
-            continue
-        starts += 1
-        rad = _radial(s.model, s.norm, N[k], s.backend, 4, s.rtol)
-        s.nsoc += len(rad)
-        for hu, uu, _ in rad:
-            s.offer(np.array([hu]), uu[None])
-        s.known.append(rad[-1][1] if rad else N[k])
-        j = int(cap_of(s.caps, s.known[-1][None])[0])
-        if j < 0 and s.regional_ok:   # a new weak direction: its own cap
-            s.caps.append(Cap.around(s.known[-1]))
-            j = len(s.caps) - 1
-        pts.add_local(s.known[-1], s.spread, x=rad[-1][2] if rad else None, tag=j)
 
 
 def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDArray[np.float64],
@@ -376,30 +377,3 @@ def _add_support_points(s: _Search, pts: Points, N: NDArray[np.float64], hc: NDA
         pts.truncate(before + max_new)
     if len(pts.P) == before:  # never stall: the lowest facets' support points, undeduplicated
         pts.add_z(c[:4], Z[fi[:4], c[:4]], 1e-9, tags[fi[:4]])
-
-
-def _radial(model: WrenchModel, norm: str, c: NDArray[np.float64], backend: str, iters: int,
-            rtol: float) -> list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]:
-    """Fixed-point iteration ``c <- u(c)`` on the radial programs; returns ``[(h(u), u, x), ...]``."""
-    out = []
-    best = np.inf
-    lay = model.layout
-    for _ in range(iters):
-        prog = resistance_program(lay, -c) if norm == "L1" else linf_radial_program(lay, -c)
-        try:
-            sol = backends.solve(prog, backend)
-        except Exception:  # the accelerator is optional: any solver trouble just ends it
-            break
-        if sol.status not in SOLVED_LIKE:
-            break
-        u = -np.asarray(sol.z[:model.D], dtype=float)
-        nu = float(np.linalg.norm(u))
-        if not (np.isfinite(nu) and nu > 0) or u @ c <= 0:
-            break
-        u = u / nu
-        hu = float(model.support(u[None], norm)[0][0])
-        out.append((hu, u, np.asarray(sol.x[:lay.n], dtype=float)))
-        if hu > best * (1.0 - 0.1 * rtol):
-            break
-        best, c = hu, u
-    return out
