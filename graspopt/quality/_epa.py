@@ -65,8 +65,8 @@ from ._hull import Facets, hull_facets
 from ._model import WrenchModel, initial_z
 from ._points import Points
 from ._regions import CAP_RADIUS, Cap, cap_of, virtual_points
-from ._subcaps import covering_caps, facet_vertices
-from ._symmetry import MARGIN, set_size, wrench_symmetries
+from ._subcaps import facet_vertices, symmetric_covering
+from ._symmetry import ANGLE_PAD, MARGIN, set_size, wrench_symmetries
 
 MAX_POINTS = 800          # refinement stops (converged=False) beyond this many hull points
 MAX_QUERY = 400           # support queries per round (lowest facets first)
@@ -168,7 +168,7 @@ def expanding_polytope(model: WrenchModel, norm: str, rtol: float, max_iter: int
     pts = _initial_points(model, norm)
     lower, converged, regional = 0.0, False, False
     for it in range(max_iter):
-        if not regional and s.regional_ok and len(pts.P) > REGIONAL_POINTS:
+        if not regional and s.regional_ok and (len(pts.P) > REGIONAL_POINTS or bool(s.images)):
             regional = pts.by_tag = s.regional = True
             for j, cap in enumerate(s.caps):   # points a cap lost to duplicates of other caps' ones
                 if j not in s.images:
@@ -259,21 +259,28 @@ def _split_global(s: _Search, pts: Points, f: Facets) -> float | None:
     split = (1.0 - 0.5 * max(s.rtol, 2e-8)) * s.upper
     low = f.offsets < split
     N, b = f.normals[low], f.offsets[low]
-    covers = covering_caps(N, b, split, SPLIT_CAPS, SPLIT_RADIUS)
-    if covers is None or f.simplices is None:
+    found = symmetric_covering(N, b, split, SPLIT_CAPS, SPLIT_RADIUS, s.symmetries() if s.sym is not None
+                               else np.zeros((0, s.model.D, s.model.D)), ANGLE_PAD)
+    if found is None or f.simplices is None:
         return None
+    covers, images = found
     idx = np.flatnonzero(pts.tag < 0)   # the first rows of the global hull's points
     seeds = [idx[facet_vertices(f.normals, f.simplices, len(idx), c, r)] for c, r in covers]
     if sum((len(r) + 2 * s.model.D) ** 2 for r in seeds) > SPLIT_COST * len(idx) ** 2:
         return None
+    first = len(s.caps)
     for (center, radius), rows in zip(covers, seeds):
-        k = len(s.caps)
+        pts.add_z(pts.c[rows], pts.Z[rows], 1e-9, len(s.caps))
         s.caps.append(Cap.around(center, radius))
-        pts.add_z(pts.c[rows], pts.Z[rows], 1e-9, k)
-        mine = cap_of([s.caps[k]], N) >= 0
-        val, hc, Z = s.model.support(N[mine], s.norm)
-        s.offer(val, N[mine])
-        _add_support_points(s, pts, N[mine], hc, Z, val, b[mine], np.full(int(mine.sum()), k, dtype=np.int64))
+    for j, T, center, radius in images:   # they take their cap's bound (graspopt.quality._accelerator)
+        s.images[len(s.caps)] = (first + j, T)
+        s.caps.append(Cap.around(center, radius))
+    tags = cap_of(s.caps[first:], N)
+    mine = tags >= 0
+    U, tags = fold(s, N[mine], tags[mine] + first)
+    val, hc, Z = s.model.support(U, s.norm)
+    s.offer(val, U)
+    _add_support_points(s, pts, U, hc, Z, val, b[mine], tags)
     return split
 
 

@@ -18,7 +18,10 @@ outside them, and a few caps that cover them -- each with its own local hull
 (:mod:`graspopt.quality._regions`), seeded with the vertices of the facets
 whose normals lie in it -- replace the next rebuild of the whole hull, whose
 facets grow with the product of the samples per contact.  Validity needs only
-the covering: every spoiled cap lies inside one of the new caps.
+the covering: every spoiled cap lies inside one of the new caps.  With
+symmetries (:mod:`graspopt.quality._symmetry`) a new cap's images cover
+spoiled caps too (:func:`symmetric_covering`); they take its bound, so only
+the caps themselves need hulls.
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ from numpy.typing import NDArray
 
 GROW = 1.2            # a covering cap's radius: this multiple of its widest spoiled cap's radius
 ANGLE_PAD = 1e-7      # rad: rounding allowance of the angles (the covering must hold with room)
+
+Covering = tuple[list[tuple[NDArray[np.float64], float]],
+                 list[tuple[int, NDArray[np.float64], NDArray[np.float64], float]]]
 
 
 def angles(U: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -49,13 +55,23 @@ def covering_caps(normals: NDArray[np.float64], offsets: NDArray[np.float64], le
 
     Greedy: the widest spoiled cap left gets a cap ``GROW`` times its radius around its normal, which
     takes every spoiled cap inside it; at most ``max_caps + 1`` iterations (not one per facet)."""
+    out = symmetric_covering(normals, offsets, level, max_caps, max_radius, np.zeros((0, 0, 0)), 0.0)
+    return None if out is None else out[0]
+
+
+def symmetric_covering(normals: NDArray[np.float64], offsets: NDArray[np.float64], level: float, max_caps: int,
+                       max_radius: float, maps: NDArray[np.float64], pad: float) -> Covering | None:
+    """:func:`covering_caps` where each cap ``(c, r)`` also brings its images ``(T c, r - pad)`` under the
+    orthogonal ``maps`` (n, D, D) (:mod:`graspopt.quality._symmetry`): ``(caps, images)`` with the images
+    that contain a spoiled cap as ``(index of their cap, T, center, radius)``; ``max_caps`` counts the caps."""
     if len(offsets) == 0 or (offsets <= 0).any():
         return None
     alpha = spoiled_radii(offsets, level)
     left = np.ones(len(offsets), dtype=bool)
-    out: list[tuple[NDArray[np.float64], float]] = []
+    caps: list[tuple[NDArray[np.float64], float]] = []
+    images: list[tuple[int, NDArray[np.float64], NDArray[np.float64], float]] = []
     while left.any():
-        if len(out) == max_caps:
+        if len(caps) == max_caps:
             return None
         k = int(np.flatnonzero(left)[np.argmax(alpha[left])])
         radius = max(GROW * float(alpha[k]), float(alpha[k]) + 2 * ANGLE_PAD)
@@ -63,9 +79,16 @@ def covering_caps(normals: NDArray[np.float64], offsets: NDArray[np.float64], le
             return None
         inside = left & (angles(normals, normals[k]) + alpha <= radius - ANGLE_PAD)
         inside[k] = True    # its own spoiled cap: radius >= alpha_k + 2 pad
-        out.append((normals[k].copy(), radius))
+        caps.append((normals[k].copy(), radius))
+        W = maps @ normals[k] if len(maps) else np.zeros((0, len(normals[k])))
+        W /= np.maximum(np.linalg.norm(W, axis=1, keepdims=True), 1e-300)
+        for w, T in zip(W, maps):   # one per symmetry, not per facet
+            mine = left & ~inside & (angles(normals, w) + alpha <= radius - pad - ANGLE_PAD)
+            if mine.any():
+                images.append((len(caps) - 1, T, w, radius - pad))
+                inside |= mine
         left &= ~inside
-    return out
+    return caps, images
 
 
 def facet_vertices(normals: NDArray[np.float64], simplices: NDArray[np.intc], own: int,
