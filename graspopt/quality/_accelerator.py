@@ -59,8 +59,8 @@ def accelerate(s: _Search, pts: Points, N: NDArray[np.float64], val: NDArray[np.
         for hu, uu, _ in rad:
             s.offer(np.array([hu]), uu[None])
         u = rad[-1][1] if rad else N[k]
-        s.known.append(u)
         x = rad[-1][2] if rad else None
+        _remember(s, np.vstack([u, N[k]]))
         j = int(cap_of(s.caps, u[None])[0])
         if j < 0 and s.regional_ok:   # a new weak direction: its own cap (and its images)
             j = new_cap(s, u)
@@ -68,6 +68,13 @@ def accelerate(s: _Search, pts: Points, N: NDArray[np.float64], val: NDArray[np.
             (u,), (j,) = fold(s, u[None], np.array([j]))
             x = None
         pts.add_local(u, s.spread, x=x, tag=int(j))
+
+
+def _remember(s: _Search, U: NDArray[np.float64]) -> None:
+    """Known directions (a minimum and its start): no start near them again, nor near their images (the
+    search from an image of a start ends at the image of its minimum)."""
+    T = s.sym if s.sym is not None else np.zeros((0, s.model.D, s.model.D))
+    s.known.extend(np.vstack([U, np.einsum("nij,qj->nqi", T, U).reshape(-1, s.model.D)]))
 
 
 def new_cap(s: _Search, v: NDArray[np.float64]) -> int:
@@ -101,7 +108,6 @@ def _add_images(s: _Search, j: int) -> None:
             continue
         s.images[len(s.caps)] = (j, Ti)
         s.caps.append(Cap.around(w, src.radius - ANGLE_PAD))
-        s.known.append(s.caps[-1].center)
 
 
 def fold(s: _Search, U: NDArray[np.float64], tags: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:

@@ -27,18 +27,19 @@ points of the contact wrench sets ``S_i`` (L1) or sums of one point of each
   torsion-only contact, the normal wrench of a frictionless one);
   L-infinity: support points in the ``2 D`` axis directions and ``2 D``
   fixed random ones.
-* **Accelerator.**  A local minimiser of ``h`` on the sphere is found with a
-  few radial programs (largest wrench along ``c`` inside ``K``, one SOCP
-  each through the graspopt backends): their duals give the normal ``u`` of
-  ``K`` where the ray along ``c`` leaves it, and ``c <- u`` is iterated (the
-  radial value decreases monotonically).  The solver output is only used as
-  a search direction: bounds come from numpy and qhull alone, so a failed or
-  inaccurate solve cannot make an answer wrong.  If the local minimum is not
-  the global one, the hull shows it (a low facet elsewhere) and the
-  refinement continues there.  It is started from every facet within 5% of
-  ``upper`` that is more than 0.2 rad from the minima already known (at most
-  8 per round); around each minimum found, the touching points of the active
-  contacts and their neighbours at the angle ``3 sqrt(rtol)`` are added.
+* **Accelerator** (:mod:`graspopt.quality._accelerator`).  A local
+  minimiser of ``h`` on the sphere by a few radial programs (SOCPs whose
+  output is only a search direction: bounds come from numpy and qhull
+  alone).  If the local minimum is not the global one, the hull shows it (a
+  low facet elsewhere) and the refinement continues there.  It is started
+  from every facet within 5% of ``upper`` that is more than 0.2 rad from the
+  minima already known and outside the caps (at most 12 per round); around
+  each minimum found, the touching points of the active contacts and their
+  neighbours at the angle ``3 sqrt(rtol)`` are added.
+* **Symmetry** (:mod:`graspopt.quality._symmetry`).  From the second weak
+  direction on, the checked symmetries of the contact wrench sets give
+  every cap its images, which take its bound (less a rounding margin)
+  without a hull of their own; the regional rounds then begin at once.
 
 Both bounds hold after any number of rounds; every hull is checked in numpy
 before its offsets are used (:mod:`graspopt.quality._hull`).  Each point
@@ -49,7 +50,8 @@ rounds stop unconverged, the lower bound is the regional one if the global
 part was certified, else the inradius of the hull of all points (0 beyond
 ``FALLBACK_POINTS`` points).  A global hull short of the level only near a
 few directions is certified outside their spoiled caps, which become caps of
-their own (:mod:`graspopt.quality._subcaps`), instead of being rebuilt.
+their own (:mod:`graspopt.quality._subcaps`, with their images), instead of
+being rebuilt.
 """
 
 from __future__ import annotations

@@ -21,9 +21,11 @@ need many more points, because each of them must be resolved to ``rtol``;
 one hull of sample points of ``m`` contact sets has about the product of the
 samples per contact as facets, so (L1, exact cones) the lower bound then
 switches to one coarse global hull and one small hull per weak direction
-(:mod:`graspopt.quality._regions`): three fingers at 120 degrees (a dozen
-weak directions) take a few tenths of a second at ``rtol=1e-3``, 5-6 fingers
-about a second.  The L-infinity space, a Minkowski sum, also needs more
+(:mod:`graspopt.quality._regions`); when the contact wrench sets are
+symmetric (a rigid motion about the reference permutes them, checked in
+numpy), the weak directions that are images of each other share one hull
+(:mod:`graspopt.quality._symmetry`): three to six fingers evenly on a circle
+take about 0.1-0.3 s at ``rtol=1e-3``.  The L-infinity space, a Minkowski sum, also needs more
 points (0.1-1 s).  ``facets`` in the result counts the work.
 """
 
