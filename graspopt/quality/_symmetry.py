@@ -111,7 +111,8 @@ def _candidates(model: WrenchModel) -> NDArray[np.float64]:
 def _frame(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
     """Right-handed orthonormal frames (columns) from unit ``p`` and the part of ``q`` orthogonal to it."""
     e = q - np.einsum("pd,pd->p", q, p)[:, None] * p
-    e = e / np.linalg.norm(e, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):   # parallel pairs: NaN maps, which fail the check
+        e = e / np.linalg.norm(e, axis=1, keepdims=True)
     return np.stack([p, e, _cross(p, e)], axis=2)
 
 
