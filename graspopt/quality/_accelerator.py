@@ -108,6 +108,7 @@ def _add_images(s: _Search, j: int) -> None:
             continue
         s.images[len(s.caps)] = (j, Ti)
         s.caps.append(Cap.around(w, src.radius - ANGLE_PAD))
+        s.cap_lower.pop(j, None)   # certified before it had images: again, at the level plus the margin
 
 
 def fold(s: _Search, U: NDArray[np.float64], tags: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
