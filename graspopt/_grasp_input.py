@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -15,6 +15,22 @@ MU_ZERO = 1e-9  # friction coefficients below this are treated as exactly zero
 COINCIDENT_RTOL = 1e-9
 UNIT_RTOL = 1e-15      # normals all this close to unit length are kept as given (renormalising changes ulps)
 TANGENT_ATOL = 1e-12   # unit tangents this close to orthogonal are kept (t . n of a projected axis rounds to ~1e-15)
+
+
+class Fields(NamedTuple):
+    """The validated fields of a :class:`graspopt.Grasp` and the scales measured on the way."""
+
+    points: NDArray[np.float64]
+    normals: NDArray[np.float64]
+    mu: NDArray[np.float64]
+    models: tuple[str, ...]
+    torsion: NDArray[np.float64]
+    reference: NDArray[np.float64]
+    mu2: NDArray[np.float64]
+    tangent: Optional[NDArray[np.float64]]
+    extent: float               # max |p_ij|
+    span: Optional[float]       # the largest coordinate range (None for one contact)
+    reach: Optional[float]      # a bound on max |p_ij - reference_j| (None for one contact)
 
 
 def _first_bad(mask: NDArray[np.bool_] | np.bool_) -> int:
@@ -148,10 +164,21 @@ def points_normals(points: ArrayLike, normals: ArrayLike) -> tuple[NDArray[np.fl
         raise GraspInputError(f"normals[{_first_bad(bad)}]: zero-length normal")
     dev = length - 1.0
     if np.maximum.reduce(np.abs(dev, out=dev)) > UNIT_RTOL:
-        nrm = nrm / length[:, None]
+        huge = length == np.inf   # |n|^2 overflowed (the components are finite)
+        unit = nrm / length[:, None]
+        if huge.any():
+            unit[huge] = normals_of_huge(nrm[huge])
+        nrm = unit
     elif nrm is normals or nrm.base is not None:
         nrm = nrm.copy()    # already unit: kept bit for bit (renormalising moves a third of them by 1 ulp)
     return pts, nrm
+
+
+def normals_of_huge(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit vectors along finite rows whose squared length overflows (measured in units of their largest entry)."""
+    scaled = rows / np.abs(rows).max(axis=1, keepdims=True)
+    out: NDArray[np.float64] = scaled / np.sqrt((scaled * scaled).sum(axis=1))[:, None]
+    return out
 
 
 def _friction(mu: ArrayLike, m: int, field: str) -> NDArray[np.float64]:
@@ -167,6 +194,8 @@ def parameters(models: tuple[str, ...], m: int, mu: ArrayLike, mu2: ArrayLike | 
     """``(mu, mu2, torsion)`` per contact, checked by each contact's model."""
     mus = _friction(mu, m, "mu")
     tors = per_contact(torsion, m, "torsion")
+    if tors is torsion or tors.base is not None:
+        tors = tors.copy()   # the grasp freezes its arrays: never the caller's memory
     mu2s = mus if mu2 is None else _friction(mu2, m, "mu2")
     rows = _model_rows(models)
     fields = {"mu": mus, "mu2": mu2s, "torsion": tors}
@@ -182,3 +211,35 @@ def parameters(models: tuple[str, ...], m: int, mu: ArrayLike, mu2: ArrayLike | 
         if np.array_equal(mu2s, mus):
             mu2s = mus
     return mus, mu2s, _neutral(tors, 0.0, "torsion", rows)
+
+
+def _reference(reference: ArrayLike | None, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The torque reference point: given (checked, copied) or the centroid of ``pts``."""
+    if reference is None:
+        ref: NDArray[np.float64] = pts.mean(axis=0)
+        if not np.isfinite(ref).all():   # the sum overflowed (coordinates near the float limit)
+            ref = (pts * 0.5).mean(axis=0) * 2.0
+        return ref
+    d = pts.shape[1]
+    ref = as_float_array(reference, "reference")
+    if ref.shape != (d,):
+        raise GraspInputError(f"reference: expected shape ({d},), got {ref.shape}")
+    if not np.isfinite(ref).all():
+        raise GraspInputError("reference: contains NaN or inf")
+    copied: NDArray[np.float64] = ref.copy()
+    return copied
+
+
+def checked_fields(points: ArrayLike, normals: ArrayLike, mu: ArrayLike, model: str | Sequence[str],
+                   torsion: ArrayLike, reference: ArrayLike | None, mu2: ArrayLike | None,
+                   tangent: ArrayLike | None) -> Fields:
+    """Every field of :meth:`graspopt.Grasp.from_arrays` checked in turn; the first bad one raises, named."""
+    pts, nrm = points_normals(points, normals)
+    m, d = pts.shape
+    models = validate_models(model, m, d)
+    mus, mu2s, tors = parameters(models, m, mu, mu2, torsion)
+    tan = None if tangent is None else tangents(tangent, nrm)
+    ref = _reference(reference, pts)
+    extent, span = check_coincident(pts)
+    reach = span if reference is None or span is None else float(np.abs(pts - ref).max())
+    return Fields(pts, nrm, mus, models, tors, ref, mu2s, tan, extent, span, reach)

@@ -53,7 +53,8 @@ from typing import Any, Hashable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._grasp_input import MU_ZERO, check_coincident, parameters, per_contact, points_normals, tangents, validate_models
+from ._grasp_fast import fast_fields
+from ._grasp_input import MU_ZERO, checked_fields, per_contact
 from ._numbers import as_float, as_float_array
 from .cones.models import MODEL_NAMES as MODELS
 from .errors import GraspInputError
@@ -199,12 +200,14 @@ class Grasp:
     def _set(self, points: NDArray[np.float64], normals: NDArray[np.float64], mu: NDArray[np.float64],
              models: tuple[str, ...], torsion: NDArray[np.float64], reference: NDArray[np.float64],
              mu2: NDArray[np.float64], tangent: NDArray[np.float64] | None) -> None:
-        for name, val in (("points", points), ("normals", normals), ("mu", mu), ("torsion", torsion),
-                          ("reference", reference), ("mu2", mu2), ("tangent", tangent)):
-            if val is not None:
-                val.setflags(write=False)
-            object.__setattr__(self, name, val)
-        object.__setattr__(self, "models", models)
+        for val in (points, normals, mu, torsion, reference):
+            val.setflags(write=False)
+        for opt in (mu2, tangent):   # mu2 is often mu itself
+            if opt is not None and opt is not mu:
+                opt.setflags(write=False)
+        # the frozen dataclass's fields live in the instance dict: one update instead of eight object.__setattr__
+        self.__dict__.update(points=points, normals=normals, mu=mu, models=models, torsion=torsion,
+                             reference=reference, mu2=mu2, tangent=tangent)
 
     @classmethod
     def from_arrays(cls, points: ArrayLike, normals: ArrayLike, *, mu: ArrayLike = 0.5,
@@ -237,31 +240,18 @@ class Grasp:
             ``mu`` for elliptic contacts, and the pyramid edges of the others.
             Default: the frame of :func:`tangent_basis`.
         """
-        pts, nrm = points_normals(points, normals)
-        m, d = pts.shape
-        models = validate_models(model, m, d)
-        mus, mu2s, tors = parameters(models, m, mu, mu2, torsion)
-        tan = None if tangent is None else tangents(tangent, nrm)
-        if reference is None:
-            ref = pts.mean(axis=0)
-            if not np.isfinite(ref).all():   # the sum overflowed (coordinates near the float limit)
-                ref = (pts * 0.5).mean(axis=0) * 2.0
-        else:
-            ref = as_float_array(reference, "reference")
-            if ref.shape != (d,):
-                raise GraspInputError(f"reference: expected shape ({d},), got {ref.shape}")
-            if not np.isfinite(ref).all():
-                raise GraspInputError("reference: contains NaN or inf")
-            ref = ref.copy()
-        extent, span = check_coincident(pts)
+        f = fast_fields(points, normals, mu, model, torsion, reference, mu2, tangent)
+        if f is None:   # not the common case, or something is wrong: every field checked in turn
+            f = checked_fields(points, normals, mu, model, torsion, reference, mu2, tangent)
         g = object.__new__(cls)
-        g._set(pts, nrm, mus, models, tors, ref, mu2s, tan)
-        g.__dict__["extent"] = extent   # seeds the cached property (computed for the coincidence check anyway)
-        if span is not None:
-            # for the normalised frame (graspopt.analysis.frame): the largest coordinate range, and a bound
-            # on max |p_ij - reference_j| (the range itself for the default reference, the centroid)
-            g.__dict__["_span"] = span
-            g.__dict__["_reach"] = span if reference is None else float(np.abs(pts - ref).max())
+        g._set(f.points, f.normals, f.mu, f.models, f.torsion, f.reference, f.mu2, f.tangent)
+        # seed the cached scales (measured by the coincidence check anyway): the extent, and for the
+        # normalised frame (graspopt.analysis.frame) the largest coordinate range and a bound on
+        # max |p_ij - reference_j| (the range itself for the default reference, the centroid)
+        g.__dict__["extent"] = f.extent
+        if f.span is not None:
+            g.__dict__["_span"] = f.span
+            g.__dict__["_reach"] = f.reach
         return g
 
     # ------------------------------------------------------------------ views
