@@ -62,7 +62,6 @@ def _numba() -> bool:
 
 class _Compiled(NamedTuple):
     decide_range: Any
-    certificate_margin: Any        # the independent dual-cone check of graspopt.batch._certify
     single: int                    # status code: the general path must decide
     no_internal_force: int         # status code: no internal force at all (certificate only)
     growth: float                  # the kernel's barrier growth per centring
@@ -72,8 +71,8 @@ class _Compiled(NamedTuple):
 @lru("kernel_route.fused", 1)
 def _compiled() -> _Compiled:
     """:func:`graspopt.batch._fused.decide_range` and its constants (imported on first use: numba)."""
-    from ..batch import _certify, _frames, _fused, _kernel
-    return _Compiled(_fused.decide_range, _certify.certificate_margin, _fused.SINGLE, _fused.NO_INTERNAL_FORCE, _kernel.T_GROWTH,
+    from ..batch import _frames, _fused, _kernel
+    return _Compiled(_fused.decide_range, _fused.SINGLE, _fused.NO_INTERNAL_FORCE, _kernel.T_GROWTH,
                      _frames.MU_RANGE + _frames.TORSION_RANGE)
 
 
@@ -104,15 +103,15 @@ def force_closure(grasp: Grasp, tol: float) -> Optional[KernelVerdict]:
     t0 = time.perf_counter()
     out = (np.empty(1, dtype=np.bool_), np.empty(1), np.empty(1, dtype=np.int8), np.empty((1, m, 3)),
            np.empty((1 if d == 4 else 0, m)), np.empty((1, 6)), np.empty(1, dtype=np.int64))
-    opts = (MARGIN_TOL / (2.0 * m), fused.growth, 0.0, tol, COINCIDENT_RTOL) + fused.ranges
-    P, n, mu1, tor = grasp.points[None], grasp.normals[None], mu[None], grasp.torsion[None]
-    fused.decide_range(P, n, mu1, tor, grasp.reference[None], d, opts, 0, 1, out)
+    # the pass checks a "no"'s wrench itself: within the stricter of its own criterion and CERTIFICATE_ATOL
+    opts = (MARGIN_TOL / (2.0 * m), fused.growth, 0.0, tol, COINCIDENT_RTOL) + fused.ranges \
+        + (min(10.0 * tol, CERTIFICATE_ATOL),)
+    fused.decide_range(grasp.points[None], grasp.normals[None], mu[None], grasp.torsion[None],
+                       grasp.reference[None], d, opts, 0, 1, out)
     fc, margin, code, forces, moments, cert, _ = out
     if code[0] == fused.single:
         return None
     yes = bool(fc[0])
-    if not yes and fused.certificate_margin(P, n, mu1, tor, grasp.reference, 0, cert[0], d == 4) < -CERTIFICATE_ATOL:
-        return None
     return KernelVerdict(yes, float(margin[0]), forces[0] if yes else None, moments[0] if yes and d == 4 else None,
                          None if yes else cert[0],
                          "no internal force" if code[0] == fused.no_internal_force else Status.SOLVED,

@@ -165,7 +165,8 @@ def decide_arrays(P: NDArray[np.float64], n: NDArray[np.float64], mu: NDArray[np
     d = VARIABLES[model]
     exact = bool(np.isfinite(margin_tol))
     gap_stop = margin_tol / (2.0 * m) if exact else 1e-3 * tol / m
-    opts = (gap_stop, T_GROWTH, 0.0 if exact else tol / m, tol, COINCIDENT_RTOL) + MU_RANGE + TORSION_RANGE
+    opts = (gap_stop, T_GROWTH, 0.0 if exact else tol / m, tol, COINCIDENT_RTOL) + MU_RANGE + TORSION_RANGE \
+        + (10.0 * tol,)
     out = (np.empty(N, dtype=np.bool_), np.empty(N), np.empty(N, dtype=np.int8), np.empty((N, m, 3)),
            np.empty((N if d == 4 else 0, m)), np.empty((N, 6)), np.empty(N, dtype=np.int64))
     _launch(_fused, P, n, mu, tor, ref, d, opts, out)

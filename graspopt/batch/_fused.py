@@ -150,7 +150,7 @@ def _grasp(P, n, mu, tor, ref, g, d, opts, scratch, out):  # pragma: no cover - 
     elif status != NO_INTERNAL:
         return
     _world_wrench(c, centre, e, r, cert[g])
-    if certificate_margin(P, n, mu, tor, r, g, cert[g], soft) >= -10.0 * tol:
+    if certificate_margin(P, n, mu, tor, r, g, cert[g], soft) >= -opts[9]:
         margin[g] = m * s if status == DECIDED else -np.inf
         code[g] = KERNEL if status == DECIDED else NO_INTERNAL_FORCE
     else:
@@ -161,7 +161,7 @@ def _grasp(P, n, mu, tor, ref, g, d, opts, scratch, out):  # pragma: no cover - 
 def decide_range(P, n, mu, tor, ref, d, opts, lo, hi, out):  # pragma: no cover - compiled
     """Grasps lo..hi-1 of P, n (N, m, 3; unit normals), mu, tor (N, m), ref (N, 3) or (0, 3) (the centroids),
     d variables per contact, ``opts`` = (gap_stop, growth, decide, tol, coincidence rtol, mu low, mu high,
-    torsion low, torsion high): rows of ``out`` = (is force closure (N,), margin (N,), status code (N,),
+    torsion low, torsion high, certificate atol: how far outside a dual cone the wrench of a "no" may be): rows of ``out`` = (is force closure (N,), margin (N,), status code (N,),
     forces (N, m, 3), moments (N, m) for soft fingers, certificate (N, 6), first coincident pair (N,)),
     NaN where there is no answer, code SINGLE where the single-grasp path must decide."""
     m = P.shape[1]
