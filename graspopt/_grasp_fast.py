@@ -31,6 +31,16 @@ _INF = math.inf
 _TINY = 5e-324   # the least positive float: x >= _TINY is x > 0
 
 
+def _constant(x: float) -> NDArray[np.float64]:
+    """A read-only 0-d array: numpy takes it as an operand faster than a Python float (same results)."""
+    out = np.array(x)
+    out.setflags(write=False)
+    return out
+
+
+_ONE, _UNIT_RTOL, _SHORTEST, _INF_0D = _constant(1.0), _constant(UNIT_RTOL), _constant(1e-12), _constant(_INF)
+
+
 def fast_fields(points: ArrayLike, normals: ArrayLike, mu: ArrayLike, model: str | Sequence[str],
                 torsion: ArrayLike, reference: ArrayLike | None, mu2: ArrayLike | None,
                 tangent: ArrayLike | None) -> Fields | None:
@@ -77,10 +87,10 @@ def _unit_normals(nrm: NDArray[np.float64], given: object) -> NDArray[np.float64
     """The unit normals (kept bit for bit when all are unit within UNIT_RTOL), or None (non-finite, too short)."""
     m = nrm.shape[0]
     length = np.sqrt(np.add.reduce(nrm * nrm, axis=1))   # the arithmetic of the per-field check, bit for bit
-    dev = np.abs(length - 1.0)          # NaN or inf unless the normal is finite
-    if count_nonzero(dev <= UNIT_RTOL) == m:
+    dev = np.abs(length - _ONE)          # NaN or inf unless the normal is finite
+    if count_nonzero(dev <= _UNIT_RTOL) == m:
         return nrm.copy() if nrm is given or nrm.base is not None else nrm
-    if count_nonzero(dev < _INF) == m and count_nonzero(length >= 1e-12) == m:
+    if count_nonzero(dev < _INF_0D) == m and count_nonzero(length >= _SHORTEST) == m:
         out: NDArray[np.float64] = nrm / length[:, None]
         return out
     return None
@@ -121,7 +131,7 @@ def _numbers(value: ArrayLike, m: int, field: str) -> tuple[float, NDArray[np.fl
 def _at_least(arr: NDArray[np.float64], low: float) -> bool:
     """Whether every entry is finite and >= low (counts: cheaper than reductions on a few numbers)."""
     m = arr.shape[0]
-    return bool(count_nonzero(arr >= low) == m and count_nonzero(arr < _INF) == m)
+    return bool(count_nonzero(arr >= low) == m and count_nonzero(arr < _INF_0D) == m)
 
 
 def _friction(mu: ArrayLike, m: int) -> NDArray[np.float64] | None:

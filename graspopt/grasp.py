@@ -243,15 +243,17 @@ class Grasp:
         f = fast_fields(points, normals, mu, model, torsion, reference, mu2, tangent)
         if f is None:   # not the common case, or something is wrong: every field checked in turn
             f = checked_fields(points, normals, mu, model, torsion, reference, mu2, tangent)
+        pts, nrm, mus, models, tors, ref, mu2s, tan, extent, span, reach = f
         g = object.__new__(cls)
-        g._set(f.points, f.normals, f.mu, f.models, f.torsion, f.reference, f.mu2, f.tangent)
+        g._set(pts, nrm, mus, models, tors, ref, mu2s, tan)
         # seed the cached scales (measured by the coincidence check anyway): the extent, and for the
         # normalised frame (graspopt.analysis.frame) the largest coordinate range and a bound on
         # max |p_ij - reference_j| (the range itself for the default reference, the centroid)
-        g.__dict__["extent"] = f.extent
-        if f.span is not None:
-            g.__dict__["_span"] = f.span
-            g.__dict__["_reach"] = f.reach
+        scales = g.__dict__
+        scales["extent"] = extent
+        if span is not None:
+            scales["_span"] = span
+            scales["_reach"] = reach
         return g
 
     # ------------------------------------------------------------------ views
