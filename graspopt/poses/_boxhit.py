@@ -22,13 +22,14 @@ from typing import Iterator
 import numpy as np
 from numpy.typing import NDArray
 
+from .._optional import available
 from ..mesh import ObjectMesh
 
 F = NDArray[np.float64]
 I = NDArray[np.int64]
 
 #: box-triangle pairs a group may hold before it is halved (bounds the (pairs, 3, 3) arrays of a group)
-PAIR_BUDGET = 1 << 16
+PAIR_BUDGET = 1 << 17
 #: boxes times the faces near their parts above which the grouped numpy test is slower than one fcl query per
 #: box (poses spread over the object): :func:`boxes_collide` declines them
 SPREAD_PAIRS = 1 << 18
@@ -124,20 +125,30 @@ def _box_frame_vertices(V: F, faces: I, centre: F, R: F) -> tuple[F, I]:
     return loc, index[faces]
 
 
-def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> NDArray[np.bool_]:
-    """(k,) whether each box ``ids`` of a group meets one of its candidate faces ``cand``."""
-    loc, tri = _box_frame_vertices(V, faces[cand], centre[ids], R)
-    code = _outcodes(loc, half[ids])
-    hit: NDArray[np.bool_] = np.any(code == 0, axis=1)                        # a vertex in the box
+def _box_axis_stage(loc: F, half: F, tri: I) -> tuple[NDArray[np.bool_], I, I]:
+    """Boxes holding a vertex (k,) and the (box, triangle) pairs the boxes' own 3 axes leave open (rows of
+    the other boxes, triangles): numba's single pass when installed, else numpy's (the same comparisons)."""
+    if available("numba"):
+        from ._boxhit_kernel import box_axis_survivors
+
+        hit, survive = box_axis_survivors(loc, half, tri)
+        bi, fi = np.nonzero(survive)
+        return hit, bi, fi
+    code = _outcodes(loc, half)
+    hit = np.any(code == 0, axis=1)                                           # a vertex in the box
     c = code[~hit]
     # the 3 box axes separate a triangle exactly when all its vertices lie beyond one face plane
     bi, fi = np.nonzero((c[:, tri[:, 0]] & c[:, tri[:, 1]] & c[:, tri[:, 2]]) == 0)
-    if len(bi):
-        rows = np.flatnonzero(~hit)[bi]
-        v = loc[rows[:, None], :, tri[fi]]                                   # (M, 3 vertices, 3)
-        meets = ~_separated_off_box_axes(v, half[ids[rows]])
-        hit[rows[meets]] = True
-    return hit
+    return hit, np.flatnonzero(~hit)[bi], fi
+
+
+def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> tuple[NDArray[np.bool_], I, F]:
+    """Per box ``ids`` of a group: whether it holds a vertex of its candidate faces ``cand`` (k,), and the
+    pairs its own 3 axes leave open: their boxes (of ``ids``) and triangles in the box frame (M, 3, 3)."""
+    loc, tri = _box_frame_vertices(V, faces[cand], centre[ids], R)
+    hit, rows, fi = _box_axis_stage(loc, half[ids], tri)
+    v: F = loc[rows[:, None], :, tri[fi]]                                    # (M, 3 vertices, 3)
+    return hit, ids[rows], v
 
 
 def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I, poses: F,
@@ -152,8 +163,15 @@ def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I,
     faces = faces[np.unique(np.concatenate(near))]
     tri = V[faces]                                                           # (T, 3, 3)
     hit = np.zeros(len(centre), dtype=bool)
+    owners, pairs = [], []
     for ids, cand in _groups(lo, hi, kinds, tri.min(axis=1), tri.max(axis=1)):
-        hit[ids] = _group_hits(V, faces, ids, cand, centre, half, poses[pose_of[ids], :3, :3])
+        hit[ids], owner, v = _group_hits(V, faces, ids, cand, centre, half, poses[pose_of[ids], :3, :3])
+        owners.append(owner)
+        pairs.append(v)
+    if owners:   # the other 10 axes, on the open pairs of every group at once (each pair on its own)
+        owner = np.concatenate(owners)
+        meets = ~_separated_off_box_axes(np.concatenate(pairs), half[owner])
+        hit[owner[meets]] = True
     return hit
 
 
