@@ -71,3 +71,32 @@ def test_closing_matches_the_stored_outputs(reference, meshes, name, compiled, m
         np.testing.assert_array_equal(np.asarray(getattr(b, field)), reference[f"closing/{name}/{field}"],
                                       err_msg=field)
     assert 0 < (b.status == "collision").sum() < len(T)
+
+
+@NUMBA
+def test_golden_search_of_numba_and_numpy_agree_bit_for_bit(monkeypatch):
+    """The lift-and-twist search (_robust_dual) gives the same twists both ways, on two-contact samples
+    spread over a grasp's scales (some beside the centre of mass, some not)."""
+    from graspopt.quality import _robust_dual
+
+    rng = np.random.default_rng(11)
+    S = 400
+    points = rng.normal(scale=0.03, size=(S, 2, 3))
+    normals = rng.normal(size=(S, 2, 3))
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    mu, gamma = rng.uniform(0, 1, (S, 2)), rng.uniform(0, 0.005, (S, 2))
+    com, gravity = rng.normal(scale=0.01, size=(S, 3)), np.array([0.0, 0.0, -1.0])
+    r = points - com[:, None, :]
+    axis = np.cross(com - points.mean(axis=1), gravity)
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    size = np.abs(r).max(axis=(1, 2))
+    parts = _robust_dual._along(r, normals, axis, gravity)
+    lo, hi = -_robust_dual.BETA_SPAN / size, _robust_dual.BETA_SPAN / size
+    compiled = _robust_dual._golden(parts, mu, gamma, gravity, lo, hi)
+    monkeypatch.setattr(_robust_dual, "available", lambda module: False)
+    vectorised = _robust_dual._golden(parts, mu, gamma, gravity, lo, hi)
+    np.testing.assert_array_equal(compiled, vectorised)
+    assert np.ptp(compiled / hi) > 0.1        # the twists found differ from sample to sample
+    weight = rng.uniform(1, 20, S)
+    held = _robust_dual.cannot_hold(points, normals, mu, gamma, com, gravity, weight, 10.0)
+    assert 0 < held.sum() < S

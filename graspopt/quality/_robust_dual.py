@@ -25,6 +25,8 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from .._optional import available
+
 F = NDArray[np.float64]
 GOLDEN_STEPS = 24         # the bracket shrinks to 1e-5 of its width: a near-best wrench suffices
 BETA_SPAN = 64.0          # |beta| up to this over the grasp's size
@@ -55,16 +57,28 @@ def lift_bound(points: F, normals: F, mu: F, gamma: F, com: F, gravity: F, weigh
     return out
 
 
-def _need_along(r: F, normals: F, mu: F, gamma: F, gravity: F, axis: F) -> Callable[[F], F]:
-    """``beta -> dual_need(..., beta * axis)`` for the search: ``v = gravity + beta (axis x r)`` makes ``v . n``
-    linear and ``|v|^2`` quadratic in ``beta``, so each step costs a few (S, m) operations instead of (S, m, 3)
-    ones.  Rounding differs from :func:`dual_need`, which checks the final wrench."""
+def _along(r: F, normals: F, axis: F, gravity: F) -> tuple[F, F, F, F, F]:
+    """The parts of ``v = gravity + beta (axis x r)`` the search needs: ``v . n`` is ``g_n + beta w_n`` and
+    ``|v|^2`` is ``g2 + beta (2 g_w + beta w_w)``; ``a_n`` the axis along each normal (all (S, m))."""
     w = np.cross(axis[:, None, :], r)                                       # (S, m, 3)
     g_n = normals @ gravity
     w_n = (w * normals).sum(axis=2)
     g_w = w @ gravity
     w_w = (w * w).sum(axis=2)
     a_n = (axis[:, None, :] * normals).sum(axis=2)
+    return g_n, w_n, g_w, w_w, a_n
+
+
+def _need_along(r: F, normals: F, mu: F, gamma: F, gravity: F, axis: F) -> Callable[[F], F]:
+    """``beta -> dual_need(..., beta * axis)`` for the search (:func:`_need_of` of :func:`_along`)."""
+    return _need_of(_along(r, normals, axis, gravity), mu, gamma, gravity)
+
+
+def _need_of(parts: tuple[F, F, F, F, F], mu: F, gamma: F, gravity: F) -> Callable[[F], F]:
+    """``beta -> dual_need(..., beta * axis)``: ``v . n`` linear and ``|v|^2`` quadratic in ``beta``
+    (:func:`_along`), so each step costs a few (S, m) operations instead of (S, m, 3) ones.  Rounding
+    differs from :func:`dual_need`, which checks the final wrench."""
+    g_n, w_n, g_w, w_w, a_n = parts
     g2 = float(gravity @ gravity)
     mu2, gam2 = mu * mu, gamma * gamma
 
@@ -79,6 +93,30 @@ def _need_along(r: F, normals: F, mu: F, gamma: F, gravity: F, axis: F) -> Calla
     return need
 
 
+def _golden(parts: tuple[F, F, F, F, F], mu: F, gamma: F, gravity: F, lo: F, hi: F) -> F:
+    """Per sample, the midpoint of the bracket after :data:`GOLDEN_STEPS` golden-section steps of the twist
+    ``beta`` on ``[lo, hi]``; numba's sample-by-sample loop for two contacts (the same operations: a sum of
+    two terms has one order), else the numpy loop vectorised over the samples."""
+    if mu.shape[1] == 2 and available("numba"):
+        from ._robust_dual_kernel import golden_betas
+
+        out: F = golden_betas(*parts, float(gravity @ gravity), mu * mu, gamma * gamma, lo, hi, GOLDEN_STEPS,
+                              _INV_PHI)
+        return out
+    need = _need_of(parts, mu, gamma, gravity)
+    a, b = lo + (1 - _INV_PHI) * (hi - lo), lo + _INV_PHI * (hi - lo)
+    fa, fb = need(a), need(b)
+    for _ in range(GOLDEN_STEPS):   # a fixed number of golden-section steps, vectorised over the samples
+        left = fa < fb
+        hi, lo = np.where(left, b, hi), np.where(left, lo, a)
+        new = np.where(left, lo + (1 - _INV_PHI) * (hi - lo), lo + _INV_PHI * (hi - lo))
+        f_new = need(new)
+        a, b, fa, fb = (np.where(left, new, b), np.where(left, a, new), np.where(left, f_new, fb),
+                        np.where(left, fa, f_new))
+    mid: F = 0.5 * (lo + hi)
+    return mid
+
+
 def cannot_hold(points: F, normals: F, mu: F, gamma: F, com: F, gravity: F, weight: F, max_force: float
                 ) -> NDArray[np.bool_]:
     """(S,) samples proven unable to hold ``weight`` (N) with normal forces ``<= max_force`` (module docstring):
@@ -89,19 +127,8 @@ def cannot_hold(points: F, normals: F, mu: F, gamma: F, com: F, gravity: F, weig
     norm = np.sqrt((axis * axis).sum(axis=1))
     size = np.maximum(np.abs(r).max(axis=(1, 2)), 1e-300)
     axis = np.where((norm > 1e-9 * size)[:, None], axis / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
-    lo, hi = -BETA_SPAN / size, BETA_SPAN / size
-    need = _need_along(r, normals, mu, gamma, gravity, axis)
-    a, b = lo + (1 - _INV_PHI) * (hi - lo), lo + _INV_PHI * (hi - lo)
-    fa, fb = need(a), need(b)
-    for _ in range(GOLDEN_STEPS):   # a fixed number of golden-section steps, vectorised over the samples
-        left = fa < fb
-        hi, lo = np.where(left, b, hi), np.where(left, lo, a)
-        new = np.where(left, lo + (1 - _INV_PHI) * (hi - lo), lo + _INV_PHI * (hi - lo))
-        f_new = need(new)
-        a, b, fa, fb = (np.where(left, new, b), np.where(left, a, new), np.where(left, f_new, fb),
-                        np.where(left, fa, f_new))
+    beta = _golden(_along(r, normals, axis, gravity), mu, gamma, gravity, -BETA_SPAN / size, BETA_SPAN / size)
     # the bound of the final wrench, recomputed as dual_need states it, and the lift bound (beta = 0) too
-    beta = 0.5 * (lo + hi)
     best = np.minimum(dual_need(r, normals, mu, gamma, gravity, beta[:, None] * axis),
                       dual_need(r, normals, mu, gamma, gravity, np.zeros_like(axis)))
     out: NDArray[np.bool_] = weight > max_force * best * (1 + 1e-9)

@@ -154,6 +154,21 @@ def check_samples(points: ArrayLike, normals: ArrayLike, valid: ArrayLike | None
                    torsion=tor, com=c, mass=ms, model=model)
 
 
+def closed_samples(points: F, normals: F, valid: NDArray[np.bool_], mu: F, torsion: F, com: F, mass: F) -> Samples:
+    """:class:`Samples` of soft contacts built by graspopt itself (``robust_pose``'s closed jaws): every
+    field already has its shape, finite where ``valid``, ``mu >= 0``, ``torsion > 0``, ``mass > 0``, so only
+    what :func:`check_samples` would change is done (invalid rows zeroed, normals rescaled to unit length in
+    the same operations, degenerate samples found)."""
+    P, N = np.where(valid[:, None, None], points, 0.0), np.where(valid[:, None, None], normals, 0.0)
+    length = np.sqrt((N * N).sum(axis=2))
+    N = N / np.where(length > 0, length, 1.0)[:, :, None]
+    degenerate = valid & degenerate_samples(P)
+    return Samples(points=P, normals=N, valid=valid & ~degenerate, degenerate=int(degenerate.sum()),
+                   mu=np.ascontiguousarray(mu, dtype=float), torsion=np.ascontiguousarray(torsion, dtype=float),
+                   com=np.ascontiguousarray(com, dtype=float), mass=np.ascontiguousarray(mass, dtype=float),
+                   model="soft")
+
+
 def check_gravity(gravity: ArrayLike) -> F:
     """The unit gravity direction (object frame) from a finite nonzero 3-vector."""
     g = as_float_array(gravity, "gravity")

@@ -250,7 +250,12 @@ def robust_quality(points: ArrayLike, normals: ArrayLike, mu: ArrayLike, *, vali
     g = check_gravity(gravity)
     qs = check_quantiles(quantiles)
     s = check_samples(points, normals, valid, mu, com, mass, model, torsion, weight=fmax is not None)
-    batched = _resolve_batch(use_batch)
+    return decide_samples(s, g, fmax, qs, seed, tol, _resolve_batch(use_batch), timings, t0)
+
+
+def decide_samples(s: Samples, g: NDArray[np.float64], fmax: float | None, qs: tuple[float, ...], seed: int | None,
+                   tol: float, batched: bool, timings: dict[str, float] | None, t0: float) -> RobustQuality:
+    """:func:`robust_quality` on samples and arguments already checked (``t0``: when the checks began)."""
     t_in = time.perf_counter()
     fc, margins, single = _force_closure(s, tol, batched)
     t_fc = time.perf_counter()

@@ -21,8 +21,8 @@ from scipy.spatial.transform import Rotation
 
 from .._numbers import as_float, as_int
 from ..errors import GraspInputError
-from ._robust_input import check_gravity, check_sigma, checked_mass
-from .robust import RobustQuality, robust_quality
+from ._robust_input import check_gravity, check_max_force, check_quantiles, check_sigma, checked_mass, closed_samples
+from .robust import RobustQuality, _resolve_batch, decide_samples
 
 F = NDArray[np.float64]
 MIN_TORSION_MU = 1e-6   # a sample whose friction is clipped to 0 keeps a (negligible) positive torsion length
@@ -120,6 +120,7 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
         sigma_mass, "sigma_mass")
     S, seed = as_int(samples, "samples", 1), as_int(seed, "seed", 0)
     g = check_gravity(gravity)
+    fmax, qs, batched = check_max_force(max_force), check_quantiles(quantiles), _resolve_batch(use_batch)
     grip, rays = as_gripper(gripper), as_resolution(rays_per_side)
     depth = patch_depth_of(patch_depth, grip)
     require(*FCL_NEED, verb="needs")
@@ -135,13 +136,11 @@ def robust_pose(obj: Any, pose: ArrayLike, gripper: Any = None, mu: float = 0.5,
     closed = close_checked_poses(mesh, poses, grip, rays, depth)
     t2 = time.perf_counter()
     ok = np.asarray(closed.ok)
-    pts = np.where(ok[:, None, None], closed.points, 0.0)
-    nrm = np.where(ok[:, None, None], closed.normals, 0.0)
     # a patch of one ray hit is smaller than the ray cell: its radius is taken as the cell's mean radius
     radius = np.maximum(np.nan_to_num(closed.patch_radius), SQUARE_MEAN_RADIUS * closed.cell)
     torsion = np.where(ok[:, None], radius * np.maximum(mus, MIN_TORSION_MU)[:, None], 1.0)
     times = {"sampling": t1 - t0, "closing": t2 - t1, "closing_rays": closed.timings["rays"],
              "closing_collision": closed.timings["collision"]}
-    return robust_quality(pts, nrm, np.repeat(mus[:, None], 2, axis=1), valid=ok, com=com, mass=masses,
-                          model="soft", torsion=torsion, max_force=max_force, gravity=g, quantiles=quantiles,
-                          seed=seed, use_batch=use_batch, timings=times)
+    # the samples are graspopt's own, of known shapes and ranges: not checked again field by field
+    s = closed_samples(closed.points, closed.normals, ok, np.repeat(mus[:, None], 2, axis=1), torsion, com, masses)
+    return decide_samples(s, g, fmax, qs, seed, 1e-6, batched, times, t2)
