@@ -94,3 +94,29 @@ def test_spread_out_poses_are_left_to_fcl_and_closures_do_not_change(fuze, monke
     slow = go.close_jaws_batch(fuze, near)
     np.testing.assert_array_equal(fast.status, slow.status)
     assert 0 < (fast.status == "collision").sum() < 100
+
+
+@pytest.mark.parametrize("gap", [0.0, 1e-12, 1e-9, 1e-6])
+def test_the_compiled_cull_keeps_every_box_the_exact_stage_hits(gap, monkeypatch):
+    """The numba cull (its own rounding, a margin of 1e-10 of the coordinates) never drops a box the exact
+    numpy stage finds on a triangle: boxes resting on a face of a box or reaching into it, or a gap above it
+    (below the margin, or above it), tilted by about 1e-8 rad (corners 1e-10 m up or down); with and
+    without the cull the verdicts are the same."""
+    pytest.importorskip("numba")
+    obj = primitive("box", extents=(0.05, 0.04, 0.1))
+    rng = np.random.default_rng(8)
+    P = 300
+    T = np.tile(np.eye(4), (P, 1, 1))
+    T[:, :3, :3] = Rotation.from_rotvec(1e-8 * rng.standard_normal((P, 3))).as_matrix()
+    T[:, :3, 3] = np.c_[0.02 * (rng.random((P, 2)) - 0.5), np.full(P, 0.06 + gap)]
+    boxes = np.tile(np.array([[-0.01, -0.01, -0.01], [0.01, 0.01, 0.01]]), (P, 1, 1, 1))
+    boxes[:, :, 0, 2] -= rng.random((P, 1)) * 1e-4 * (gap == 0)       # some boxes reach into the face
+    culled = _boxhit.boxes_collide(obj, boxes, T)
+    exact = collider(obj).boxes_collide(boxes, T)
+    monkeypatch.setattr(_boxhit, "_may_touch", lambda V, faces, near, centre, half, R, kinds, obj:
+                        [np.arange(b, len(centre), kinds) for b in range(kinds)])
+    np.testing.assert_array_equal(culled, _boxhit.boxes_collide(obj, boxes, T))
+    if gap >= 1e-9:
+        np.testing.assert_array_equal(culled, exact)
+    # every tilted box dips a corner about 1e-10 m down: into the face across a gap of 1e-12, not 1e-9
+    assert culled.sum() == {0.0: P, 1e-12: P, 1e-9: 0, 1e-6: 0}[gap]

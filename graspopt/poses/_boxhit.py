@@ -33,6 +33,9 @@ PAIR_BUDGET = 1 << 17
 #: boxes times the faces near their parts above which the grouped numpy test is slower than one fcl query per
 #: box (poses spread over the object): :func:`boxes_collide` declines them
 SPREAD_PAIRS = 1 << 18
+#: the numba cull's margin, relative to the size of the coordinates (its rounding differs from numpy's by
+#: a few units in the last place, 1e-16 of them)
+CULL_MARGIN = 1e-10
 #: a box centre this far (relative to the object's size) beyond a hull face plane is outside the object
 HULL_MARGIN = 1e-9
 
@@ -51,15 +54,17 @@ def _frames(boxes: F, poses: F) -> tuple[F, F, F, F, I]:
     return centre, half, centre - reach, centre + reach, np.repeat(np.arange(P), B)
 
 
-def _groups(lo: F, hi: F, kinds: int, tri_lo: F, tri_hi: F) -> Iterator[tuple[I, I]]:
+def _groups(lo: F, hi: F, kinds: int, tri_lo: F, tri_hi: F, start: list[I]) -> Iterator[tuple[I, I]]:
     """Groups of boxes ``(box ids, candidate faces)``: every face whose bounding box meets a box's is a
     candidate of that box's group, and each group holds at most :data:`PAIR_BUDGET` pairs (or one box).
 
-    The boxes of each of the ``kinds`` parts (box ``k`` is part ``k % kinds``: the same part of nearby
-    poses overlaps most) start one group each."""
-    stack = [(np.arange(b, len(lo), kinds), np.arange(len(tri_lo))) for b in range(kinds)]
+    The boxes ``start[b]`` of each of the ``kinds`` parts (box ``k`` is part ``k % kinds``: the same part
+    of nearby poses overlaps most) start one group each."""
+    stack = [(ids, np.arange(len(tri_lo))) for ids in start]
     while stack:
         ids, faces = stack.pop()
+        if len(ids) == 0:
+            continue
         glo, ghi = lo[ids].min(axis=0), hi[ids].max(axis=0)
         faces = faces[np.all((tri_lo[faces] <= ghi) & (tri_hi[faces] >= glo), axis=1)]
         if len(faces) == 0:
@@ -151,6 +156,22 @@ def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> tu
     return hit, ids[rows], v
 
 
+def _may_touch(V: F, faces: I, near: list[I], centre: F, half: F, R: F, kinds: int, obj: ObjectMesh) -> list[I]:
+    """Per part, the boxes the exact stage must test: with numba, a single pass rules out each box whose
+    part's near faces all lie beyond one of its face planes grown by a margin far above rounding (its own
+    rounding of the box-frame coordinates); without numba, every box."""
+    K = len(centre)
+    every = [np.arange(b, K, kinds) for b in range(kinds)]
+    if not available("numba"):
+        return every
+    from ._boxhit_kernel import may_touch
+
+    starts = np.cumsum([0] + [len(f) for f in near])
+    scale = float(np.abs(obj.mesh.bounds).max() + np.abs(centre).max() + half.max())
+    maybe = may_touch(V, faces[np.concatenate(near)], starts, centre, half, R, kinds, CULL_MARGIN * scale)
+    return [ids[maybe[ids]] for ids in every]
+
+
 def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I, poses: F,
                   kinds: int) -> NDArray[np.bool_] | None:
     """(K,) whether each box meets a surface triangle (None: the boxes are too spread out)."""
@@ -160,11 +181,12 @@ def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I,
     near = [_near_faces(V, faces, lo[b::kinds].min(axis=0), hi[b::kinds].max(axis=0)) for b in range(kinds)]
     if len(poses) * sum(len(f) for f in near) > SPREAD_PAIRS:
         return None
+    start = _may_touch(V, faces, near, centre, half, poses[pose_of, :3, :3], kinds, obj)
     faces = faces[np.unique(np.concatenate(near))]
     tri = V[faces]                                                           # (T, 3, 3)
     hit = np.zeros(len(centre), dtype=bool)
     owners, pairs = [], []
-    for ids, cand in _groups(lo, hi, kinds, tri.min(axis=1), tri.max(axis=1)):
+    for ids, cand in _groups(lo, hi, kinds, tri.min(axis=1), tri.max(axis=1), start):
         hit[ids], owner, v = _group_hits(V, faces, ids, cand, centre, half, poses[pose_of[ids], :3, :3])
         owners.append(owner)
         pairs.append(v)

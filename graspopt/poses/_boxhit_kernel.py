@@ -43,3 +43,44 @@ def box_axis_survivors(loc: NDArray[np.float64], half: NDArray[np.float64], tri:
             if (code[tri[j, 0]] & code[tri[j, 1]] & code[tri[j, 2]]) == 0:
                 survive[i, j] = True
     return hit, survive
+
+
+
+@njit(cache=True)
+def may_touch(V: NDArray[np.float64], faces: NDArray[np.int64], starts: NDArray[np.int64],
+              centre: NDArray[np.float64], half: NDArray[np.float64], R: NDArray[np.float64], kinds: int,
+              margin: float) -> NDArray[np.bool_]:   # pragma: no cover (compiled)
+    """(K,) whether box ``k`` (centre, half sizes, axes the columns of ``R[k]``) may meet one of the faces
+    ``faces[starts[b]:starts[b + 1]]`` (vertex ids of ``V``) of its part ``b = k % kinds``: False only when
+    each of those faces has its three vertices beyond one face plane of the box grown by ``margin``.
+
+    The box-frame coordinates are rounded here in their own way, far within ``margin`` of numpy's: a face
+    the exact stage would find in the box, or not separated by the box's own axes, is never ruled out.
+    """
+    K = centre.shape[0]
+    out = np.zeros(K, dtype=np.bool_)
+    code = np.zeros(V.shape[0], dtype=np.uint8)
+    stamp = np.full(V.shape[0], -1, dtype=np.int64)          # the box each vertex's code was made for
+    for k in range(K):
+        b = k % kinds
+        for j in range(starts[b], starts[b + 1]):
+            c_and = 0xFF
+            for q in range(3):
+                p = faces[j, q]
+                if stamp[p] != k:
+                    c = 0
+                    for a in range(3):
+                        x = (R[k, 0, a] * (V[p, 0] - centre[k, 0]) + R[k, 1, a] * (V[p, 1] - centre[k, 1])
+                             + R[k, 2, a] * (V[p, 2] - centre[k, 2]))
+                        h = half[k, a] + margin
+                        if x > h:
+                            c |= 1 << (2 * a)
+                        if x < -h:
+                            c |= 1 << (2 * a + 1)
+                    code[p] = c
+                    stamp[p] = k
+                c_and &= code[p]
+            if c_and == 0:
+                out[k] = True
+                break
+    return out
