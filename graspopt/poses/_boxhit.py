@@ -156,6 +156,22 @@ def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> tu
     return hit, ids[rows], v
 
 
+def _part_faces(V: F, faces: I, lo: F, hi: F, kinds: int) -> tuple[I, list[I]]:
+    """The faces whose bounding boxes meet the bounding box of some part's boxes, and per part the indices
+    of those meeting its own (part ``b``: the boxes ``b::kinds``): numba's single pass when installed,
+    else one numpy pass over the whole mesh and one per part over what it kept (the same comparisons)."""
+    part_lo = np.stack([lo[b::kinds].min(axis=0) for b in range(kinds)])
+    part_hi = np.stack([hi[b::kinds].max(axis=0) for b in range(kinds)])
+    if available("numba"):
+        from ._boxhit_kernel import near_parts
+
+        bits = near_parts(V, faces, part_lo, part_hi)
+        kept = np.flatnonzero(bits)
+        return faces[kept], [np.flatnonzero(bits[kept] & (1 << b)) for b in range(kinds)]
+    faces = faces[_near_faces(V, faces, lo.min(axis=0), hi.max(axis=0))]     # one pass over the whole mesh
+    return faces, [_near_faces(V, faces, part_lo[b], part_hi[b]) for b in range(kinds)]
+
+
 def _may_touch(V: F, faces: I, near: list[I], centre: F, half: F, R: F, kinds: int, obj: ObjectMesh) -> list[I]:
     """Per part, the boxes the exact stage must test: with numba, a single pass rules out each box whose
     part's near faces all lie beyond one of its face planes grown by a margin far above rounding (its own
@@ -177,8 +193,7 @@ def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I,
     """(K,) whether each box meets a surface triangle (None: the boxes are too spread out)."""
     m = obj.mesh
     V, faces = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
-    faces = faces[_near_faces(V, faces, lo.min(axis=0), hi.max(axis=0))]     # one pass over the whole mesh
-    near = [_near_faces(V, faces, lo[b::kinds].min(axis=0), hi[b::kinds].max(axis=0)) for b in range(kinds)]
+    faces, near = _part_faces(V, faces, lo, hi, kinds)
     if len(poses) * sum(len(f) for f in near) > SPREAD_PAIRS:
         return None
     start = _may_touch(V, faces, near, centre, half, poses[pose_of, :3, :3], kinds, obj)

@@ -84,3 +84,30 @@ def may_touch(V: NDArray[np.float64], faces: NDArray[np.int64], starts: NDArray[
                 out[k] = True
                 break
     return out
+
+
+@njit(cache=True)
+def near_parts(V: NDArray[np.float64], faces: NDArray[np.int64], lo: NDArray[np.float64],
+               hi: NDArray[np.float64]) -> NDArray[np.int64]:   # pragma: no cover (compiled)
+    """(F,) per face, bit ``b`` set when its bounding box meets the box ``[lo[b], hi[b]]`` (a triangle misses
+    a box exactly when its three vertices lie beyond one face plane of it): the comparisons of
+    :func:`graspopt.poses._boxhit._near_faces`, for all the boxes in one pass."""
+    n_box = lo.shape[0]
+    code = np.zeros((V.shape[0], n_box), dtype=np.int64)
+    for p in range(V.shape[0]):
+        for b in range(n_box):
+            c = 0
+            for a in range(3):
+                if V[p, a] > hi[b, a]:
+                    c |= 1 << (2 * a)
+                if V[p, a] < lo[b, a]:
+                    c |= 1 << (2 * a + 1)
+            code[p, b] = c
+    out = np.zeros(faces.shape[0], dtype=np.int64)
+    for j in range(faces.shape[0]):
+        bits = 0
+        for b in range(n_box):
+            if (code[faces[j, 0], b] & code[faces[j, 1], b] & code[faces[j, 2], b]) == 0:
+                bits |= 1 << b
+        out[j] = bits
+    return out

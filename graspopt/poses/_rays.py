@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._caches import lru
 from ..mesh import ObjectMesh
 from ..synthesis.gripper import ParallelJawGripper
 
@@ -24,12 +25,19 @@ GRAZING = 1e-12
 
 
 def pad_grid(gripper: ParallelJawGripper, n: int) -> tuple[F, float]:
-    """Cell centres ``(K, 2)`` (pad coordinates ``(y, z)``, row-major, ``K = n * n``) and the cell side ``h``."""
-    r = gripper.pad_radius
+    """Cell centres ``(K, 2)`` (pad coordinates ``(y, z)``, row-major, ``K = n * n``; read-only, shared) and
+    the cell side ``h``."""
+    return _pad_grid(float(gripper.pad_radius), int(n))
+
+
+@lru("pad ray grids", 64)
+def _pad_grid(r: float, n: int) -> tuple[F, float]:
     h = 2.0 * r / n
     c = -r + h * (np.arange(n) + 0.5)
     yy, zz = np.meshgrid(c, c, indexing="ij")
-    return np.stack([yy.ravel(), zz.ravel()], axis=1), h
+    grid = np.stack([yy.ravel(), zz.ravel()], axis=1)
+    grid.setflags(write=False)
+    return grid, h
 
 
 @dataclass(frozen=True, eq=False)
