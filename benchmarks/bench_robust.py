@@ -168,7 +168,10 @@ def main() -> None:
         "collision test; CPU: this thread's CPU time per call, which the other jobs' load inflates less than the "
         "wall time):", "",
         "| mesh | total | fastest call | CPU | " + " | ".join(POSE_PARTS) + " | valid samples | P(fc) | P(hold) |",
-        "|---|---|---|---|" + "---|" * len(POSE_PARTS) + "---|---|---|", *poses, ""])
+        "|---|---|---|---|" + "---|" * len(POSE_PARTS) + "---|---|---|", *poses, "",
+        "A same-run A/B of robust_pose against an earlier tree (both loaded in one process, calls alternating, "
+        "so the shared machine's load hits both alike): `benchmarks/bench_robust_pose_ab.py`, results in "
+        "`benchmarks/results/bench_robust_pose_ab.md`.", ""])
     Path(args.out).write_text(text)
     print(text)
 

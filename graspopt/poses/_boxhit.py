@@ -10,6 +10,13 @@ A closed box meets the object when it meets a surface triangle or lies wholly in
   halved along the widest spread of its box centres and cropped again.  In a group, every box tests
   its candidates on its own 3 axes first (the triangle's bounding box in the box frame), then the
   other 10 axes on the survivors.
+* With numba installed (:mod:`graspopt.poses._boxhit_kernel`), three stages run compiled: the faces near
+  each part in one pass over the mesh; a cull that drops every box whose part's near faces all have
+  their three vertices beyond one face plane of it grown by 1e-10 of the coordinates (its own rounding
+  of the box-frame coordinates stays far inside that margin, so it never drops a box the exact stage
+  would find on a triangle); and the box-axis stage of the groups.  Only comparisons are compiled in
+  the exact stage: its coordinates and the other 10 axes are numpy's, so the verdicts are those of the
+  numpy path.
 * A box that meets no triangle lies wholly inside or wholly outside the object: with a point beyond a
   face plane of the object's convex hull it is outside, else the mesh's containment test of its centre
   decides.  Boxes the caller knows to hold a point outside the object skip this test.
