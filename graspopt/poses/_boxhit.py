@@ -10,6 +10,13 @@ A closed box meets the object when it meets a surface triangle or lies wholly in
   halved along the widest spread of its box centres and cropped again.  In a group, every box tests
   its candidates on its own 3 axes first (the triangle's bounding box in the box frame), then the
   other 10 axes on the survivors.
+* With numba installed (:mod:`graspopt.poses._boxhit_kernel`), three stages run compiled: the faces near
+  each part in one pass over the mesh; a cull that drops every box whose part's near faces all have
+  their three vertices beyond one face plane of it grown by 1e-10 of the coordinates (its own rounding
+  of the box-frame coordinates stays far inside that margin, so it never drops a box the exact stage
+  would find on a triangle); and the box-axis stage of the groups.  Only comparisons are compiled in
+  the exact stage: its coordinates and the other 10 axes are numpy's, so the verdicts are those of the
+  numpy path.
 * A box that meets no triangle lies wholly inside or wholly outside the object: with a point beyond a
   face plane of the object's convex hull it is outside, else the mesh's containment test of its centre
   decides.  Boxes the caller knows to hold a point outside the object skip this test.
@@ -22,16 +29,20 @@ from typing import Iterator
 import numpy as np
 from numpy.typing import NDArray
 
+from .._optional import available
 from ..mesh import ObjectMesh
 
 F = NDArray[np.float64]
 I = NDArray[np.int64]
 
 #: box-triangle pairs a group may hold before it is halved (bounds the (pairs, 3, 3) arrays of a group)
-PAIR_BUDGET = 1 << 16
+PAIR_BUDGET = 1 << 17
 #: boxes times the faces near their parts above which the grouped numpy test is slower than one fcl query per
 #: box (poses spread over the object): :func:`boxes_collide` declines them
 SPREAD_PAIRS = 1 << 18
+#: the numba cull's margin, relative to the size of the coordinates (its rounding differs from numpy's by
+#: a few units in the last place, 1e-16 of them)
+CULL_MARGIN = 1e-10
 #: a box centre this far (relative to the object's size) beyond a hull face plane is outside the object
 HULL_MARGIN = 1e-9
 
@@ -50,15 +61,17 @@ def _frames(boxes: F, poses: F) -> tuple[F, F, F, F, I]:
     return centre, half, centre - reach, centre + reach, np.repeat(np.arange(P), B)
 
 
-def _groups(lo: F, hi: F, kinds: int, tri_lo: F, tri_hi: F) -> Iterator[tuple[I, I]]:
+def _groups(lo: F, hi: F, kinds: int, tri_lo: F, tri_hi: F, start: list[I]) -> Iterator[tuple[I, I]]:
     """Groups of boxes ``(box ids, candidate faces)``: every face whose bounding box meets a box's is a
     candidate of that box's group, and each group holds at most :data:`PAIR_BUDGET` pairs (or one box).
 
-    The boxes of each of the ``kinds`` parts (box ``k`` is part ``k % kinds``: the same part of nearby
-    poses overlaps most) start one group each."""
-    stack = [(np.arange(b, len(lo), kinds), np.arange(len(tri_lo))) for b in range(kinds)]
+    The boxes ``start[b]`` of each of the ``kinds`` parts (box ``k`` is part ``k % kinds``: the same part
+    of nearby poses overlaps most) start one group each."""
+    stack = [(ids, np.arange(len(tri_lo))) for ids in start]
     while stack:
         ids, faces = stack.pop()
+        if len(ids) == 0:
+            continue
         glo, ghi = lo[ids].min(axis=0), hi[ids].max(axis=0)
         faces = faces[np.all((tri_lo[faces] <= ghi) & (tri_hi[faces] >= glo), axis=1)]
         if len(faces) == 0:
@@ -124,20 +137,62 @@ def _box_frame_vertices(V: F, faces: I, centre: F, R: F) -> tuple[F, I]:
     return loc, index[faces]
 
 
-def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> NDArray[np.bool_]:
-    """(k,) whether each box ``ids`` of a group meets one of its candidate faces ``cand``."""
-    loc, tri = _box_frame_vertices(V, faces[cand], centre[ids], R)
-    code = _outcodes(loc, half[ids])
-    hit: NDArray[np.bool_] = np.any(code == 0, axis=1)                        # a vertex in the box
+def _box_axis_stage(loc: F, half: F, tri: I) -> tuple[NDArray[np.bool_], I, I]:
+    """Boxes holding a vertex (k,) and the (box, triangle) pairs the boxes' own 3 axes leave open (rows of
+    the other boxes, triangles): numba's single pass when installed, else numpy's (the same comparisons)."""
+    if available("numba"):
+        from ._boxhit_kernel import box_axis_survivors
+
+        hit, survive = box_axis_survivors(loc, half, tri)
+        bi, fi = np.nonzero(survive)
+        return hit, bi, fi
+    code = _outcodes(loc, half)
+    hit = np.any(code == 0, axis=1)                                           # a vertex in the box
     c = code[~hit]
     # the 3 box axes separate a triangle exactly when all its vertices lie beyond one face plane
     bi, fi = np.nonzero((c[:, tri[:, 0]] & c[:, tri[:, 1]] & c[:, tri[:, 2]]) == 0)
-    if len(bi):
-        rows = np.flatnonzero(~hit)[bi]
-        v = loc[rows[:, None], :, tri[fi]]                                   # (M, 3 vertices, 3)
-        meets = ~_separated_off_box_axes(v, half[ids[rows]])
-        hit[rows[meets]] = True
-    return hit
+    return hit, np.flatnonzero(~hit)[bi], fi
+
+
+def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> tuple[NDArray[np.bool_], I, F]:
+    """Per box ``ids`` of a group: whether it holds a vertex of its candidate faces ``cand`` (k,), and the
+    pairs its own 3 axes leave open: their boxes (of ``ids``) and triangles in the box frame (M, 3, 3)."""
+    loc, tri = _box_frame_vertices(V, faces[cand], centre[ids], R)
+    hit, rows, fi = _box_axis_stage(loc, half[ids], tri)
+    v: F = loc[rows[:, None], :, tri[fi]]                                    # (M, 3 vertices, 3)
+    return hit, ids[rows], v
+
+
+def _part_faces(V: F, faces: I, lo: F, hi: F, kinds: int) -> tuple[I, list[I]]:
+    """The faces whose bounding boxes meet the bounding box of some part's boxes, and per part the indices
+    of those meeting its own (part ``b``: the boxes ``b::kinds``): numba's single pass when installed,
+    else one numpy pass over the whole mesh and one per part over what it kept (the same comparisons)."""
+    part_lo = np.stack([lo[b::kinds].min(axis=0) for b in range(kinds)])
+    part_hi = np.stack([hi[b::kinds].max(axis=0) for b in range(kinds)])
+    if available("numba"):
+        from ._boxhit_kernel import near_parts
+
+        bits = near_parts(V, faces, part_lo, part_hi)
+        kept = np.flatnonzero(bits)
+        return faces[kept], [np.flatnonzero(bits[kept] & (1 << b)) for b in range(kinds)]
+    faces = faces[_near_faces(V, faces, lo.min(axis=0), hi.max(axis=0))]     # one pass over the whole mesh
+    return faces, [_near_faces(V, faces, part_lo[b], part_hi[b]) for b in range(kinds)]
+
+
+def _may_touch(V: F, faces: I, near: list[I], centre: F, half: F, R: F, kinds: int, obj: ObjectMesh) -> list[I]:
+    """Per part, the boxes the exact stage must test: with numba, a single pass rules out each box whose
+    part's near faces all lie beyond one of its face planes grown by a margin far above rounding (its own
+    rounding of the box-frame coordinates); without numba, every box."""
+    K = len(centre)
+    every = [np.arange(b, K, kinds) for b in range(kinds)]
+    if not available("numba"):
+        return every
+    from ._boxhit_kernel import may_touch
+
+    starts = np.cumsum([0] + [len(f) for f in near])
+    scale = float(np.abs(obj.mesh.bounds).max() + np.abs(centre).max() + half.max())
+    maybe = may_touch(V, faces[np.concatenate(near)], starts, centre, half, R, kinds, CULL_MARGIN * scale)
+    return [ids[maybe[ids]] for ids in every]
 
 
 def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I, poses: F,
@@ -145,15 +200,22 @@ def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I,
     """(K,) whether each box meets a surface triangle (None: the boxes are too spread out)."""
     m = obj.mesh
     V, faces = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
-    faces = faces[_near_faces(V, faces, lo.min(axis=0), hi.max(axis=0))]     # one pass over the whole mesh
-    near = [_near_faces(V, faces, lo[b::kinds].min(axis=0), hi[b::kinds].max(axis=0)) for b in range(kinds)]
+    faces, near = _part_faces(V, faces, lo, hi, kinds)
     if len(poses) * sum(len(f) for f in near) > SPREAD_PAIRS:
         return None
+    start = _may_touch(V, faces, near, centre, half, poses[pose_of, :3, :3], kinds, obj)
     faces = faces[np.unique(np.concatenate(near))]
     tri = V[faces]                                                           # (T, 3, 3)
     hit = np.zeros(len(centre), dtype=bool)
-    for ids, cand in _groups(lo, hi, kinds, tri.min(axis=1), tri.max(axis=1)):
-        hit[ids] = _group_hits(V, faces, ids, cand, centre, half, poses[pose_of[ids], :3, :3])
+    owners, pairs = [], []
+    for ids, cand in _groups(lo, hi, kinds, tri.min(axis=1), tri.max(axis=1), start):
+        hit[ids], owner, v = _group_hits(V, faces, ids, cand, centre, half, poses[pose_of[ids], :3, :3])
+        owners.append(owner)
+        pairs.append(v)
+    if owners:   # the other 10 axes, on the open pairs of every group at once (each pair on its own)
+        owner = np.concatenate(owners)
+        meets = ~_separated_off_box_axes(np.concatenate(pairs), half[owner])
+        hit[owner[meets]] = True
     return hit
 
 
