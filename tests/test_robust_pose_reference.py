@@ -48,10 +48,13 @@ def test_robust_pose_matches_the_stored_outputs(reference, meshes, name, cand, s
     r = go.quality.robust_pose(meshes[name], reference[key + "/pose"], None, 0.5, max_force=20.0, samples=100,
                                seed=seed, sigma_translation=0.002 * spread, sigma_rotation=0.035 * spread)
     np.testing.assert_array_equal(r.force_closure, reference[key + "/force_closure"])
-    np.testing.assert_array_equal(r.margins, reference[key + "/margins"])
+    # margins to rounding: the compiled kernels' last bit may differ between a fresh compile and numba's
+    # on-disk cache (fastmath), which is not a difference of the method
+    np.testing.assert_allclose(r.margins, reference[key + "/margins"], rtol=0, atol=1e-12)
     np.testing.assert_array_equal(r.holds, reference[key + "/holds"])
-    np.testing.assert_array_equal([r.p_force_closure, r.p_hold, r.mean_margin, r.valid, r.degenerate],
-                                  reference[key + "/summary"])
+    summary = reference[key + "/summary"]
+    np.testing.assert_array_equal([r.p_force_closure, r.p_hold, r.valid, r.degenerate], summary[[0, 1, 3, 4]])
+    np.testing.assert_allclose(r.mean_margin, summary[2], rtol=0, atol=1e-12)
     w = r.weight
     np.testing.assert_array_equal([w.invalid, w.dual_bound, w.no_forces, w.least_total, w.single_held,
                                    w.single_failed], reference[key + "/weight"])
