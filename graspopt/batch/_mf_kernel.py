@@ -299,49 +299,116 @@ def _try_polish(W, gamma, m, d, x0, E, w, mu, lam, R, V, beta, x, r, ends, x_out
             return
 
 
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _settled(ends, rel_gap):  # pragma: no cover - compiled
+    """Whether the bracket ends = [hi, lo] is below TARGET_SHARE of the caller's relative gap."""
+    return ends[1] > 0.0 and ends[0] <= ends[1] * (1.0 + TARGET_SHARE * rel_gap)
+
+
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pragma: no cover - compiled
-    """One grasp (module docstring; P (m, 3) normalised positions, F (m, 3, 3) contact frames): fills
-    x_out (n,) and c_out (6,); returns (status, upper, lower, trials, Newton steps)."""
+def _finite(W):  # pragma: no cover - compiled
     p, n = W.shape
     for i in range(p):
         for j in range(n):
             if not np.isfinite(W[i, j]):
-                return ILL, np.inf, 0.0, 0, 0
-    ok, R, V, beta, x0, E = _kernel_basis(W, m, d)
-    if not ok:
-        return ILL, np.inf, 0.0, 0, 0
-    k = E.shape[1]
-    hi, lo = _witness_root(x0, gamma, m, d), 0.0
-    x_out[:] = x0
-    ends = np.zeros(2)
-    if m == 3 and d == 3:
-        xp, cp = np.zeros(n), np.zeros(p)
-        if pair_bracket(P, F, xp, cp)[1]:
-            ends[0], ends[1] = hi, lo
-            _take(W, gamma, m, d, xp, cp, ends, x_out, c_out, np.zeros(n))
-            hi, lo = ends[0], ends[1]
-            if lo > 0.0 and hi <= lo * (1.0 + TARGET_SHARE * rel_gap):
-                return SETTLED, hi, lo, 0, 0
-    mu = min(1.0, hi)
-    sc, x0s, Es = np.zeros(n), np.zeros(n), np.zeros((n, k))
-    _scale(1.0 / mu, gamma, m, d, x0, E, sc, x0s, Es)
-    y, c, q = np.zeros(n), np.zeros((m, d)), np.zeros(m)
-    x, lam, r, g_w = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    H, L = np.zeros((k + 1, k + 1)), np.zeros((k + 1, k + 1))
-    g, u, z, dz = np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1)
-    w, w_new, dy = np.zeros(k), np.zeros(k), np.zeros(n)
+                return False
+    return True
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _closed_form(W, gamma, P, F, m, d, rel_gap, ends, x_out, c_out):  # pragma: no cover - compiled
+    """Three point contacts: ends tightened by the closed form of a squeezed pair (:mod:`._mf_pairs`);
+    whether that settles the bracket."""
+    p, n = W.shape
+    xp, cp = np.zeros(n), np.zeros(p)
+    if not pair_bracket(P, F, xp, cp)[1]:
+        return False
+    _take(W, gamma, m, d, xp, cp, ends, x_out, c_out, np.zeros(n))
+    return _settled(ends, rel_gap)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _path_space(n, m, d, k):  # pragma: no cover - compiled
+    """Work space of one barrier path: (sc, x0s, Es), (y, c, q), (x, lam, r, g_w), (H, L, g, u, z, dz),
+    (w, w_new, dy)."""
+    return ((np.zeros(n), np.zeros(n), np.zeros((n, k))), (np.zeros(n), np.zeros((m, d)), np.zeros(m)),
+            (np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)),
+            (np.zeros((k + 1, k + 1)), np.zeros((k + 1, k + 1)), np.zeros(k + 1), np.zeros(k + 1),
+             np.zeros(k + 1), np.zeros(k + 1)), (np.zeros(k), np.zeros(k), np.zeros(n)))
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _first_margin(x0s, Es, w, m, d, y, c, q):  # pragma: no cover - compiled
+    """The path's first margin: 1 / m below the smallest cone room of the internal force x0 (w = 0)."""
     _cone_values(x0s, Es, w, 0.0, m, d, y, c, q)
     low = np.inf
     for i in range(m):
         low = min(low, c[i, 0] - np.sqrt(max(c[i, 0] * c[i, 0] - q[i], 0.0)))
     s = low - 1.0 / m
     _cone_values(x0s, Es, w, s, m, d, y, c, q)
+    return s
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _centre_ends(W, gamma, m, d, x0, E, w, scaled, cones, dual, t, V, beta, R, ends, x_out, c_out
+                 ):  # pragma: no cover - compiled
+    """At a centre of the path: ends = [hi, lo] tightened by its primal point x0 + E w and its dual wrench;
+    returns (tau, slope, witness root of the primal point) with lam (in ``dual``) the dual."""
+    x0s, sc = scaled[1], scaled[0]
+    c, q = cones[1], cones[2]
+    x, lam, r, g_w = dual
+    n, k = E.shape
+    for i in range(n):
+        x[i] = x0[i]
+        for j in range(k):
+            x[i] += E[i, j] * w[j]
+    up = _witness_root(x, gamma, m, d)
+    if up < ends[0]:
+        ends[0] = up
+        x_out[:] = x
+    tau, slope, cw = _dual(x0s, sc, c, q, t, m, d, V, beta, R, x, lam, r)
+    down = _certificate_root(W, cw, gamma, m, d, g_w)
+    if down > ends[1]:
+        ends[1] = down
+        c_out[:] = cw
+    return tau, slope, up
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _trial_after(mu, s, tau, slope, ends, trials, final, rel_gap):  # pragma: no cover - compiled
+    """(next trial coefficient, final) after a centre: Newton's estimate kept inside the bracket, or, once
+    the upper end has settled while the lower one lags, held just below the upper end."""
+    if final:
+        return mu, True
+    hi, lo = ends[0], ends[1]
+    if hi < np.inf and trials >= FINAL_AFTER:
+        # the margin is negative just below hi, where the path's dual wrench becomes a certificate
+        return hi / (1.0 + FINAL_SHARE * rel_gap), True
+    est = np.nan
+    if slope < 0.0:
+        nu_est = 1.0 / mu - 0.5 * (s + tau) / slope
+        est = 1.0 / nu_est if nu_est > 0.0 else np.inf
+    return _next_mu(mu, est, lo, hi), False
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _trace(W, gamma, m, d, rel_gap, max_trials, max_steps, R, V, beta, x0, E, ends, x_out, c_out
+           ):  # pragma: no cover - compiled
+    """The barrier path with its moving trial (module docstring, steps 2-3) from the bracket ends;
+    returns (settled, trials, Newton steps)."""
+    n, k = E.shape
+    scaled, cones, dual, newton, moves = _path_space(n, m, d, k)
+    sc, x0s, Es = scaled
+    y, c, q = cones
+    H, L, g, u, z, dz = newton
+    w, w_new, dy = moves
+    mu = min(1.0, ends[0])
+    _scale(1.0 / mu, gamma, m, d, x0, E, sc, x0s, Es)
+    s = _first_margin(x0s, Es, w, m, d, y, c, q)
     nb = 2.0 * m
     t = nb * T_START
-    trials, steps, polishes = 1, 0, 0
-    final = False
-    while steps < MAX_NEWTON:
+    trials, steps, polishes, final = 1, 0, 0, False
+    while steps < max_steps:
         dec, ok = _newton(Es, c, q, t, m, d, H, g, u, L, z, dz)
         steps += 1
         if not ok:
@@ -351,46 +418,20 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pra
             if not ok:
                 break
             continue
-        # a centre: bracket ends, then the trial moves to Newton's estimate and t grows
-        for i in range(n):
-            x[i] = x0[i]
-            for j in range(k):
-                x[i] += E[i, j] * w[j]
-        up = _witness_root(x, gamma, m, d)
-        if up < hi:
-            hi = up
-            x_out[:] = x
-        tau, slope, cw = _dual(x0s, sc, c, q, t, m, d, V, beta, R, x, lam, r)
-        down = _certificate_root(W, cw, gamma, m, d, g_w)
-        if down > lo:
-            lo = down
-            c_out[:] = cw
-        if lo > 0.0 and hi <= lo * (1.0 + TARGET_SHARE * rel_gap):
-            return SETTLED, hi, lo, trials, steps
+        tau, slope, up = _centre_ends(W, gamma, m, d, x0, E, w, scaled, cones, dual, t, V, beta, R, ends,
+                                      x_out, c_out)
+        if _settled(ends, rel_gap):
+            return True, trials, steps
         if d == 3 and nb / t <= POLISH_GAP and polishes < MAX_POLISHES:
             polishes += 1
-            ends[0], ends[1] = hi, lo
-            _try_polish(W, gamma, m, d, x0, E, w, up if np.isfinite(up) else mu, lam, R, V, beta, x, r,
-                        ends, x_out, c_out, rel_gap)
-            hi, lo = ends[0], ends[1]
-            if lo > 0.0 and hi <= lo * (1.0 + TARGET_SHARE * rel_gap):
-                return SETTLED, hi, lo, trials, steps
+            _try_polish(W, gamma, m, d, x0, E, w, up if np.isfinite(up) else mu, dual[1], R, V, beta, dual[0],
+                        dual[2], ends, x_out, c_out, rel_gap)
+            if _settled(ends, rel_gap):
+                return True, trials, steps
         t_new = T_GROWTH * t
         if nb / t_new < T_LAST:
             break
-        est = np.nan
-        if slope < 0.0:
-            nu_est = 1.0 / mu - 0.5 * (s + tau) / slope
-            est = 1.0 / nu_est if nu_est > 0.0 else np.inf
-        if final:
-            mu_new = mu
-        elif hi < np.inf and trials >= FINAL_AFTER:
-            # the upper end has settled while the lower one lags: hold the trial just below it, where the
-            # margin is negative and the path's dual wrench becomes a certificate at the trial
-            mu_new = hi / (1.0 + FINAL_SHARE * rel_gap)
-            final = True
-        else:
-            mu_new = _next_mu(mu, est, lo, hi)
+        mu_new, final = _trial_after(mu, s, tau, slope, ends, trials, final, rel_gap)
         if mu_new != mu:
             if trials >= max_trials or not np.isfinite(mu_new):
                 break
@@ -401,7 +442,27 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, x_out, c_out):  # pra
         else:
             s = _predict(x0s, Es, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy)
         t = t_new
-    return UNSETTLED, hi, lo, trials, steps
+    return False, trials, steps
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, max_steps, x_out, c_out):  # pragma: no cover - compiled
+    """One grasp (module docstring; P (m, 3) normalised positions, F (m, 3, 3) contact frames), at most
+    max_steps Newton steps: fills x_out (n,) and c_out (6,); returns (status, upper, lower, trials,
+    Newton steps)."""
+    if not _finite(W):
+        return ILL, np.inf, 0.0, 0, 0
+    ok, R, V, beta, x0, E = _kernel_basis(W, m, d)
+    if not ok:
+        return ILL, np.inf, 0.0, 0, 0
+    ends = np.zeros(2)
+    ends[0] = _witness_root(x0, gamma, m, d)
+    x_out[:] = x0
+    if m == 3 and d == 3 and _closed_form(W, gamma, P, F, m, d, rel_gap, ends, x_out, c_out):
+        return SETTLED, ends[0], ends[1], 0, 0
+    settled, trials, steps = _trace(W, gamma, m, d, rel_gap, max_trials, max_steps, R, V, beta, x0, E, ends,
+                                    x_out, c_out)
+    return (SETTLED if settled else UNSETTLED), ends[0], ends[1], trials, steps
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
@@ -416,6 +477,7 @@ def search(W, gamma, P, F, m, d, rel_gap, max_trials):  # pragma: no cover - com
     trials, steps = np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64)
     x, c = np.zeros((N, n)), np.zeros((N, p))
     for g in prange(N):
-        st, hi, lo, tr, ns = _search_one(W[g], gamma[g], P[g], F[g], m, d, rel_gap, max_trials, x[g], c[g])
+        st, hi, lo, tr, ns = _search_one(W[g], gamma[g], P[g], F[g], m, d, rel_gap, max_trials, MAX_NEWTON,
+                                          x[g], c[g])
         status[g], upper[g], lower[g], trials[g], steps[g] = st, hi, lo, tr, ns
     return status, upper, lower, trials, steps, x, c
