@@ -12,12 +12,14 @@ from numpy.typing import ArrayLike, NDArray
 from .._blas import pinned
 from ..cones import ConeSpec, Layout, build_layout
 from ..errors import SolverError
+from ..program import Status
 from ..grasp import Grasp
 from .common import Attempts, rank_info, resolve
 from .force_closure import evaluate_margin
 from .frame import normalise
 from .validate import wrench_vector
 from ._friction_probes import Bracket, nu_vector
+from ._mf_route import min_friction as kernel_bracket
 from ._friction_search import NU_CAP, REL_GAP, certified_bisection, first_probe, search
 from ._friction_wrench import wrench_search
 
@@ -146,6 +148,17 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     grasp's normalised frame (:func:`graspopt.analysis.frame.normalise`);
     the certificate's torque part is about ``grasp.reference``.
 
+    With the ``batch`` extra (numba) installed, the default backend and
+    exact cones, force closure on two to four point contacts or two soft
+    fingers is first given to the compiled search of :mod:`graspopt.batch`
+    on the calling thread (for three point contacts usually a closed form;
+    ``backend == "kernel"`` in the result, ``solves`` its trial
+    coefficients): its witness and separating wrench are measured again from
+    the grasp's arrays, and the bracket counts only when those ends are
+    within 1e-6 of each other; anything else goes to the search above.
+    ``GRASPOPT_KERNEL=off`` turns that off, as for
+    :func:`graspopt.force_closure`.
+
     Wrench (``wrench=w``, the external wrench on the object, torques about
     ``grasp.reference``): bisection on ``log mu`` between witnesses
     (``G f = -w``, forces in their cones, checked in numpy) and Farkas
@@ -172,6 +185,13 @@ def min_friction(grasp: Grasp, *, wrench: ArrayLike | None = None, cones: ConeSp
     """
     t0 = time.perf_counter()
     name, spec, tol = resolve(grasp, backend, cones, tol)
+    if backend is None and spec[0] == "exact" and wrench is None:
+        k = kernel_bracket(grasp, tol)
+        if k is not None:
+            return MinFrictionResult(mu=k.mu, lower=k.lower, forces=k.forces, torsion_moments=k.torsion_moments,
+                                     certificate=k.certificate, solves=k.solves, status=Status.SOLVED,
+                                     backend="kernel", solve_time=k.seconds, cones=spec,
+                                     gap=k.mu / k.lower - 1.0)
     frame = normalise(grasp)
     layout = build_layout(frame.grasp, spec, common_friction=True)
     stats = Attempts()
