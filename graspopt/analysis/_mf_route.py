@@ -9,8 +9,9 @@ closed form of a squeezed pair, one barrier path whose trial coefficient follows
 of ``mu*``, and then the checks of :mod:`graspopt.batch._mf_verify`, which measure the returned world
 witness (upper end) and separating wrench (lower end) again from the grasp's arrays.  The bracket
 counts only when those checked ends are within :data:`~graspopt.analysis._friction_search.REL_GAP`
-of each other, the separating wrench is in every dual cone at the lower end to ``10 tol`` (the
-criterion of :func:`graspopt.force_closure`), and ``mu`` lies in the kernel's range of coefficients
+of each other, the separating wrench is in every dual cone at the lower end to within
+:data:`~graspopt.analysis._kernel_route.CERTIFICATE_ATOL` (and ``10 tol``: the criterion of
+:func:`graspopt.force_closure`), and ``mu`` lies in the kernel's range of coefficients
 (above :data:`~graspopt.analysis.min_friction.RESOLUTION` too, since the general path decides
 ``mu = 0`` with its own program).  Everything else (rank not certain, torsion outside the kernel's
 range, a search that did not close, a check that fails, mixed or elliptic contacts, frictionless
@@ -30,7 +31,7 @@ from numpy.typing import NDArray
 from .._caches import lru
 from ..grasp import Grasp
 from ._friction_search import REL_GAP
-from ._kernel_route import enabled
+from ._kernel_route import CERTIFICATE_ATOL, enabled
 
 MAX_TRIALS = 12        # trial coefficients of the compiled search before the general path takes over
 # Newton steps of the compiled search before the general path takes over: the brackets it closes need
@@ -83,7 +84,9 @@ def min_friction(grasp: Grasp, tol: float) -> Optional[KernelBracket]:
     k = _compiled()
     t0 = time.perf_counter()
     f, tau, cert = np.empty((m, 3)), np.empty(m), np.empty(6)
-    opts = np.array([REL_GAP, MAX_TRIALS, MAX_STEPS, tol, k.torsion_range[0], k.torsion_range[1]])
+    # a lower end needs its wrench in every dual cone as closely as the force-closure route's 'no' does
+    atol = min(10.0 * tol, CERTIFICATE_ATOL)
+    opts = np.array([REL_GAP, MAX_TRIALS, MAX_STEPS, atol, k.torsion_range[0], k.torsion_range[1]])
     with k.launch(1):
         code, upper, lower, trials = k.bracket(grasp.points[None], grasp.normals[None], grasp.torsion[None],
                                                grasp.reference, d, opts, f, tau, cert)

@@ -12,9 +12,10 @@ thread, with no numpy between the steps.
    forces (and moments, N m); the dual wrench mapped to a unit world wrench about ``ref``.
 4. Both ends measured again from the caller's arrays and that world answer by
    :mod:`graspopt.batch._mf_verify`, and the certificate's dual-cone margin at the lower end by
-   :func:`graspopt.batch._certify.certificate_margin` (the criterion of :func:`graspopt.force_closure`).
+   :func:`graspopt.batch._certify.certificate_margin` (at least ``-atol``).
 
-Only the ends of step 4 are returned as the bracket.  numba's disk cache does not notice edits to the
+Only the ends of step 4 are returned as the bracket, and only when they do not cross beyond rounding
+(:data:`CROSSING_RTOL`).  numba's disk cache does not notice edits to the
 functions called here from other modules: after changing them, delete ``graspopt/batch/__pycache__``.
 """
 
@@ -32,6 +33,7 @@ from ._mf_kernel import ILL, SETTLED, _search_one
 from ._mf_verify import certificate_root, witness_root
 
 CHECK_FAILED = 3       # the search settled but a check rejected its answer
+CROSSING_RTOL = 1e-12  # a lower end above the upper one by more than this (relative) is not rounding
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -82,13 +84,13 @@ def _world_witness(x, F, d, e, f, tau):  # pragma: no cover - compiled
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def bracket(P, n, tor, ref, d, opts, f, tau, cert):  # pragma: no cover - compiled
     """Grasp 0 of P, n (1, m, 3; unit outward normals), tor (1, m) (torsion lengths, soft), ref (3,), d
-    variables per contact, ``opts`` = (relative gap, trial budget, Newton step budget, margin tol, torsion low,
-    torsion high):
+    variables per contact, ``opts`` = (relative gap, trial budget, Newton step budget, certificate atol, torsion
+    low, torsion high):
     (code, upper, lower, trials) with f (m, 3), tau (m,) and cert (6,) the world witness and certificate.
     ``code`` is SETTLED when the search closed its bracket and both ends passed the checks (upper and lower
     are then the checked ends), else ILL, UNSETTLED or CHECK_FAILED (the general path decides)."""
     m = P.shape[1]
-    rel_gap, max_trials, max_steps, tol = opts[0], int(opts[1]), int(opts[2]), opts[3]
+    rel_gap, max_trials, max_steps, atol = opts[0], int(opts[1]), int(opts[2]), opts[3]
     ranges = np.array([1.0, 1.0, opts[4], opts[5]])
     W, F, Pl, gamma = np.zeros((6, m * d)), np.zeros((m, 3, 3)), np.zeros((m, 3)), np.zeros(m)
     centre, e, ok = _inputs(P, n, tor, d, ranges, W, F, Pl, gamma)
@@ -103,7 +105,10 @@ def bracket(P, n, tor, ref, d, opts, f, tau, cert):  # pragma: no cover - compil
     _world_wrench(c, centre, e, ref, cert)
     upper = witness_root(P, n, tor, f, tau, soft)
     lower = certificate_root(P, n, tor, ref, cert, soft)
-    settled = 0.0 < lower and upper <= lower * (1.0 + rel_gap)
-    if settled and certificate_margin(P, n, np.full((1, m), lower), tor, ref, 0, cert, soft) < -10.0 * tol:
+    # the ends must also not cross beyond rounding: a witness below a certificate's root shows that one of
+    # them holds only to tolerance (a contact pushing with a share near MIN_PUSH against pairings near
+    # IDLE_RTOL, seen on nearly squeezed pairs), where the general path's answer is the better one
+    settled = 0.0 < lower <= upper * (1.0 + CROSSING_RTOL) and upper <= lower * (1.0 + rel_gap)
+    if settled and certificate_margin(P, n, np.full((1, m), lower), tor, ref, 0, cert, soft) < -atol:
         settled = False
     return (SETTLED if settled else CHECK_FAILED), upper, lower, trials
