@@ -116,7 +116,8 @@ def test_near_degenerate_sets():
         if a.backend == "kernel":
             used += 1
             assert_certified(g, a)
-    assert used >= 15
+    # many of these optima leave the ends a few 1e-9 apart at best: the general path decides those
+    assert used >= 8
 
 
 def test_mu_zero_and_infinite_go_to_the_general_path():

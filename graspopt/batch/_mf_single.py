@@ -9,7 +9,8 @@ thread, with no numpy between the steps.
 2. :func:`graspopt.batch._mf_kernel._search_one`.
 3. The witness balanced to rounding (least-squares correction onto ``W x = 0``, as
    :func:`graspopt.batch._min_friction.balanced`), scaled to unit normal-force sum and mapped to world
-   forces (and moments, N m); the dual wrench mapped to a unit world wrench about ``ref``.
+   forces (and moments, N m); the dual wrench projected off its idle contacts (:func:`_purified`) and
+   mapped to a unit world wrench about ``ref``.
 4. Both ends measured again from the caller's arrays and that world answer by
    :mod:`graspopt.batch._mf_verify`, and the certificate's dual-cone margin at the lower end by
    :func:`graspopt.batch._certify.certificate_margin` (at least ``-atol``).
@@ -30,7 +31,7 @@ from ._certify import certificate_margin
 from ._fused import _basis_into, _world_wrench
 from ._linalg import _FAST
 from ._mf_kernel import ILL, SETTLED, _search_one
-from ._mf_verify import certificate_root, witness_root
+from ._mf_verify import IDLE_RTOL, certificate_root, witness_root
 
 CHECK_FAILED = 3       # the search settled but a check rejected its answer
 CROSSING_RTOL = 1e-12  # a lower end above the upper one by more than this (relative) is not rounding
@@ -62,6 +63,39 @@ def _balance(W, x):  # pragma: no cover - compiled
     y = np.linalg.solve(W @ W.T, r)
     out = x - W.T @ y
     return out if np.isfinite(out).all() else x
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _purified(W, c, m, d):  # pragma: no cover - compiled
+    """c projected off the wrench columns of its idle contacts (pairing below IDLE_RTOL of the largest),
+    unit length: their pairings become zero to rounding, as the general path's certificates are
+    (:func:`graspopt.cones.certificate_root`); c itself when no contact, or every one, is idle."""
+    p, n = W.shape
+    g = W.T @ c
+    size = np.zeros(m)
+    for i in range(m):
+        size[i] = np.sqrt(np.sum(g[i * d:(i + 1) * d] ** 2))
+    idle = size <= IDLE_RTOL * size.max()
+    if not idle.any() or idle.all():
+        return c
+    # modified Gram-Schmidt on the idle columns (at most 6 independent), then c minus its part in their span
+    Q = np.zeros((p, p))
+    rank = 0
+    out = c.copy()
+    for col in range(n):
+        if not idle[col // d] or rank == p:
+            continue
+        v = W[:, col].copy()
+        scale = np.sqrt(np.dot(v, v))
+        for j in range(rank):
+            v -= np.dot(Q[:, j], v) * Q[:, j]
+        norm = np.sqrt(np.dot(v, v))
+        if norm > 1e-12 * scale:
+            Q[:, rank] = v / norm
+            out -= np.dot(Q[:, rank], out) * Q[:, rank]
+            rank += 1
+    norm = np.sqrt(np.dot(out, out))
+    return out / norm if norm > 1e-12 else c
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -102,7 +136,7 @@ def bracket(P, n, tor, ref, d, opts, f, tau, cert):  # pragma: no cover - compil
         return status, np.inf, 0.0, trials
     soft = d == 4
     _world_witness(_balance(W, x), F, d, e, f, tau)
-    _world_wrench(c, centre, e, ref, cert)
+    _world_wrench(_purified(W, c, m, d), centre, e, ref, cert)
     upper = witness_root(P, n, tor, f, tau, soft)
     lower = certificate_root(P, n, tor, ref, cert, soft)
     # the ends must also not cross beyond rounding: a witness below a certificate's root shows that one of
