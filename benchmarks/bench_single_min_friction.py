@@ -57,7 +57,7 @@ def row(model: str, m: int, n: int, reps: int, seed: int) -> str:
     for g in grasps:
         fc.append(best(lambda: go.force_closure(g), reps))
         mf.append(best(lambda: go.min_friction(g), reps))
-        cl.append(best(lambda: go.min_friction(g, backend="clarabel"), max(1, reps // 2)))
+        cl.append(best(lambda: go.min_friction(g, backend="clarabel"), reps))
         routed.append(go.min_friction(g).backend == "kernel")
     fc_a, mf_a, cl_a, used = np.array(fc), np.array(mf), np.array(cl), np.array(routed)
     own = f"{np.median(mf_a[used]) * 1e6:.1f}" if used.any() else "-"

@@ -23,8 +23,11 @@ optimality conditions (:mod:`graspopt.batch._mf_polish`), which ends on both bra
 The search stops when the bracket is below the target; its witness and certificate are returned for
 the numpy checks, which decide everything (nothing here is trusted).
 
+The bracket ends of a primal point and a dual wrench, and the polish tries, are in
+:mod:`graspopt.batch._mf_ends`.
+
 numba's disk cache (``cache=True``) does not notice edits to the functions this module calls in
-other modules (``_kernel``, ``_mf_barrier``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after
+other modules (``_kernel``, ``_mf_barrier``, ``_mf_ends``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after
 changing those, delete ``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
 """
 
@@ -37,7 +40,7 @@ from ._linalg import _FAST, _apply_qt, _qr_kernel, _rank_ratio, _solve_upper
 from ._kernel import _cone_values, _newton
 from ._mf_barrier import _damped_step, _predict
 from ._mf_pairs import pair_bracket
-from ._mf_polish import certificate, polish
+from ._mf_ends import _certificate_root, _settled, _take, _try_polish, _witness_root
 
 SETTLED = 0        # the bracket is below the target: x (witness) and c (certificate) are set
 UNSETTLED = 1      # not settled within the budget (x, c hold the best ends found, if any)
@@ -50,13 +53,9 @@ T_LAST = 1e-13         # the path stops once 2 m / t is below this (the dual has
 MAX_NEWTON = 160       # Newton steps per grasp
 CENTRED = 0.2          # Newton decrement below which an iterate counts as centred
 POLISHED = 1e-6        # decrement at which the bracket ends are read once t is large
-MIN_PUSH = 1e-9        # a witness counts only if every contact pushes with this share of the total
-IDLE_RTOL = 1e-8       # a contact with |W_i' c| below this share of the largest is idle for the certificate
 GROWTH = 8.0           # largest factor of one trial move while one end of the bracket is unknown
 PAD = 1e-3             # Newton trials stay this fraction of the bracket's log-width inside it
-TARGET_SHARE = 0.25    # the search stops at this share of the caller's relative gap (rounding room)
 POLISH_GAP = 0.2       # point contacts: from centres with 2 m / t below this, Newton on the optimality conditions
-ACTIVE_SHARE = 1e-2    # ... with the contacts whose dual normal part is at least this share of the largest active
 FINAL_AFTER = 5        # trials after which the trial holds just below the upper end
 FINAL_SHARE = 0.125    # ... by this share of the caller's relative gap
 MAX_POLISHES = 4       # polishes per grasp
@@ -116,64 +115,6 @@ def _scale(nu, gamma, m, d, x0, E, sc, x0s, Es):  # pragma: no cover - compiled
         x0s[i] = sc[i] * x0[i]
         for j in range(E.shape[1]):
             Es[i, j] = sc[i] * E[i, j]
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _witness_root(x, gamma, m, d):  # pragma: no cover - compiled
-    """Smallest common mu at which the unscaled forces x lie in every cone (inf if none)."""
-    total = 0.0
-    for i in range(m):
-        total += x[i * d]
-    root = 0.0
-    for i in range(m):
-        fn = x[i * d]
-        room = fn * fn
-        if d == 4:
-            room -= (x[i * d + 3] / gamma[i]) ** 2
-        if not (fn >= MIN_PUSH * total and room > 0.0 and total > 0.0):
-            return np.inf
-        ft2 = 0.0
-        for j in range(1, min(d, 3)):
-            ft2 += x[i * d + j] * x[i * d + j]
-        root = max(root, np.sqrt(ft2 / room))
-    return root
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _certificate_root(W, cw, gamma, m, d, g):  # pragma: no cover - compiled
-    """Largest common mu at which ``g = W' cw`` lies in every dual cone (-inf if at none; g filled)."""
-    p, n = W.shape
-    big = 0.0
-    for col in range(n):
-        acc = 0.0
-        for r in range(p):
-            acc += W[r, col] * cw[r]
-        g[col] = acc
-    sizes = np.zeros(m)
-    for i in range(m):
-        acc = 0.0
-        for j in range(d):
-            acc += g[i * d + j] * g[i * d + j]
-        sizes[i] = np.sqrt(acc)
-        big = max(big, sizes[i])
-    if not (big > 0.0 and np.isfinite(big)):
-        return -np.inf
-    root = np.inf
-    for i in range(m):
-        if sizes[i] <= IDLE_RTOL * big:
-            continue
-        gn = g[i * d]
-        room = gn * gn
-        if d == 4:
-            room -= (gamma[i] * g[i * d + 3]) ** 2
-        if gn < 0.0 or room < 0.0:
-            return -np.inf
-        gt2 = 0.0
-        for j in range(1, min(d, 3)):
-            gt2 += g[i * d + j] * g[i * d + j]
-        if gt2 > 0.0:
-            root = min(root, np.sqrt(room / gt2))
-    return root
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -241,68 +182,6 @@ def _recut(x0s, Es, w, s, m, d, y, c, q):  # pragma: no cover - compiled
     s = low - max(room, 1e-300)
     _cone_values(x0s, Es, w, s, m, d, y, c, q)
     return s
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _take(W, gamma, m, d, x, cw, ends, x_out, c_out, g):  # pragma: no cover - compiled
-    """ends = [hi, lo] tightened by the witness x and the certificate cw (x_out, c_out with them; g (n,)
-    work space)."""
-    up = _witness_root(x, gamma, m, d)
-    if up < ends[0]:
-        ends[0] = up
-        x_out[:] = x
-    down = _certificate_root(W, cw, gamma, m, d, g)
-    if down > ends[1]:
-        ends[1] = down
-        c_out[:] = cw
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _active_sets(lam, m, d):  # pragma: no cover - compiled
-    """Rows of guesses of the active contacts, most likely first: those whose dual normal part is at
-    least ACTIVE_SHARE of the largest, then (three contacts) the other sets of two or three."""
-    big = 0.0
-    for i in range(m):
-        big = max(big, lam[i * d])
-    rows = 5 if m == 3 else 1
-    sets = np.zeros((rows, m), dtype=np.bool_)
-    for i in range(m):
-        sets[0, i] = lam[i * d] >= ACTIVE_SHARE * big
-    if m == 3:
-        sets[1:, :] = True
-        for r in range(3):
-            sets[2 + r, 2 - r] = False
-    return sets
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _try_polish(W, gamma, m, d, x0, E, w, mu, lam, R, V, beta, x, r, ends, x_out, c_out, rel_gap
-                ):  # pragma: no cover - compiled
-    """Polish from the centre (w, mu) with dual lam (:mod:`graspopt.batch._mf_polish`) for each guess of
-    :func:`_active_sets`; stops once ``ends`` (tightened) is settled."""
-    k = E.shape[1]
-    size = k + 1 + m
-    J, Fv, dz = np.zeros((size, size)), np.zeros(size), np.zeros(size)
-    G, A, b = np.zeros((k + 1, m)), np.zeros((m, m)), np.zeros(m)
-    wp, mult, g = np.zeros(k), np.zeros(m), np.zeros(x.shape[0])
-    sets = _active_sets(lam, m, d)
-    for row in range(sets.shape[0]):
-        if row > 0 and (sets[row] == sets[0]).all():
-            continue
-        wp[:] = w
-        mu_p, ok = polish(x0, E, m, wp, mu, mult, sets[row], x, J, Fv, dz, G, A, b)
-        if not ok:
-            continue
-        cw = certificate(R, V, beta, x, mu_p, mult, m, r)
-        _take(W, gamma, m, d, x, cw, ends, x_out, c_out, g)
-        if ends[1] > 0.0 and ends[0] <= ends[1] * (1.0 + TARGET_SHARE * rel_gap):
-            return
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
-def _settled(ends, rel_gap):  # pragma: no cover - compiled
-    """Whether the bracket ends = [hi, lo] is below TARGET_SHARE of the caller's relative gap."""
-    return ends[1] > 0.0 and ends[0] <= ends[1] * (1.0 + TARGET_SHARE * rel_gap)
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
