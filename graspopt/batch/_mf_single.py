@@ -88,11 +88,11 @@ def _purified(W, c, m, d):  # pragma: no cover - compiled
         v = W[:, col].copy()
         scale = np.sqrt(np.dot(v, v))
         for j in range(rank):
-            v -= np.dot(Q[:, j], v) * Q[:, j]
+            v -= np.dot(Q[j], v) * Q[j]
         norm = np.sqrt(np.dot(v, v))
         if norm > 1e-12 * scale:
-            Q[:, rank] = v / norm
-            out -= np.dot(Q[:, rank], out) * Q[:, rank]
+            Q[rank] = v / norm      # rows: contiguous for np.dot
+            out -= np.dot(Q[rank], out) * Q[rank]
             rank += 1
     norm = np.sqrt(np.dot(out, out))
     return out / norm if norm > 1e-12 else c
