@@ -91,6 +91,7 @@ def main() -> None:
         "|---|---|---|---|---|---|---|---|",
         *rows,
         "",
+        "",
     ])
     args.out.write_text(text)
     print(text)
