@@ -1,8 +1,10 @@
-"""Do graspopt's analytic scores predict a MuJoCo lift test?  ROC AUC and top-10% success per score.
+"""Do graspopt's analytic scores predict a simulated lift test?  ROC AUC and top-10% success per score.
 
 For every mesh in problems/meshes: antipodal grasps from graspopt.synthesize_antipodal plus
 perturbed copies of them (a random translation and rotation in the gripper frame), each lift-tested
-under the named contact settings of graspopt.sim.  Every trial is appended to
+under the named contact settings of graspopt.sim, in MuJoCo (`--engine mujoco`, the default),
+PyBullet (`--engine pybullet`) or both (`--engine both`: the report then adds how often the two
+engines agree on the same poses).  Every trial is appended to
 benchmarks/results/sim_trials.csv as it ends (a rerun resumes from it); the summary goes to
 benchmarks/results/sim_agreement.md.
 
@@ -13,6 +15,8 @@ centre (the first surface point each jaw would meet there, not the full pad clos
 
     PYTHONPATH=. python benchmarks/bench_sim_agreement.py                 # 80 poses per object
     PYTHONPATH=. python benchmarks/bench_sim_agreement.py --poses 500     # the full run
+    PYTHONPATH=. python benchmarks/bench_sim_agreement.py --poses 200 --engine both \
+        --report benchmarks/results/sim_agreement_pybullet.md
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from scipy.stats import rankdata
 
 import graspopt as go
 from graspopt.quality import epsilon
-from graspopt.sim import SETTINGS, lift_tests
+from graspopt.sim import ENGINES, lift_tests
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -178,12 +182,17 @@ def top_rate(score: np.ndarray, label: np.ndarray, fraction: float = 0.1) -> flo
     return float((weight * label).sum() / k)
 
 
+ENGINE_NAMES = {"mujoco": "MuJoCo", "pybullet": "PyBullet"}
+
+
 def report(rows: list[dict[str, Any]], settings: list[str], n_poses: int, elapsed: float, args: Any) -> str:
     names = list(SCORE_NOTES) + list(EXTRA_SCORES)
     rng = np.random.default_rng(0)
-    out = [f"# Analytic scores against a MuJoCo lift test (graspopt.sim)\n",
+    engines = _engines(args.engine)
+    title = " and ".join(ENGINE_NAMES[e] for e in engines)
+    out = [f"# Analytic scores against a {title} lift test (graspopt.sim)\n",
            f"Command: `PYTHONPATH=. python benchmarks/bench_sim_agreement.py --poses {n_poses} "
-           f"--workers {args.workers} --contacts {args.contacts}`; {elapsed:.0f} s wall time for this run "
+           f"--workers {args.workers} --contacts {args.contacts} --engine {args.engine}`; {elapsed:.0f} s wall time for this run "
            f"(trials already in the CSV are read back), {sum(r['wall_time'] for r in rows):.0f} s summed over "
            f"the {len(rows)} trials.  "
            f"mu = {args.mu}, grip force "
@@ -194,16 +203,79 @@ def report(rows: list[dict[str, Any]], settings: list[str], n_poses: int, elapse
            f"{CONTACT_NOTES[args.contacts]}.  Trials whose open gripper "
            f"starts in collision are left out (no score models them); NaN scores (no two contacts) rank lowest.\n",
            "Scores (higher is better): " + "; ".join(f"`{k}` {v}" for k, v in SCORE_NOTES.items()) + ".\n"]
+    if len(engines) > 1:
+        out.append(_auc_summary(rows, settings, names))
+        out.append(_engine_agreement(rows, settings))
     for s in settings:
         rs = [r for r in rows if r["setting"] == s and r["reason"] != "start-in-collision"]
-        out.append(_auc_table(f"Setting `{s}`: {{n}} trials, base success rate {{base:.3f}}", rs, names, rng))
+        out.append(_auc_table(f"Setting `{s}` ({ENGINE_NAMES[_engine_of(s)]}): {{n}} trials, base success rate {{base:.3f}}", rs, names, rng))
         scored = [r for r in rs if np.isfinite(float(r["score_margin"]))]
         out.append(_auc_table(f"Setting `{s}`, only the trials with two contacts to score: {{n}} trials, base "
                               f"success rate {{base:.3f}}", scored, names, rng))
-    out.append(_within_objects(rows, settings[0], names))
+    for e in engines:
+        out.append(_within_objects(rows, [s for s in settings if _engine_of(s) == e][0], names))
     out.append(_per_object(rows, settings))
-    out.append(_sensitivity(rows, settings))
+    for e in engines:
+        out.append(_sensitivity(rows, [s for s in settings if _engine_of(s) == e]))
     return "\n".join(out) + "\n"
+
+
+def _engines(choice: str) -> list[str]:
+    return sorted(ENGINES) if choice == "both" else [choice]
+
+
+def _engine_of(setting: str) -> str:
+    return next(e for e, named in ENGINES.items() if setting in named)
+
+
+def _paired(rows: list[dict[str, Any]], a: str, b: str) -> list[tuple[dict[str, Any], dict[str, Any]]]:
+    """The trials of the same pose (object and index) under settings ``a`` and ``b``."""
+    key = {(r["object"], r["index"]): r for r in rows if r["setting"] == b}
+    return [(r, key[(r["object"], r["index"])]) for r in rows
+            if r["setting"] == a and (r["object"], r["index"]) in key]
+
+
+def _auc_summary(rows: list[dict[str, Any]], settings: list[str], names: list[str]) -> str:
+    """ROC AUC of every score under every setting (start collisions left out), side by side."""
+    rng = np.random.default_rng(1)
+    lines = ["\n## ROC AUC per score under each engine and setting (95% bootstrap interval)\n",
+             "| score | " + " | ".join(f"{ENGINE_NAMES[_engine_of(s)]} `{s}`" for s in settings) + " |",
+             "|---|" + "---|" * len(settings)]
+    table: dict[str, list[str]] = {n: [] for n in names}
+    bases = []
+    for s in settings:
+        rs = [r for r in rows if r["setting"] == s and r["reason"] != "start-in-collision"]
+        label = np.array([r["success"] for r in rs], dtype=bool)
+        bases.append(f"{label.mean():.3f} ({len(rs)})")
+        for n in names:
+            sc = np.array([r[f"score_{n}"] for r in rs], dtype=float)
+            lo, hi = bootstrap_auc(sc, label, rng, n=500)
+            table[n].append(f"{auc(sc, label):.3f} [{lo:.3f}, {hi:.3f}]")
+    lines += [f"| {n} | " + " | ".join(cells) + " |" for n, cells in table.items()]
+    lines.append("| base rate (trials) | " + " | ".join(bases) + " |")
+    return "\n".join(lines)
+
+
+def _engine_agreement(rows: list[dict[str, Any]], settings: list[str]) -> str:
+    """How often two settings (of the same or different engines) give the same verdict on the same pose."""
+    lines = ["\n## Agreement between engines and settings: same verdict on the same poses "
+             "(start collisions in either left out)\n",
+             "| | " + " | ".join(f"`{s}`" for s in settings) + " |", "|---|" + "---|" * len(settings)]
+    for a in settings:
+        cells = []
+        for b in settings:
+            pairs = [(x, y) for x, y in _paired(rows, a, b)
+                     if "start-in-collision" not in (x["reason"], y["reason"])]
+            cells.append(f"{np.mean([x['success'] == y['success'] for x, y in pairs]):.3f}" if pairs else "")
+        lines.append(f"| `{a}` | " + " | ".join(cells) + " |")
+    lines.append("\nHeld under the row's setting but not the column's, on the same poses:\n")
+    lines += ["| | " + " | ".join(f"`{s}`" for s in settings) + " |", "|---|" + "---|" * len(settings)]
+    for a in settings:
+        cells = [str(sum(x["success"] and not y["success"] for x, y in _paired(rows, a, b))) for b in settings]
+        lines.append(f"| `{a}` | " + " | ".join(cells) + " |")
+    starts = {s: sum(r["reason"] == "start-in-collision" for r in rows if r["setting"] == s) for s in settings}
+    lines.append("\nStart collisions per setting: " + ", ".join(f"`{s}` {n}" for s, n in starts.items()) + ".")
+    return "\n".join(lines)
 
 
 def _auc_table(title: str, rs: list[dict[str, Any]], names: list[str], rng: np.random.Generator) -> str:
@@ -253,19 +325,18 @@ def _sensitivity(rows: list[dict[str, Any]], settings: list[str]) -> str:
     if len(settings) < 2:
         return ""
     a, b = settings[:2]
-    key = {(r["object"], r["index"]): r for r in rows if r["setting"] == b}
-    pairs = [(r, key[(r["object"], r["index"])]) for r in rows
-             if r["setting"] == a and (r["object"], r["index"]) in key]
+    pairs = _paired(rows, a, b)
     agree = np.mean([x["success"] == y["success"] for x, y in pairs])
     only_a = sum(x["success"] and not y["success"] for x, y in pairs)
     only_b = sum(y["success"] and not x["success"] for x, y in pairs)
+    rows = [r for r in rows if r["setting"] in settings]
     reasons = sorted({r["reason"] for r in rows})
     table = ["| reason | " + " | ".join(settings) + " |", "|---|" + "---|" * len(settings)]
     for reason in reasons:
         table.append(f"| {reason} | " + " | ".join(str(sum(r["reason"] == reason for r in rows if r["setting"] == s))
                                                   for s in settings) + " |")
     wall = " / ".join(f"{np.median([r['wall_time'] for r in rows if r['setting'] == s]):.3f}" for s in settings)
-    return (f"\n## The simulator's own sensitivity: `{a}` against `{b}` on the same {len(pairs)} poses\n\n"
+    return (f"\n## {ENGINE_NAMES[_engine_of(a)]}'s own sensitivity: `{a}` against `{b}` on the same {len(pairs)} poses\n\n"
             f"Same verdict on {agree:.3f} of the poses; held only under `{a}`: {only_a}, only under `{b}`: "
             f"{only_b}.  Median wall time per trial ({' / '.join(settings)}): {wall} s.\n\n" + "\n".join(table))
 
@@ -278,7 +349,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--force", type=float, default=go.sim.MAX_FORCE, help="grip force (N)")
     ap.add_argument("--shift", type=float, default=0.02, help="largest perturbation (m)")
     ap.add_argument("--turn", type=float, default=0.5, help="largest perturbation (rad)")
-    ap.add_argument("--settings", nargs="+", default=sorted(SETTINGS))
+    ap.add_argument("--engine", choices=["mujoco", "pybullet", "both"], default="mujoco")
+    ap.add_argument("--settings", nargs="+", default=None, help="default: every named setting of the engine(s)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--contacts", choices=sorted(CONTACTS),
                     default="jaws" if hasattr(go, "close_jaws_batch") else "rays",
@@ -289,6 +361,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache-dir", default=os.path.join(RESULTS, ".sim_cache"),
                     help="convex decompositions kept between runs")
     args = ap.parse_args(argv)
+    if args.settings is None:
+        args.settings = [s for e in _engines(args.engine) for s in sorted(ENGINES[e])]
     warnings.simplefilter("ignore", go.mesh.MeshRepairWarning)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     gripper = go.ParallelJawGripper()
@@ -304,7 +378,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: {len(poses)} poses, {setting}", file=sys.stderr)
             results = lift_tests(obj, poses, gripper, args.mu, setting=setting, max_force=args.force,
                                  seed=args.seed, workers=args.workers, out=args.out, tags=tags, progress=True,
-                                 cache_dir=args.cache_dir)
+                                 cache_dir=args.cache_dir, engine=_engine_of(setting))
             rows += [dict(t, index=i, **vars(r)) for i, (t, r) in enumerate(zip(tags, results))]
     text = report(rows, args.settings, args.poses, time.perf_counter() - t0, args)
     with open(args.report, "w") as fh:

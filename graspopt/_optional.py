@@ -10,7 +10,7 @@ quality metrics and multi-finger synthesis.  Other features need an extra::
     pip install "graspopt[batch]"       # numba: the compiled batched solver, graspopt.batch
     pip install "graspopt[parquet]"     # pyarrow: Parquet grasp files from graspopt.label
     pip install "graspopt[dask]"        # dask[distributed]: graspopt.label on a Dask cluster
-    pip install "graspopt[sim]"         # mujoco, coacd: the physics check graspopt.sim (Python >= 3.11)
+    pip install "graspopt[sim]"         # mujoco, pybullet, coacd: the physics check graspopt.sim (Python >= 3.11)
     pip install "graspopt[all]"         # all of the above
 """
 
@@ -38,6 +38,7 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "pyarrow": ("pyarrow", "parquet"),
     "dask": ("dask", "dask"),
     "mujoco": ("mujoco", "sim"),
+    "pybullet": ("pybullet", "sim"),
     "coacd": ("coacd", "sim"),
     "distributed": ("distributed", "dask"),
 }

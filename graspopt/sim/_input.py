@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from ..errors import GraspInputError
 from .._numbers import as_float, as_float_array, as_int
 from ..synthesis.gripper import ParallelJawGripper
-from .settings import Schedule, SimSetting, as_setting
+from .settings import BulletSetting, Schedule, SimSetting, as_engine, as_setting
 
 #: tolerance on ``R^T R = I`` and ``det R = 1`` for a pose's rotation
 ROTATION_TOLERANCE = 1e-6
@@ -26,12 +26,13 @@ class Checked:
     mass: Optional[float]
     shake: bool
     seed: int
-    setting: SimSetting
+    setting: SimSetting | BulletSetting
     render: Optional[str]
     max_force: float
     density: float
     up: tuple[float, float, float]
     schedule: Schedule
+    engine: str = "mujoco"
 
 
 def positive(value: Any, field: str) -> float:
@@ -73,8 +74,9 @@ def as_up(value: Any) -> tuple[float, float, float]:
 
 
 def checked(pose: Any, gripper: Any, mu: Any, mass: Any, shake: Any, seed: Any, setting: Any,
-            render: Any, max_force: Any, density: Any, up: Any, schedule: Any) -> Checked:
+            render: Any, max_force: Any, density: Any, up: Any, schedule: Any, engine: Any = "mujoco") -> Checked:
     """The arguments of :func:`graspopt.sim.lift_test`, checked (see there)."""
+    engine = as_engine(engine)
     if not isinstance(shake, (bool, np.bool_)):
         raise GraspInputError(f"shake: must be True or False, got {shake!r}")
     if render is not None and not isinstance(render, (str, os.PathLike)):
@@ -84,6 +86,7 @@ def checked(pose: Any, gripper: Any, mu: Any, mass: Any, shake: Any, seed: Any, 
         raise GraspInputError(f"schedule: expected a Schedule, got {type(schedule).__name__}")
     return Checked(pose=as_pose(pose), gripper=as_gripper(gripper), mu=positive(mu, "mu"),
                    mass=None if mass is None else positive(mass, "mass"), shake=bool(shake),
-                   seed=as_int(seed, "seed", 0), setting=as_setting(setting),
+                   seed=as_int(seed, "seed", 0), setting=as_setting(setting, engine),
                    render=None if render is None else os.fspath(render), max_force=positive(max_force, "max_force"),
-                   density=positive(density, "density"), up=as_up(up), schedule=schedule)
+                   density=positive(density, "density"), up=as_up(up), schedule=schedule,
+                   engine=engine)

@@ -26,7 +26,7 @@ from ..mesh import ObjectMesh, as_object_mesh
 from ..synthesis.gripper import ParallelJawGripper
 from ._input import Checked, as_pose, checked
 from .geometry import SimGeometry, sim_geometry
-from .settings import Schedule, SimSetting
+from .settings import BulletSetting, Schedule, SimSetting
 from .trial import DENSITY, MAX_FORCE, LiftResult, simulate
 
 _RESULT_FIELDS = [f.name for f in fields(LiftResult)]
@@ -125,11 +125,12 @@ def _trial(geometry: SimGeometry, c: Checked) -> LiftResult:
 
 
 def lift_tests(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJawGripper | None = None, mu: float = 0.5,
-               mass: float | None = None, shake: bool = True, seed: int = 0, setting: str | SimSetting = "elliptic",
-               *, max_force: float = MAX_FORCE, density: float = DENSITY, up: ArrayLike = (0.0, 0.0, 1.0),
-               schedule: Schedule | None = None, cache_dir: str | os.PathLike[str] | None = None, workers: int = 1,
+               mass: float | None = None, shake: bool = True, seed: int = 0,
+               setting: str | SimSetting | BulletSetting | None = None, *, max_force: float = MAX_FORCE,
+               density: float = DENSITY, up: ArrayLike = (0.0, 0.0, 1.0), schedule: Schedule | None = None,
+               cache_dir: str | os.PathLike[str] | None = None, workers: int = 1,
                out: str | os.PathLike[str] | None = None, tags: Sequence[Mapping[str, Any]] | None = None,
-               progress: bool = False) -> list[LiftResult]:
+               progress: bool = False, engine: str = "mujoco") -> list[LiftResult]:
     """:func:`~graspopt.sim.lift_test` of each pose in ``poses`` (shape ``(n, 4, 4)``), in pose order.
 
     Trial ``i`` uses shake seed ``seed + i``; a trial's result does not depend on
@@ -137,7 +138,7 @@ def lift_tests(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJawGrip
 
     Parameters
     ----------
-    obj, gripper, mu, mass, shake, setting, max_force, density, up, schedule, cache_dir
+    obj, gripper, mu, mass, shake, setting, max_force, density, up, schedule, cache_dir, engine
         As for :func:`~graspopt.sim.lift_test`.
     poses : array (n, 4, 4)
     seed : int
@@ -148,7 +149,7 @@ def lift_tests(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJawGrip
         ``.jsonl`` or ``.csv`` file: one row per trial (``index``, ``config``, the
         ``tags``, the result's fields, the pose as 16 numbers), appended and
         flushed as each trial ends.  ``config`` hashes the object's geometry and
-        every argument but the poses: rows with this call's ``config`` and a
+        every argument but the poses (the setting names the engine): rows with this call's ``config`` and a
         trial's index and pose are read back, not rerun, so one file can collect the
         trials of several objects and settings (with the same tag names).
     tags : sequence of mappings, optional
@@ -160,9 +161,9 @@ def lift_tests(obj: ObjectMesh | Any, poses: ArrayLike, gripper: ParallelJawGrip
     -------
     list of LiftResult
     """
-    require("mujoco", "graspopt.sim")
     P = _poses(poses)
-    c = checked(np.eye(4), gripper, mu, mass, shake, seed, setting, None, max_force, density, up, schedule)
+    c = checked(np.eye(4), gripper, mu, mass, shake, seed, setting, None, max_force, density, up, schedule, engine)
+    require(c.engine, "graspopt.sim")
     workers = as_int(workers, "workers", 1)
     row_tags = _tags(tags, len(P))
     geometry = sim_geometry(as_object_mesh(obj), cache_dir)

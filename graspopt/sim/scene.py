@@ -35,17 +35,14 @@ from numpy.typing import NDArray
 from .._caches import BoundedCache
 from ..synthesis.gripper import ParallelJawGripper
 from .geometry import SimGeometry
+from .layout import FINGER_MASS, GRAVITY, HAND_MASS, OVERSHOOT, PAD_THICKNESS, layout, side_sign
 from .settings import SimSetting
 
-GRAVITY = 9.81
-#: masses (kg) of the hand (palm) and each finger; both gravity-compensated
-HAND_MASS, FINGER_MASS = 0.5, 0.05
+__all__ = ["GRAVITY", "HAND_MASS", "FINGER_MASS", "PAD_THICKNESS", "OVERSHOOT", "FINGER_ARMATURE", "SceneSpec",
+           "compiled_model", "mjcf", "servo_gains"]
+
 #: slide-joint armature (kg) of each finger
 FINGER_ARMATURE = 0.1
-#: pad thickness (m) in front of the finger link
-PAD_THICKNESS = 0.002
-#: how far (m) the actuator's final target runs past the fully closed fingers
-OVERSHOOT = 0.01
 #: position gain = KP_FACTOR * max_force / OVERSHOOT: the force saturates even at full closure
 KP_FACTOR = 2.0
 #: damping ratio of the finger servo
@@ -98,39 +95,33 @@ def _object(spec: SceneSpec, geometry: SimGeometry) -> tuple[str, str]:
     return "".join(assets), body
 
 
-def _box(name: str, lo: NDArray[np.float64], hi: NDArray[np.float64], extra: str) -> str:
-    return f'<geom name="{name}" type="box" pos="{_f((lo + hi) / 2)}" size="{_f((hi - lo) / 2)}" {extra}/>'
+def _box(name: str, center: NDArray[np.float64], half: NDArray[np.float64], extra: str) -> str:
+    return f'<geom name="{name}" type="box" pos="{_f(center)}" size="{_f(half)}" {extra}/>'
 
 
 def _finger(spec: SceneSpec, side: int) -> str:
     """Finger ``side`` (1 at -x, 2 at +x): pad and link boxes at the open position, slide joint inward."""
-    g = spec.gripper
-    r, t, w = g.pad_radius, g.finger_thickness, g.max_width / 2
-    sign = -1.0 if side == 1 else 1.0
+    g, lay = spec.gripper, layout(spec.gripper)
+    sign = side_sign(side)
     contact = f'contype="1" conaffinity="2" priority="1" friction="{spec.mu:.9g} {g.torsion(spec.mu):.9g} 0"'
-    pad_x = sorted((sign * w, sign * (w + PAD_THICKNESS)))
-    link_x = sorted((sign * (w + PAD_THICKNESS), sign * (w + PAD_THICKNESS + t)))
-    pad = _box(f"pad{side}", np.array([pad_x[0], -r, -r]), np.array([pad_x[1], r, r]),
+    pad = _box(f"pad{side}", lay.center(f"pad{side}"), lay.half(f"pad{side}"),
                f'{contact} condim="{spec.setting.condim}" rgba="0.2 0.6 0.9 1"')
-    link = _box(f"link{side}", np.array([link_x[0], -r, r - g.jaw_depth]), np.array([link_x[1], r, r]),
+    link = _box(f"link{side}", lay.center(f"link{side}"), lay.half(f"link{side}"),
                 f'{contact} condim="3" rgba="0.5 0.5 0.55 1"')
-    travel = (g.max_width - g.min_width) / 2
-    joint = (f'<joint name="finger{side}" type="slide" axis="{-sign:g} 0 0" range="0 {travel:.9g}" '
+    joint = (f'<joint name="finger{side}" type="slide" axis="{-sign:g} 0 0" range="0 {lay.travel:.9g}" '
              f'armature="{FINGER_ARMATURE:.9g}" solreflimit="0.004 1"/>')
     return (f'<body name="finger{side}" gravcomp="1">{joint}'
-            f'<inertial pos="{_f([sign * (w + PAD_THICKNESS), 0, 0])}" mass="{FINGER_MASS:.9g}" '
+            f'<inertial pos="{_f([sign * (g.max_width / 2 + PAD_THICKNESS), 0, 0])}" mass="{FINGER_MASS:.9g}" '
             f'diaginertia="1e-5 1e-5 1e-5"/>{pad}{link}</body>')
 
 
 def _hand(spec: SceneSpec) -> str:
-    g = spec.gripper
-    r, half = g.pad_radius, g.max_width / 2 + PAD_THICKNESS + g.finger_thickness
-    z_base = r - g.jaw_depth
-    palm = _box("palm", np.array([-half, -r, z_base - g.palm_depth]), np.array([half, r, z_base]),
+    g, lay = spec.gripper, layout(spec.gripper)
+    palm = _box("palm", lay.center("palm"), lay.half("palm"),
                 f'contype="1" conaffinity="2" priority="1" friction="{spec.mu:.9g} 0 0" condim="3" '
                 f'rgba="0.5 0.5 0.55 1"')
     return (f'<body name="hand" gravcomp="1"><freejoint name="hand"/>'
-            f'<inertial pos="{_f([0, 0, z_base - g.palm_depth / 2])}" mass="{HAND_MASS:.9g}" '
+            f'<inertial pos="{_f(lay.center("palm") * [0, 0, 1])}" mass="{HAND_MASS:.9g}" '
             f'diaginertia="1e-3 1e-3 1e-3"/>{palm}{_finger(spec, 1)}{_finger(spec, 2)}</body>')
 
 
@@ -145,7 +136,7 @@ def mjcf(spec: SceneSpec, geometry: SimGeometry) -> str:
     """The MJCF text of the scene (see the module docstring)."""
     assets, body = _object(spec, geometry)
     kp, kv = servo_gains(spec.max_force)
-    travel = (spec.gripper.max_width - spec.gripper.min_width) / 2
+    travel = layout(spec.gripper).travel
     actuators = "".join(
         f'<position name="finger{i}" joint="finger{i}" kp="{kp:.9g}" kv="{kv:.9g}" '
         f'ctrlrange="0 {travel + OVERSHOOT:.9g}" forcerange="{-spec.max_force:.9g} {spec.max_force:.9g}"/>'

@@ -1,10 +1,14 @@
-"""Named contact settings and the lift-test schedule (times in seconds, lengths in metres).
+"""Named contact settings of each engine and the lift-test schedule (times in seconds, lengths in metres).
 
-A simulator's verdict depends on its contact model: the friction cone's shape
-(``cone``), the contact's dimension (``condim``: 3 = point contact with friction,
-4 = soft finger with torsional friction, 6 = with rolling friction too), and how
-hard friction is enforced relative to the normal force (``impratio``).  Two
-settings are named so that a lift test can be reported under both.
+A simulator's verdict depends on its contact model, so each engine names two
+settings and a lift test can be reported under both.  MuJoCo
+(:class:`SimSetting`): the friction cone's shape (``cone``), the contact's
+dimension (``condim``: 3 = point contact with friction, 4 = soft finger with
+torsional friction, 6 = with rolling friction too), and how hard friction is
+enforced relative to the normal force (``impratio``).  PyBullet
+(:class:`BulletSetting`): implicit cone friction or two independent friction
+directions (a pyramid), persistent friction anchors, and the solver's
+iterations.
 """
 
 from __future__ import annotations
@@ -70,13 +74,81 @@ SETTINGS: dict[str, SimSetting] = {
 }
 
 
-def as_setting(setting: Any) -> SimSetting:
-    """A :class:`SimSetting` from one or a name in :data:`SETTINGS`."""
-    if isinstance(setting, SimSetting):
+@dataclass(frozen=True)
+class BulletSetting:
+    """PyBullet contact and solver options for a lift test.
+
+    Attributes
+    ----------
+    name : str
+    cone_friction : bool
+        Bullet's implicit friction cone (the tangential impulse clamped to a
+        disc of radius ``mu`` times the normal impulse); ``False``: two
+        independent friction directions, each clamped to ``mu`` times the normal
+        impulse (a pyramid, up to ``sqrt(2) mu`` along its diagonals).
+    friction_anchor : bool
+        Keep each contact's friction anchor while the contact persists, so the
+        friction constraint pulls back to where the contact began (no creep
+        under a steady load); ``False``: the anchor moves with the contact.
+    solver_iterations : int
+        Iterations of Bullet's sequential-impulse solver per step.
+    timestep : float
+        Integration step (s).
+    """
+
+    name: str
+    cone_friction: bool
+    friction_anchor: bool
+    solver_iterations: int = 100
+    timestep: float = 0.002
+
+    def __post_init__(self) -> None:
+        for name in ("cone_friction", "friction_anchor"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise GraspInputError(f"setting.{name}: must be True or False, got {getattr(self, name)!r}")
+        it = self.solver_iterations
+        if isinstance(it, bool) or not isinstance(it, (int, np.integer)) or it < 1:
+            raise GraspInputError(f"setting.solver_iterations: must be an integer >= 1, got {it!r}")
+        v = as_float(self.timestep, "setting.timestep")
+        if not (np.isfinite(v) and v > 0):
+            raise GraspInputError(f"setting.timestep: must be positive and finite, got {v}")
+        object.__setattr__(self, "timestep", v)
+
+
+#: PyBullet's named settings: ``"bullet-cone"`` (implicit friction cone, persistent
+#: friction anchors: no creep under a steady load) and ``"bullet-pyramid"``
+#: (two independent friction directions, anchors that move with the contact)
+BULLET_SETTINGS: dict[str, BulletSetting] = {
+    "bullet-cone": BulletSetting("bullet-cone", cone_friction=True, friction_anchor=True),
+    "bullet-pyramid": BulletSetting("bullet-pyramid", cone_friction=False, friction_anchor=False),
+}
+
+#: engine name -> its named settings (the first one is the engine's default)
+ENGINES: dict[str, dict[str, SimSetting] | dict[str, BulletSetting]] = {"mujoco": SETTINGS,
+                                                                       "pybullet": BULLET_SETTINGS}
+#: engine name -> the setting type it takes
+_SETTING_TYPES: dict[str, type] = {"mujoco": SimSetting, "pybullet": BulletSetting}
+
+
+def as_engine(engine: Any) -> str:
+    """``engine`` checked: ``"mujoco"`` or ``"pybullet"``."""
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise GraspInputError(f"engine: expected one of {sorted(ENGINES)}, got {engine!r}")
+    return engine
+
+
+def as_setting(setting: Any, engine: str = "mujoco") -> SimSetting | BulletSetting:
+    """The setting of ``engine``: one, a name in its registry (:data:`ENGINES`), or ``None`` for its default."""
+    named: dict[str, SimSetting | BulletSetting] = dict(ENGINES[engine])
+    kind = _SETTING_TYPES[engine]
+    if setting is None:
+        return next(iter(named.values()))
+    if isinstance(setting, (SimSetting, BulletSetting)) and isinstance(setting, kind):
         return setting
-    if isinstance(setting, str) and setting in SETTINGS:
-        return SETTINGS[setting]
-    raise GraspInputError(f"setting: expected one of {sorted(SETTINGS)} or a SimSetting, got {setting!r}")
+    if isinstance(setting, str) and setting in named:
+        return named[setting]
+    raise GraspInputError(f"setting: expected one of {sorted(named)} or a {kind.__name__} for engine {engine!r}, "
+                          f"got {setting!r}")
 
 
 @dataclass(frozen=True)
