@@ -49,21 +49,12 @@ def test_hold_threshold_is_coulombs(setting):
     """Two pads squeezing with F hold at most 2 mu F: the heaviest mass held is 2 mu F / g."""
     mu = 0.1
     limit = 2 * mu * F / G
-    held = lift_test(BOX, TOP_DOWN, mu=mu, mass=0.9 * limit, shake=False, setting=setting, schedule=STILL,
+    held = lift_test(BOX, TOP_DOWN, mu=mu, mass=0.95 * limit, shake=False, setting=setting, schedule=STILL,
                      engine="pybullet")
     lost = lift_test(BOX, TOP_DOWN, mu=mu, mass=1.1 * limit, shake=False, setting=setting, schedule=STILL,
                      engine="pybullet")
-    # persistent friction anchors hold still; without them the contact creeps (about 13 mm in 0.35 s at 0.9)
-    assert held.success and held.slip < (2e-3 if sim.BULLET_SETTINGS[setting].friction_anchor else 0.03)
+    assert held.success and held.slip < 1e-3
     assert not lost.success and lost.reason.startswith("dropped-") and lost.displacement > 0.05
-
-
-def test_friction_anchors_stop_creep():
-    """Near the friction limit the anchored contacts stay put and the free ones creep down the pads."""
-    limit = 2 * 0.1 * F / G
-    slip = {s: lift_test(BOX, TOP_DOWN, mu=0.1, mass=0.9 * limit, shake=False, setting=s, schedule=STILL,
-                         engine="pybullet").slip for s in SETTINGS}
-    assert slip["bullet-cone"] < 1e-4 < 5e-3 < slip["bullet-pyramid"]
 
 
 def test_nothing_between_the_pads_is_no_contact():

@@ -57,8 +57,6 @@ PAD_MASS = 0.01
 #: position and velocity gains of Bullet's finger motors (a velocity constraint that
 #: corrects this fraction of the position error per step, within the force limit)
 MOTOR_POSITION_GAIN, MOTOR_VELOCITY_GAIN = 0.05, 1.0
-#: each pad is a PAD_GRID x PAD_GRID grid of boxes (see _hand)
-PAD_GRID = int(os.environ.get("PAD_GRID", "2"))
 #: error reduction of the finger coupling per step (Bullet's default lets the openings drift apart)
 GEAR_ERP = 0.8
 #: a pad-object contact point counts as touching up to this separation (m): Bullet keeps
@@ -156,22 +154,12 @@ def _hand(p: Any, cid: int, c: Checked, plan: Targets, setting: BulletSetting) -
                                           collisionFramePosition=lay.center(name).tolist(),
                                           physicsClientId=cid))
 
-    def pad(name: str) -> int:
-        """A PAD_GRID x PAD_GRID grid of boxes: Bullet gives one contact point per pair of convex shapes and
-        step, so a one-box pad pressed flat on a face touches it at one point, a grid at one point per cell."""
-        k = np.arange(PAD_GRID) - (PAD_GRID - 1) / 2
-        cells = np.array([[0.0, a, b] for a in k for b in k]) * (2 * lay.half(name) / PAD_GRID)
-        half = lay.half(name) / [1.0, PAD_GRID, PAD_GRID]
-        return int(p.createCollisionShapeArray([p.GEOM_BOX] * len(cells), halfExtents=[half.tolist()] * len(cells),
-                                               collisionFramePositions=(lay.center(name) + cells).tolist(),
-                                               physicsClientId=cid))
-
     origin, identity = [[0.0, 0.0, 0.0]] * 4, [[0.0, 0.0, 0.0, 1.0]] * 4
     hand = int(p.createMultiBody(
         baseMass=HAND_MASS, baseCollisionShapeIndex=box("palm"), basePosition=plan.pos[0].tolist(),
         baseOrientation=_xyzw(plan.quat[0]), baseInertialFramePosition=[0, 0, 0],
         linkMasses=[FINGER_MASS - PAD_MASS, PAD_MASS] * 2,
-        linkCollisionShapeIndices=[box("link1"), pad("pad1"), box("link2"), pad("pad2")],
+        linkCollisionShapeIndices=[box("link1"), box("pad1"), box("link2"), box("pad2")],
         linkVisualShapeIndices=[-1] * 4, linkPositions=origin, linkOrientations=identity,
         linkInertialFramePositions=origin, linkInertialFrameOrientations=identity, linkParentIndices=[0, 1, 0, 3],
         linkJointTypes=[p.JOINT_PRISMATIC, p.JOINT_FIXED] * 2,
