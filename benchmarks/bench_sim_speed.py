@@ -2,9 +2,11 @@
 
 For every mesh in problems/meshes: the collision geometry from scratch (CoACD for a concave mesh,
 no disk cache), then ``--trials`` antipodal poses under each named setting; the first trial of a
-setting also compiles the scene.  Writes benchmarks/results/sim_speed.md.
+setting also compiles the scene (MuJoCo) or connects the process's client (PyBullet).
+Writes benchmarks/results/sim_speed.md (MuJoCo, the default) or the file given by ``--out``.
 
     PYTHONPATH=. python benchmarks/bench_sim_speed.py
+    PYTHONPATH=. python benchmarks/bench_sim_speed.py --engine both --out benchmarks/results/sim_speed_pybullet.md
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import warnings
 import numpy as np
 
 import graspopt as go
-from graspopt.sim import SETTINGS, lift_test, sim_geometry
+from graspopt.sim import ENGINES, lift_test, sim_geometry
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MESHES = os.path.join(os.path.dirname(HERE), "problems", "meshes")
@@ -29,10 +31,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--out", default=os.path.join(HERE, "results", "sim_speed.md"))
+    ap.add_argument("--engine", choices=["mujoco", "pybullet", "both"], default="mujoco")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore", go.mesh.MeshRepairWarning)
+    settings = [(e, s) for e in (sorted(ENGINES) if args.engine == "both" else [args.engine]) for s in ENGINES[e]]
     lines = ["# graspopt.sim.lift_test: wall time per trial (one process)\n",
-             f"`PYTHONPATH=. python benchmarks/bench_sim_speed.py --trials {args.trials}`; mu = 0.5, shake on, "
+             f"`PYTHONPATH=. python benchmarks/bench_sim_speed.py --trials {args.trials} --engine {args.engine}`; "
+             f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start; mu = 0.5, shake on, "
              "default schedule (2.1 s simulated, 2 ms steps).  `first` includes compiling the scene.\n",
              "| object | parts | geometry (s) | setting | first (s) | median (s) | max (s) | held |",
              "|---|---|---|---|---|---|---|---|"]
@@ -44,10 +49,10 @@ def main(argv: list[str] | None = None) -> int:
         geometry = sim_geometry(obj)
         t_geometry = time.perf_counter() - t
         poses = [g.pose for g in go.synthesize_antipodal(obj, mu=0.5, top_k=args.trials)]
-        for setting in sorted(SETTINGS):
+        for engine, setting in settings:
             times, held = [], 0
             for i, pose in enumerate(poses):
-                r = lift_test(obj, pose, mu=0.5, seed=i, setting=setting)
+                r = lift_test(obj, pose, mu=0.5, seed=i, setting=setting, engine=engine)
                 times.append(r.wall_time)
                 held += r.success
             rest = np.array(times[1:]) if len(times) > 1 else np.array(times)

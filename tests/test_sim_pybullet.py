@@ -157,3 +157,14 @@ def test_render_writes_a_png(tmp_path):
     assert r.image == str(path) and image.shape == (360, 2 * 480, 3)
     drawn = (image != image[0, 0]).any(axis=2).mean()             # pixels unlike the background's corner
     assert 0.05 < drawn < 0.9
+
+
+def test_threads_take_turns_on_the_client_and_give_the_serial_results():
+    from concurrent.futures import ThreadPoolExecutor
+
+    poses = [_moved(TOP_DOWN, [0.0, dy, 0.0]) for dy in (0.0, 0.008, 0.3)]
+    run = lambda ip: lift_test(BOX, ip[1], mu=0.4, seed=ip[0], engine="pybullet", schedule=QUICK)  # noqa: E731
+    serial = [run(ip) for ip in enumerate(poses)]
+    with ThreadPoolExecutor(3) as pool:
+        threaded = list(pool.map(run, enumerate(poses)))
+    assert threaded == serial and serial[-1].reason == "no-contact"

@@ -97,8 +97,8 @@ def simulate(geometry: SimGeometry, c: Checked, mass: float) -> LiftResult:
     travel = layout(c.gripper).travel + OVERSHOOT
     plan = targets(world_pose(c.pose, geometry.center_mass), np.asarray(c.up), c.schedule, c.shake, c.seed, travel,
                    setting.timestep)
-    with _CLIENT.session() as (p, cid), tempfile.TemporaryDirectory(prefix="graspopt-sim-") as folder:
-        engine = _BulletEngine(p, cid, geometry, c, mass, plan, folder)
+    with _CLIENT.session() as (p, cid):
+        engine = _BulletEngine(p, cid, geometry, c, mass, plan)
         return run(engine, plan, c.gripper.pad_compliance, setting.name, mass)
 
 
@@ -118,16 +118,26 @@ def _principal(inertia: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArr
     return np.maximum(moments, 0.0), axes
 
 
-def _obj_file(geometry: SimGeometry, folder: str) -> str:
-    """The parts as one OBJ file, one object per part: Bullet loads it as a compound of convex hulls."""
-    path = os.path.join(folder, "object.obj")
+def _obj_file(geometry: SimGeometry) -> str:
+    """The parts as one OBJ file, one object per part: Bullet loads it as a compound of convex hulls.
+
+    The file is named by the geometry's key and written once: PyBullet keeps every mesh file it has
+    loaded, by name, for the life of the process (a new name per trial grows it by about 50 kB a trial).
+    """
+    folder = os.path.join(tempfile.gettempdir(), "graspopt-sim")
+    path = os.path.join(folder, f"parts-{geometry.key}.obj")
+    if os.path.isfile(path):
+        return path
+    os.makedirs(folder, exist_ok=True)
+    tmp = f"{path}.{os.getpid()}-{threading.get_ident()}.tmp"        # written whole, then renamed
     offset = 1
-    with open(path, "w") as fh:
+    with open(tmp, "w") as fh:
         for k, (v, f) in enumerate(geometry.parts):
             fh.write(f"o part{k}\n")
             np.savetxt(fh, v, fmt="v %.17g %.17g %.17g")
             np.savetxt(fh, f + offset, fmt="f %d %d %d")
             offset += len(v)
+    os.replace(tmp, path)
     return path
 
 
@@ -181,8 +191,7 @@ def _hand(p: Any, cid: int, c: Checked, plan: Targets, setting: BulletSetting) -
 class _BulletEngine:
     """A trial's scene in the process's client (see :class:`~graspopt.sim.outcome.Engine`)."""
 
-    def __init__(self, p: Any, cid: int, geometry: SimGeometry, c: Checked, mass: float, plan: Targets,
-                 folder: str) -> None:
+    def __init__(self, p: Any, cid: int, geometry: SimGeometry, c: Checked, mass: float, plan: Targets) -> None:
         self._p, self._cid, self._plan, self._gripper, self._force = p, cid, plan, c.gripper, c.max_force
         setting = c.setting
         assert isinstance(setting, BulletSetting)
@@ -192,7 +201,7 @@ class _BulletEngine:
                                     physicsClientId=cid)
         p.setGravity(0.0, 0.0, 0.0, physicsClientId=cid)
         self._weight = [float(v) for v in -mass * GRAVITY * np.asarray(c.up)]
-        self._obj, self._inertial = _object(p, cid, geometry, mass, _obj_file(geometry, folder))
+        self._obj, self._inertial = _object(p, cid, geometry, mass, _obj_file(geometry))
         self._hand = _hand(p, cid, c, plan, setting)
         self._carrier = p.createConstraint(self._hand, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
                                            plan.pos[0].tolist(), childFrameOrientation=_xyzw(plan.quat[0]),
