@@ -358,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--meshes", default=MESHES)
     ap.add_argument("--out", default=os.path.join(RESULTS, "sim_trials.csv"))
     ap.add_argument("--report", default=os.path.join(RESULTS, "sim_agreement.md"))
+    ap.add_argument("--from-csv", action="store_true",
+                    help="report the trials already in --out (objects with every setting done), simulate nothing")
     ap.add_argument("--cache-dir", default=os.path.join(RESULTS, ".sim_cache"),
                     help="convex decompositions kept between runs")
     args = ap.parse_args(argv)
@@ -366,8 +368,36 @@ def main(argv: list[str] | None = None) -> int:
     warnings.simplefilter("ignore", go.mesh.MeshRepairWarning)
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     gripper = go.ParallelJawGripper()
-    rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
+    rows = _read_back(args) if args.from_csv else _simulate(args, gripper)
+    text = report(rows, args.settings, args.poses, time.perf_counter() - t0, args)
+    with open(args.report, "w") as fh:
+        fh.write(text)
+    print(text)
+    return 0
+
+
+def _read_back(args: Any) -> list[dict[str, Any]]:
+    """The trials of ``--poses`` poses per object under ``--settings`` already in ``--out`` (no simulation),
+    for every object that has them all."""
+    import csv
+
+    with open(args.out, newline="") as fh:
+        raw = [r for r in csv.DictReader(fh) if r["poses_per_object"] == str(args.poses)
+               and r["setting"] in args.settings]
+    rows = []
+    for r in raw:
+        row: dict[str, Any] = dict(r, index=int(r["index"]), success=r["success"] == "True",
+                                   wall_time=float(r["wall_time"]))
+        row.update({k: float(v) if v != "" else float("nan") for k, v in r.items() if k.startswith("score_")})
+        rows.append(row)
+    complete = {o for o in {r["object"] for r in rows}
+                if {r["setting"] for r in rows if r["object"] == o} == set(args.settings)}
+    return [r for r in rows if r["object"] in complete]
+
+
+def _simulate(args: Any, gripper: go.ParallelJawGripper) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
     for path in sorted(glob.glob(os.path.join(args.meshes, "*.obj"))):
         name = os.path.splitext(os.path.basename(path))[0]
         obj = go.ObjectMesh.load(path)
@@ -380,11 +410,7 @@ def main(argv: list[str] | None = None) -> int:
                                  seed=args.seed, workers=args.workers, out=args.out, tags=tags, progress=True,
                                  cache_dir=args.cache_dir, engine=_engine_of(setting))
             rows += [dict(t, index=i, **vars(r)) for i, (t, r) in enumerate(zip(tags, results))]
-    text = report(rows, args.settings, args.poses, time.perf_counter() - t0, args)
-    with open(args.report, "w") as fh:
-        fh.write(text)
-    print(text)
-    return 0
+    return rows
 
 
 if __name__ == "__main__":

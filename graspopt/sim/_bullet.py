@@ -21,6 +21,8 @@ The same world, gripper and schedule as the MuJoCo scene, in Bullet's terms:
   friction 1 and the pads, links and palm ``mu``; the pads' spinning friction
   ``(2/3) mu pad_radius`` (Bullet adds ``spin_a mu_b + spin_b mu_a``) is the
   soft-finger torsion;
+* the gripper's contacts are compliant (a spring and damper, see
+  :class:`~graspopt.sim.BulletSetting`): rigid ones let the fingers crush a light thin object;
 * Bullet's default linear and angular damping (0.04) is set to zero on every body.
 
 Quaternions are Bullet's ``(x, y, z, w)``.  One client (``p.DIRECT``) per process,
@@ -178,7 +180,8 @@ def _hand(p: Any, cid: int, c: Checked, plan: Targets, setting: BulletSetting) -
         spin = c.gripper.torsion(c.mu) if link in (PAD1, PAD2) else 0.0
         p.changeDynamics(hand, link, lateralFriction=c.mu, spinningFriction=spin,
                          rollingFriction=0.0, restitution=0.0, linearDamping=0.0, angularDamping=0.0,
-                         frictionAnchor=int(setting.friction_anchor), physicsClientId=cid)
+                         frictionAnchor=int(setting.friction_anchor), contactStiffness=setting.contact_stiffness,
+                         contactDamping=setting.contact_damping, physicsClientId=cid)
     for finger in (FINGER1, FINGER2):
         p.changeDynamics(hand, finger, jointLowerLimit=0.0, jointUpperLimit=lay.travel,
                          localInertiaDiagonal=[1e-5] * 3, physicsClientId=cid)

@@ -92,6 +92,11 @@ class BulletSetting:
         under a steady load); ``False``: the anchor moves with the contact.
     solver_iterations : int
         Iterations of Bullet's sequential-impulse solver per step.
+    contact_stiffness, contact_damping : float
+        The gripper's contacts as a spring (N/m) and damper (N s/m): 20 N sinks
+        the pad 0.7 mm, as MuJoCo's soft contacts do.  Bullet's rigid contacts let
+        20 N fingers crush a light thin object (a 3 g domino) within 100
+        iterations: the pads sink through it and push it out.
     timestep : float
         Integration step (s).
     """
@@ -100,6 +105,8 @@ class BulletSetting:
     cone_friction: bool
     friction_anchor: bool
     solver_iterations: int = 100
+    contact_stiffness: float = 3e4
+    contact_damping: float = 50.0
     timestep: float = 0.002
 
     def __post_init__(self) -> None:
@@ -109,10 +116,11 @@ class BulletSetting:
         it = self.solver_iterations
         if isinstance(it, bool) or not isinstance(it, (int, np.integer)) or it < 1:
             raise GraspInputError(f"setting.solver_iterations: must be an integer >= 1, got {it!r}")
-        v = as_float(self.timestep, "setting.timestep")
-        if not (np.isfinite(v) and v > 0):
-            raise GraspInputError(f"setting.timestep: must be positive and finite, got {v}")
-        object.__setattr__(self, "timestep", v)
+        for name in ("contact_stiffness", "contact_damping", "timestep"):
+            v = as_float(getattr(self, name), f"setting.{name}")
+            if not (np.isfinite(v) and v > 0):
+                raise GraspInputError(f"setting.{name}: must be positive and finite, got {v}")
+            object.__setattr__(self, name, v)
 
 
 #: PyBullet's named settings: ``"bullet-cone"`` (implicit friction cone, persistent
