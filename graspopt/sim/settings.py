@@ -88,8 +88,8 @@ class BulletSetting:
         impulse (a pyramid, up to ``sqrt(2) mu`` along its diagonals).
     friction_anchor : bool
         Keep each contact's friction anchor while the contact persists, so the
-        friction constraint pulls back to where the contact began (no creep
-        under a steady load); ``False``: the anchor moves with the contact.
+        friction constraint pulls back towards where the contact began;
+        ``False``: the anchor moves with the contact.
     solver_iterations : int
         Iterations of Bullet's sequential-impulse solver per step.
     contact_stiffness, contact_damping : float
@@ -124,8 +124,8 @@ class BulletSetting:
 
 
 #: PyBullet's named settings: ``"bullet-cone"`` (implicit friction cone, persistent
-#: friction anchors: no creep under a steady load) and ``"bullet-pyramid"``
-#: (two independent friction directions, anchors that move with the contact)
+#: friction anchors) and ``"bullet-pyramid"`` (two independent friction directions,
+#: anchors that move with the contact)
 BULLET_SETTINGS: dict[str, BulletSetting] = {
     "bullet-cone": BulletSetting("bullet-cone", cone_friction=True, friction_anchor=True),
     "bullet-pyramid": BulletSetting("bullet-pyramid", cone_friction=False, friction_anchor=False),
