@@ -185,7 +185,7 @@ def _newton(E, c, q, t, m, d, H, g, u, L, z, dz):  # pragma: no cover - compiled
     return _newton_step(H, g, L, z, dz)
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
 def _lowest_gap(c, q, m, s):  # pragma: no cover - compiled
     """The smallest cone margin ``c_i0 + s - sqrt(c_i0^2 - q_i)`` over the contacts (cone values c, q of
     the point at slack s)."""
@@ -195,41 +195,44 @@ def _lowest_gap(c, q, m, s):  # pragma: no cover - compiled
     return low
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _predict(x0, E, m, d, y, c, q, w, L, g, z, dz, w_new, dy, s, dt):  # pragma: no cover - compiled
-    """Predictor: move (w, s) along the tangent of the central path, dz/dt = H^-1 e_s (H factored in L), for
-    a step dt of t, halved until the point is strictly inside; returns the new s (w, y, c, q updated)."""
-    k = E.shape[1]
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _predict(x0, E, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy):  # pragma: no cover - compiled
+    """Predictor: move (w, s) along the tangent of the central path, dz/dt = H^-1 e_s (H factored in L),
+    towards t_new, the step halved until strictly inside; returns s (w, y, c, q of the new point)."""
+    k = w.shape[0]
     g[:] = 0.0
     g[k] = 1.0
     _factored_solve(L, g, z, dz)
-    alpha = min(dt, 0.9 * _max_step(E, c, dz, m, d, dy))
+    alpha = min(t_new - t, 0.9 * _max_step(E, c, dz, m, d, dy))
     for _ in range(8):
         for j in range(k):
             w_new[j] = w[j] + alpha * dz[j]
         s_new = s + alpha * dz[k]
         if _cone_values(x0, E, w_new, s_new, m, d, y, c, q):
             w[:] = w_new
-            s = s_new
-            break
+            return s_new
         alpha *= 0.5
     _cone_values(x0, E, w, s, m, d, y, c, q)
     return s
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _damped_move(x0, E, m, d, y, c, q, w, dz, w_new, s, alpha):  # pragma: no cover - compiled
-    """The damped Newton move from (w, s) along dz, step alpha halved until strictly inside: the new s with
-    w_new filled (y, c, q its cone values), or NaN after 30 halvings."""
-    k = E.shape[1]
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _damped_step(x0, E, w, s, dz, dec, m, d, y, c, q, w_new, dy):  # pragma: no cover - compiled
+    """A damped Newton step (``1 / (1 + dec)`` while dec is large, halved until strictly inside):
+    (s, ok) with w updated in place; y, c, q hold the new point's cone values."""
+    k = w.shape[0]
+    alpha = 1.0 if dec < 0.25 else 1.0 / (1.0 + dec)
+    alpha = min(alpha, 0.99 * _max_step(E, c, dz, m, d, dy))
     for _ in range(30):
         for j in range(k):
             w_new[j] = w[j] + alpha * dz[j]
         s_new = s + alpha * dz[k]
         if _cone_values(x0, E, w_new, s_new, m, d, y, c, q):
-            return s_new
+            w[:] = w_new
+            return s_new, True
         alpha *= 0.5
-    return np.nan
+    _cone_values(x0, E, w, s, m, d, y, c, q)
+    return s, False
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -279,17 +282,12 @@ def _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z,
                 polish += 1   # centre tightly before leaving: the dual (certificate) is read off the centre
             else:
                 t_new = growth * t
-                s = _predict(x0, E, m, d, y, c, q, w, L, g, z, dz, w_new, dy, s, t_new - t)
+                s = _predict(x0, E, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy)
                 t = t_new
                 continue
-        alpha = 1.0 if dec < 0.25 else 1.0 / (1.0 + dec)
-        alpha = min(alpha, 0.99 * _max_step(E, c, dz, m, d, dy))
-        s_new = _damped_move(x0, E, m, d, y, c, q, w, dz, w_new, s, alpha)
-        if np.isnan(s_new):
-            _cone_values(x0, E, w, s, m, d, y, c, q)
+        s, inside = _damped_step(x0, E, w, s, dz, dec, m, d, y, c, q, w_new, dy)
+        if not inside:
             return s, t, False, steps
-        w[:] = w_new
-        s = s_new
         if decide > 0.0 and s > decide:
             return s, np.inf, True, steps
         if quick:   # the iterate's own margin is at least s, often above it

@@ -27,7 +27,7 @@ The bracket ends of a primal point and a dual wrench, and the polish tries, are 
 :mod:`graspopt.batch._mf_ends`.
 
 numba's disk cache (``cache=True``) does not notice edits to the functions this module calls in
-other modules (``_kernel``, ``_mf_barrier``, ``_mf_ends``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after
+other modules (``_kernel``, ``_mf_ends``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after
 changing those, delete ``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
 """
 
@@ -37,8 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from ._linalg import _FAST, _apply_qt, _qr_kernel, _rank_ratio, _solve_upper
-from ._kernel import _cone_values, _newton
-from ._mf_barrier import _damped_step, _predict
+from ._kernel import _cone_values, _damped_step, _newton, _predict
 from ._mf_pairs import pair_bracket
 from ._mf_ends import _certificate_root, _settled, _take, _try_polish, _witness_root
 
