@@ -277,8 +277,11 @@ class ObjectMesh:
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
         """Closest surface points: ``(points, outward normals, distances, face ids)``.
 
-        Exact (see :mod:`graspopt._closest`): k-d trees of covering samples of the triangles, built
-        on the first call and kept with this object; queries then run in several threads at once.
+        Exact: scipy k-d trees of sample points that cover every triangle within a known radius
+        find every triangle that can be nearer than a first candidate, and the nearest of those is
+        computed in closed form.  The trees are built on the first call and kept with this object;
+        queries then run in several threads at once.  When the nearest point lies on an edge or a
+        vertex, the face whose normal points most towards the query point is returned.
         """
         q, dist, fid = closest_points(self._surface_index, np.asarray(points, dtype=float).reshape(-1, 3))
         return q, self.face_normals[fid], dist, fid
