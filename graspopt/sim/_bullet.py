@@ -79,7 +79,7 @@ class _Client:
         self._id = -1
 
     @contextmanager
-    def session(self) -> Iterator[tuple[Any, int]]:
+    def world(self) -> Iterator[tuple[Any, int]]:
         """``(pybullet, client id)``, the world emptied, held by this thread until the block ends."""
         p: Any = require("pybullet", "graspopt.sim with engine='pybullet'")
         with self._lock:
@@ -99,7 +99,7 @@ def simulate(geometry: SimGeometry, c: Checked, mass: float) -> LiftResult:
     travel = layout(c.gripper).travel + OVERSHOOT
     plan = targets(world_pose(c.pose, geometry.center_mass), np.asarray(c.up), c.schedule, c.shake, c.seed, travel,
                    setting.timestep)
-    with _CLIENT.session() as (p, cid):
+    with _CLIENT.world() as (p, cid):
         engine = _BulletEngine(p, cid, geometry, c, mass, plan)
         return run(engine, plan, c.gripper.pad_compliance, setting.name, mass)
 
