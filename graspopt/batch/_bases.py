@@ -72,6 +72,23 @@ def frame_of(P, g):  # pragma: no cover - compiled
     return cx, cy, cz, e
 
 
+@njit(cache=True, inline="always")
+def contact_frame(nx, ny, nz, F):  # pragma: no cover - compiled
+    """Rows of F (3, 3): the inward normal -n, the first tangent t1 (perpendicular to n, from its two
+    largest-magnitude axes) and t2 = n x t1 -- the frames of :mod:`graspopt.batch._frames`."""
+    if abs(nz) > 0.9:
+        t1x, t1y, t1z = 0.0, nz, -ny
+    else:
+        t1x, t1y, t1z = ny, -nx, 0.0
+    tn = math.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
+    t1x, t1y, t1z = t1x / tn, t1y / tn, t1z / tn
+    F[0, 0], F[0, 1], F[0, 2] = -nx, -ny, -nz
+    F[1, 0], F[1, 1], F[1, 2] = t1x, t1y, t1z
+    F[2, 0] = nz * t1y - ny * t1z
+    F[2, 1] = nx * t1z - nz * t1x
+    F[2, 2] = ny * t1x - nx * t1y
+
+
 @njit(cache=True, parallel=True)
 def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
     """(centre (N, 3), exponent (N,), frames (N, m, 3, 3), basis (N, 6, m d), scaled (N, 6, m d),
@@ -92,18 +109,8 @@ def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
         exponent[g] = e
         for i in range(m):
             nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
-            if abs(nz) > 0.9:
-                t1x, t1y, t1z = 0.0, nz, -ny
-            else:
-                t1x, t1y, t1z = ny, -nx, 0.0
-            tn = math.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
-            t1x, t1y, t1z = t1x / tn, t1y / tn, t1z / tn
             F = frames[g, i]
-            F[0, 0], F[0, 1], F[0, 2] = -nx, -ny, -nz
-            F[1, 0], F[1, 1], F[1, 2] = t1x, t1y, t1z
-            F[2, 0] = nz * t1y - ny * t1z
-            F[2, 1] = nx * t1z - nz * t1x
-            F[2, 2] = ny * t1x - nx * t1y
+            contact_frame(nx, ny, nz, F)
             rx = math.ldexp(P[g, i, 0] - centre[g, 0], -e)
             ry = math.ldexp(P[g, i, 1] - centre[g, 1], -e)
             rz = math.ldexp(P[g, i, 2] - centre[g, 2], -e)

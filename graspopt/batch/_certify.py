@@ -35,19 +35,17 @@ from ._linalg import _FAST
 TANGENT_RTOL = 1e-14
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def witness_margin(P, n, mu, tor, g, f, tau, soft):  # pragma: no cover - compiled
-    """``(m s, ok)`` of the world forces f (m, 3) and, when ``soft``, the moments tau (m,) of grasp g:
-    ``ok`` when they balance with a positive normal-force sum and finite margin (module docstring)."""
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def balanced(P, n, g, f, tau, soft):  # pragma: no cover - compiled
+    """Whether the world forces f (m, 3) (and, when ``soft``, the moments tau (m,) about the inward
+    normals) of grasp g balance: force and torque residuals at most EQ_RTOL times the largest term,
+    torques about the normalised frame's centre in units of its length."""
     m = P.shape[1]
     cx, cy, cz, e = _frame_of(P, g)
     rf = np.zeros(3)
     rt = np.zeros(3)
     size = 0.0
-    total = 0.0
-    low = np.inf
     for i in range(m):
-        nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
         fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
         rx = math.ldexp(P[g, i, 0] - cx, -e)
         ry = math.ldexp(P[g, i, 1] - cy, -e)
@@ -59,6 +57,28 @@ def witness_margin(P, n, mu, tor, g, f, tau, soft):  # pragma: no cover - compil
         rt[1] += rz * fx - rx * fz
         rt[2] += rx * fy - ry * fx
         size = max(size, abs(fx), abs(fy), abs(fz))
+        if soft:
+            t_n = math.ldexp(tau[i], -e)      # moment about the inward normal, in units of L
+            rt[0] -= t_n * n[g, i, 0]
+            rt[1] -= t_n * n[g, i, 1]
+            rt[2] -= t_n * n[g, i, 2]
+            size = max(size, abs(t_n))
+    resid = 0.0
+    for a in range(3):
+        resid = max(resid, abs(rf[a]), abs(rt[a]))
+    return resid <= EQ_RTOL * size
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def witness_margin(P, n, mu, tor, g, f, tau, soft):  # pragma: no cover - compiled
+    """``(m s, ok)`` of the world forces f (m, 3) and, when ``soft``, the moments tau (m,) of grasp g:
+    ``ok`` when they balance with a positive normal-force sum and finite margin (module docstring)."""
+    m = P.shape[1]
+    total = 0.0
+    low = np.inf
+    for i in range(m):
+        nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
+        fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
         fn = -(nx * fx + ny * fy + nz * fz)
         tx, ty, tz = fx + fn * nx, fy + fn * ny, fz + fn * nz
         ft = math.sqrt(tx * tx + ty * ty + tz * tz)
@@ -69,19 +89,11 @@ def witness_margin(P, n, mu, tor, g, f, tau, soft):  # pragma: no cover - compil
         else:
             over = np.inf
         if soft:
-            t_n = math.ldexp(tau[i], -e)      # moment about the inward normal, in units of L
-            rt[0] -= t_n * nx
-            rt[1] -= t_n * ny
-            rt[2] -= t_n * nz
-            size = max(size, abs(t_n))
             over = math.sqrt(over * over + (tau[i] / tor[g, i]) ** 2)
         total += fn
         low = min(low, fn - over)
-    resid = 0.0
-    for a in range(3):
-        resid = max(resid, abs(rf[a]), abs(rt[a]))
     s = m * low / total if total > 0.0 else -np.inf
-    ok = total > 0.0 and np.isfinite(s) and resid <= EQ_RTOL * size
+    ok = total > 0.0 and np.isfinite(s) and balanced(P, n, g, f, tau, soft)
     return (s if ok else -np.inf), ok
 
 

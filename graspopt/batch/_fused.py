@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._bases import _first_coincident, frame_of
+from ._bases import _first_coincident, contact_frame, frame_of
 from ._certify import certificate_margin, witness_margin
 from ._kernel import DECIDED, NO_INTERNAL, _solve_into, workspace
 from ._linalg import _FAST
@@ -35,17 +35,7 @@ def _basis_into(P, n, mu, tor, g, d, ranges, A, F):  # pragma: no cover - compil
     ok = True
     for i in range(m):
         nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
-        if abs(nz) > 0.9:
-            t1x, t1y, t1z = 0.0, nz, -ny
-        else:
-            t1x, t1y, t1z = ny, -nx, 0.0
-        tn = math.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
-        t1x, t1y, t1z = t1x / tn, t1y / tn, t1z / tn
-        F[i, 0, 0], F[i, 0, 1], F[i, 0, 2] = -nx, -ny, -nz
-        F[i, 1, 0], F[i, 1, 1], F[i, 1, 2] = t1x, t1y, t1z
-        F[i, 2, 0] = nz * t1y - ny * t1z
-        F[i, 2, 1] = nx * t1z - nz * t1x
-        F[i, 2, 2] = ny * t1x - nx * t1y
+        contact_frame(nx, ny, nz, F[i])
         rx = math.ldexp(P[g, i, 0] - cx, -e)
         ry = math.ldexp(P[g, i, 1] - cy, -e)
         rz = math.ldexp(P[g, i, 2] - cz, -e)

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from ._bases import frame_of as _frame_of
-from ._check import EQ_RTOL
+from ._certify import balanced
 from ._linalg import _FAST
 
 MIN_PUSH = 1e-9        # a witness counts only if every contact pushes with this share of the total or more
@@ -33,43 +33,11 @@ IDLE_RTOL = 1e-8       # a contact whose pairing is below this share of the larg
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _balanced(P, n, f, tau, soft):  # pragma: no cover - compiled
-    """Whether the world forces f (m, 3) (and moments tau, soft) of grasp 0 balance to EQ_RTOL."""
-    m = P.shape[1]
-    cx, cy, cz, e = _frame_of(P, 0)
-    rf = np.zeros(3)
-    rt = np.zeros(3)
-    size = 0.0
-    for i in range(m):
-        fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
-        rx = math.ldexp(P[0, i, 0] - cx, -e)
-        ry = math.ldexp(P[0, i, 1] - cy, -e)
-        rz = math.ldexp(P[0, i, 2] - cz, -e)
-        rf[0] += fx
-        rf[1] += fy
-        rf[2] += fz
-        rt[0] += ry * fz - rz * fy
-        rt[1] += rz * fx - rx * fz
-        rt[2] += rx * fy - ry * fx
-        size = max(size, abs(fx), abs(fy), abs(fz))
-        if soft:
-            t_n = math.ldexp(tau[i], -e)      # moment about the inward normal, in units of L
-            rt[0] -= t_n * n[0, i, 0]
-            rt[1] -= t_n * n[0, i, 1]
-            rt[2] -= t_n * n[0, i, 2]
-            size = max(size, abs(t_n))
-    resid = 0.0
-    for a in range(3):
-        resid = max(resid, abs(rf[a]), abs(rt[a]))
-    return resid <= EQ_RTOL * size
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def witness_root(P, n, tor, f, tau, soft):  # pragma: no cover - compiled
     """Smallest common mu at which the world witness f (m, 3), tau (m,) of grasp 0 (P, n (1, m, 3),
     tor (1, m)) lies in every cone (module docstring); inf when it does not count as a witness."""
     m = P.shape[1]
-    if not _balanced(P, n, f, tau, soft):
+    if not balanced(P, n, 0, f, tau, soft):
         return np.inf
     total = 0.0
     for i in range(m):
