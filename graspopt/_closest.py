@@ -177,6 +177,11 @@ def closest_points(index: SurfaceIndex, points: NDArray[np.float64]
             counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=rest.size)
             extra_rows.append(np.repeat(open_[rest], counts))
             extra_faces.append(own[np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])])
-    if len(extra_rows) > 1:
-        q, d, f = _best(index, p, np.concatenate(extra_rows), np.concatenate(extra_faces), n)
+    if len(extra_rows) > 1:   # again for the points not settled, over all their candidates
+        redo = np.zeros(n, dtype=bool)
+        redo[np.concatenate(extra_rows[1:])] = True
+        rows, faces = np.concatenate(extra_rows), np.concatenate(extra_faces)
+        keep = redo[rows]
+        q2, d2, f2 = _best(index, p, rows[keep], faces[keep], n)
+        q[redo], d[redo], f[redo] = q2[redo], d2[redo], f2[redo]
     return q, d, f
