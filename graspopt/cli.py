@@ -24,6 +24,7 @@ import numpy as np
 from ._cli_synthesize import (FINGER_OBJECTIVES, PARALLEL_OBJECTIVES, _fmt, _run_synthesis, add_synthesize_parser,
                               synthesize)
 from ._files import atomic_write, check_output_file, check_output_folder
+from ._interrupt import interrupts_repeat
 from .errors import GraspInputError, MissingDependency, SolverError
 
 if TYPE_CHECKING:
@@ -270,7 +271,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     old = warnings.showwarning
     warnings.showwarning = _one_line_warnings
     try:
-        return int(args.func(args))
+        with interrupts_repeat():
+            return int(args.func(args))
     except KeyboardInterrupt:
         print("graspopt: interrupted", file=sys.stderr)
         return 130
