@@ -291,6 +291,13 @@ class ObjectMesh:
         # a pure function of the mesh: two threads asking first at most build it twice
         return surface_index(np.asarray(self.mesh.triangles, dtype=float), self.face_normals)
 
+    @cached_property
+    def _pose_arrays(self) -> Any:
+        # the jaw closure's per-mesh arrays (graspopt.poses._mesh_arrays); at most built twice, as above
+        from .poses._mesh_arrays import mesh_arrays
+
+        return mesh_arrays(self)
+
     def box_faces(self, lower: ArrayLike, upper: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Faces whose bounding boxes meet each box ``[lower[i], upper[i]]`` (n, 3), from the rtree index.
 

@@ -113,10 +113,44 @@ def test_the_compiled_cull_keeps_every_box_the_exact_stage_hits(gap, monkeypatch
     boxes[:, :, 0, 2] -= rng.random((P, 1)) * 1e-4 * (gap == 0)       # some boxes reach into the face
     culled = _boxhit.boxes_collide(obj, boxes, T)
     exact = collider(obj).boxes_collide(boxes, T)
-    monkeypatch.setattr(_boxhit, "_may_touch", lambda V, faces, near, centre, half, R, kinds, obj:
-                        [np.arange(b, len(centre), kinds) for b in range(kinds)])
+    _exact_stage_only(monkeypatch)
     np.testing.assert_array_equal(culled, _boxhit.boxes_collide(obj, boxes, T))
     if gap >= 1e-9:
         np.testing.assert_array_equal(culled, exact)
     # every tilted box dips a corner about 1e-10 m down: into the face across a gap of 1e-12, not 1e-9
     assert culled.sum() == {0.0: P, 1e-12: P, 1e-9: 0, 1e-6: 0}[gap]
+
+
+def _exact_stage_only(monkeypatch):
+    """Every box to the exact numpy stage (no compiled scan)."""
+    monkeypatch.setattr(_boxhit, "_may_touch", lambda arrays, fids, centre, half, R, lo, hi, kinds: (
+                        [np.arange(b, len(centre), kinds) for b in range(kinds)], np.zeros(0, dtype=np.int64)))
+
+
+@pytest.mark.parametrize("name, spread", [("tm_fuze", 1.0), ("tm_fuze", 3.0), ("ycb_003_cracker_box", 1.0),
+                                          ("ycb_003_cracker_box", 2.0)])
+def test_the_compiled_scan_settles_boxes_as_the_exact_stage_does(name, spread, monkeypatch):
+    """The compiled scan (graspopt.poses._boxhit_kernel.may_touch) calls boxes apart or hit with its own
+    rounding and tolerances far above it: on the swept boxes of perturbed poses stopped at their closures
+    (the pads touching) or a couple of millimetres off them (deeper in, or short), every verdict is the
+    exact numpy stage's, and the scan does settle boxes both ways."""
+    pytest.importorskip("numba")
+    from graspopt.poses import _boxhit_kernel
+
+    obj = go.ObjectMesh.load(ROOT / "problems" / "meshes" / f"{name}.obj")
+    rng = np.random.default_rng(6)
+    T = pose_samples(_nominal(obj), 0.002 * spread, 0.035 * spread, 100, rng)   # robust_pose's samples
+    closed = go.close_jaws_batch(obj, T)
+    stops = np.where(closed.ok[:, None], closed.jaw_positions, [-0.0425, 0.0425])
+    stops += rng.normal(scale=0.002, size=stops.shape) * (rng.random((len(T), 1)) < 0.5)
+    boxes = swept_boxes(ParallelJawGripper(), np.clip(stops, -0.0425, 0.0425))[:, [2, 0, 1]]
+    settled = []
+    scan = _boxhit_kernel.may_touch
+    monkeypatch.setattr(_boxhit_kernel, "may_touch", lambda *a: settled.append(scan(*a)) or settled[-1])
+    fast = _boxhit.boxes_collide(obj, boxes, T)
+    _exact_stage_only(monkeypatch)
+    exact = _boxhit.boxes_collide(obj, boxes, T)
+    assert fast is not None and exact is not None
+    np.testing.assert_array_equal(fast, exact)
+    assert 0 < exact.sum() < len(T)
+    assert (settled[0] == 2).sum() > 10 and (settled[0] == 0).sum() > 10

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import graspopt as go
-from graspopt.poses import _boxhit
+from graspopt.poses import _boxhit, _rays
 from graspopt.quality.robust_pose import pose_samples
 from needs import FCL, needs
 
@@ -63,11 +63,13 @@ def test_robust_pose_matches_the_stored_outputs(reference, meshes, name, cand, s
 @pytest.mark.parametrize("name", MESHES)
 @pytest.mark.parametrize("compiled", [True, False])
 def test_closing_matches_the_stored_outputs(reference, meshes, name, compiled, monkeypatch):
-    """Both box-axis stages of the collision test (numba's pass, numpy's) give the stored closures."""
+    """Both paths of the ray distances and of the collision test (numba's passes, numpy's) give the stored
+    closures."""
     if compiled:
         pytest.importorskip("numba")
     else:
         monkeypatch.setattr(_boxhit, "available", lambda module: False)
+        monkeypatch.setattr(_rays, "available", lambda module: False)
     T = pose_samples(reference[f"{name}/0/0/1/pose"], 0.006, 0.1, 200, np.random.default_rng(3))
     b = go.close_jaws_batch(meshes[name], T)
     for field in CLOSING_FIELDS:

@@ -11,11 +11,15 @@ A closed box meets the object when it meets a surface triangle or lies wholly in
   its candidates on its own 3 axes first (the triangle's bounding box in the box frame), then the
   other 10 axes on the survivors.
 * With numba installed (:mod:`graspopt.poses._boxhit_kernel`), three stages run compiled: the faces near
-  each part in one pass over the mesh; a cull that drops every box whose part's near faces all have
-  their three vertices beyond one face plane of it grown by 1e-10 of the coordinates (its own rounding
-  of the box-frame coordinates stays far inside that margin, so it never drops a box the exact stage
-  would find on a triangle); and the box-axis stage of the groups.  Only comparisons are compiled in
-  the exact stage: its coordinates and the other 10 axes are numpy's, so the verdicts are those of the
+  each part in one pass over the faces' bounding boxes (kept with the mesh,
+  :mod:`graspopt.poses._mesh_arrays`); a scan that settles most boxes, each against its part's near
+  faces, with tolerances far above rounding (1e-10 of the coordinates, times the scale of each axis's
+  projections: its own rounding of the box-frame coordinates stays far inside them): a box is apart
+  when every such face has a bounding box apart from the box's or one of the 13 axes separating it
+  by more than the tolerance, and hit when all 13 axes overlap one face and the box by more than it,
+  so that the exact stage would give both verdicts too; and the box-axis stage of the groups, for
+  the boxes the scan leaves (within a tolerance of touching).  Only comparisons are compiled in the
+  exact stage: its coordinates and the other 10 axes are numpy's, so the verdicts are those of the
   numpy path.
 * A box that meets no triangle lies wholly inside or wholly outside the object: with a point beyond a
   face plane of the object's convex hull it is outside, else the mesh's containment test of its centre
@@ -31,6 +35,7 @@ from numpy.typing import NDArray
 
 from .._optional import available
 from ..mesh import ObjectMesh
+from ._mesh_arrays import MeshArrays
 
 F = NDArray[np.float64]
 I = NDArray[np.int64]
@@ -85,15 +90,10 @@ def _groups(lo: F, hi: F, kinds: int, tri_lo: F, tri_hi: F, start: list[I]) -> I
         stack += [(ids[order[:h]], faces), (ids[order[h:]], faces)]
 
 
-def _near_faces(V: F, faces: I, lo: F, hi: F) -> I:
-    """Faces whose bounding boxes meet the box ``[lo, hi]`` (a triangle misses it exactly when its three
-    vertices lie beyond one face plane of it)."""
-    code = np.zeros(len(V), dtype=np.uint8)
-    for axis in range(3):
-        code |= (V[:, axis] > hi[axis]).astype(np.uint8) << np.uint8(2 * axis)
-        code |= (V[:, axis] < lo[axis]).astype(np.uint8) << np.uint8(2 * axis + 1)
-    c = code[faces]
-    out: I = np.flatnonzero((c[:, 0] & c[:, 1] & c[:, 2]) == 0)
+def _near_faces(face_lo: F, face_hi: F, lo: F, hi: F) -> I:
+    """Faces (rows of their bounding boxes ``face_lo``, ``face_hi``) whose bounding boxes meet the box
+    ``[lo, hi]`` (a triangle misses it exactly when its three vertices lie beyond one face plane of it)."""
+    out: I = np.flatnonzero(np.all((face_lo <= hi) & (face_hi >= lo), axis=1))
     return out
 
 
@@ -163,52 +163,59 @@ def _group_hits(V: F, faces: I, ids: I, cand: I, centre: F, half: F, R: F) -> tu
     return hit, ids[rows], v
 
 
-def _part_faces(V: F, faces: I, lo: F, hi: F, kinds: int) -> tuple[I, list[I]]:
+def _part_faces(arrays: MeshArrays, lo: F, hi: F, kinds: int) -> tuple[I, list[I]]:
     """The faces whose bounding boxes meet the bounding box of some part's boxes, and per part the indices
-    of those meeting its own (part ``b``: the boxes ``b::kinds``): numba's single pass when installed,
-    else one numpy pass over the whole mesh and one per part over what it kept (the same comparisons)."""
+    (into those) of the faces meeting its own (part ``b``: the boxes ``b::kinds``): numba's single pass
+    when installed, else one numpy pass over the whole mesh and one per part over what it kept (the
+    same comparisons of the faces' bounding boxes)."""
     part_lo = np.stack([lo[b::kinds].min(axis=0) for b in range(kinds)])
     part_hi = np.stack([hi[b::kinds].max(axis=0) for b in range(kinds)])
     if available("numba"):
         from ._boxhit_kernel import near_parts
 
-        bits = near_parts(V, faces, part_lo, part_hi)
+        bits = near_parts(arrays.face_lo, arrays.face_hi, part_lo, part_hi)
         kept = np.flatnonzero(bits)
-        return faces[kept], [np.flatnonzero(bits[kept] & (1 << b)) for b in range(kinds)]
-    faces = faces[_near_faces(V, faces, lo.min(axis=0), hi.max(axis=0))]     # one pass over the whole mesh
-    return faces, [_near_faces(V, faces, part_lo[b], part_hi[b]) for b in range(kinds)]
+        return kept, [np.flatnonzero(bits[kept] & (1 << b)) for b in range(kinds)]
+    kept = _near_faces(arrays.face_lo, arrays.face_hi, lo.min(axis=0), hi.max(axis=0))   # the whole mesh
+    f_lo, f_hi = arrays.face_lo[kept], arrays.face_hi[kept]
+    return kept, [_near_faces(f_lo, f_hi, part_lo[b], part_hi[b]) for b in range(kinds)]
 
 
-def _may_touch(V: F, faces: I, near: list[I], centre: F, half: F, R: F, kinds: int, obj: ObjectMesh) -> list[I]:
-    """Per part, the boxes the exact stage must test: with numba, a single pass rules out each box whose
-    part's near faces all lie beyond one of its face planes grown by a margin far above rounding (its own
-    rounding of the box-frame coordinates); without numba, every box."""
+def _may_touch(arrays: MeshArrays, fids: list[I], centre: F, half: F, R: F, lo: F, hi: F,
+               kinds: int) -> tuple[list[I], I]:
+    """Per part, the boxes the exact stage must test, and the boxes surely on a triangle: with numba, a
+    single pass over each part's near faces ``fids[b]`` (face ids) rules out a box whose near faces all
+    have a bounding box apart from the box's own (object frame), or their three vertices beyond one of
+    its face planes, and settles as hit one with a vertex inside it, each by a margin far above rounding
+    (its own rounding of the box-frame coordinates); without numba, every box goes to the exact stage."""
     K = len(centre)
     every = [np.arange(b, K, kinds) for b in range(kinds)]
     if not available("numba"):
-        return every
+        return every, np.zeros(0, dtype=np.int64)
     from ._boxhit_kernel import may_touch
 
-    starts = np.cumsum([0] + [len(f) for f in near])
-    scale = float(np.abs(obj.mesh.bounds).max() + np.abs(centre).max() + half.max())
-    maybe = may_touch(V, faces[np.concatenate(near)], starts, centre, half, R, kinds, CULL_MARGIN * scale)
-    return [ids[maybe[ids]] for ids in every]
+    starts = np.cumsum([0] + [len(f) for f in fids])
+    scale = float(arrays.scale + np.abs(centre).max() + half.max())
+    f = np.concatenate(fids)          # each part's faces in one block, their rows gathered (contiguous scans)
+    verdict = may_touch(arrays.vertices, arrays.faces[f], starts, arrays.face_lo[f], arrays.face_hi[f], centre,
+                        half, R, lo, hi, kinds, CULL_MARGIN * scale, scale)
+    return [ids[verdict[ids] == 1] for ids in every], np.flatnonzero(verdict == 2)
 
 
 def _surface_hits(obj: ObjectMesh, centre: F, half: F, lo: F, hi: F, pose_of: I, poses: F,
                   kinds: int) -> NDArray[np.bool_] | None:
     """(K,) whether each box meets a surface triangle (None: the boxes are too spread out)."""
-    m = obj.mesh
-    V, faces = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
-    faces, near = _part_faces(V, faces, lo, hi, kinds)
+    arrays: MeshArrays = obj._pose_arrays
+    kept, near = _part_faces(arrays, lo, hi, kinds)
     if len(poses) * sum(len(f) for f in near) > SPREAD_PAIRS:
         return None
-    start = _may_touch(V, faces, near, centre, half, poses[pose_of, :3, :3], kinds, obj)
-    faces = faces[np.unique(np.concatenate(near))]
-    tri = V[faces]                                                           # (T, 3, 3)
+    start, sure = _may_touch(arrays, [kept[f] for f in near], centre, half, poses[pose_of, :3, :3], lo, hi, kinds)
+    fid = kept[np.unique(np.concatenate(near))]
+    V, faces = arrays.vertices, arrays.faces[fid]
     hit = np.zeros(len(centre), dtype=bool)
+    hit[sure] = True
     owners, pairs = [], []
-    for ids, cand in _groups(lo, hi, kinds, tri.min(axis=1), tri.max(axis=1), start):
+    for ids, cand in _groups(lo, hi, kinds, arrays.face_lo[fid], arrays.face_hi[fid], start):
         hit[ids], owner, v = _group_hits(V, faces, ids, cand, centre, half, poses[pose_of[ids], :3, :3])
         owners.append(owner)
         pairs.append(v)
@@ -229,8 +236,7 @@ def _inside(obj: ObjectMesh, centre: F, half: F, R: F) -> NDArray[np.bool_]:
     hull = obj.convex_hull
     normals = np.asarray(hull.face_normals)
     offsets = (normals * np.asarray(hull.vertices)[np.asarray(hull.faces)[:, 0]]).sum(axis=1)
-    size = float(np.ptp(np.asarray(obj.mesh.bounds), axis=0).max())
-    tol = HULL_MARGIN * size
+    tol = HULL_MARGIN * obj._pose_arrays.size
     ask = np.flatnonzero(~np.any(centre @ normals.T - offsets > tol, axis=1))     # centre beyond a plane: out
     if len(ask):   # the box's farthest point along each hull normal: centre + sum_i half_i |n . axis_i|
         k = len(ask)

@@ -15,7 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._caches import lru
+from .._optional import available
 from ..mesh import ObjectMesh
+from ._mesh_arrays import MeshArrays
 from ..synthesis.gripper import ParallelJawGripper
 
 F = NDArray[np.float64]
@@ -98,18 +100,31 @@ def cast(obj: ObjectMesh, origins: F, directions: F, reach: float) -> RayHits:
     """First hits of rays ``origins`` (N, 2, K, 3) along ``directions`` (N, 2, 3) up to ``reach`` metres."""
     shape = origins.shape[:-1]
     K = shape[-1]
-    o = origins.reshape(-1, 3)
-    dirs = directions.reshape(-1, 3)
+    o = np.ascontiguousarray(origins.reshape(-1, 3))
+    dirs = np.ascontiguousarray(directions.reshape(-1, 3))
     tri = obj.first_faces(o, np.repeat(dirs.astype(np.float32), K, axis=0))
+    arrays = obj._pose_arrays
+    if available("numba"):
+        from ._rays_kernel import plane_hits
+
+        travel, front, back, faces = plane_hits(tri, o, dirs, K, arrays.face_normals, arrays.plane_offsets,
+                                                float(reach), GRAZING)
+    else:
+        travel, front, back, faces = _plane_hits(tri, o, dirs, K, arrays, reach)
+    return RayHits(travel=travel.reshape(shape), front=front.reshape(shape), back=back.reshape(shape),
+                   faces=faces.reshape(shape), origins=origins, directions=directions)
+
+
+def _plane_hits(tri: NDArray[np.int64], o: F, dirs: F, K: int, arrays: MeshArrays, reach: float
+                ) -> tuple[F, NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int64]]:
+    """Per ray (M,): travel, front, back and face of its first hit (``tri``: the tracer's first faces)."""
     h = np.flatnonzero(tri >= 0)                       # the rest stays "no hit"
     face = tri[h]
-    m = obj.mesh
-    n = obj.face_normals[face]
-    on_plane = np.asarray(m.vertices)[np.asarray(m.faces)[face, 0]]     # a point of each face hit
+    n = arrays.face_normals[face]
     d, oh = dirs[h // K], o[h]
     nd = _dot(n, d)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.maximum((_dot(n, on_plane) - _dot(oh, n)) / nd, 0.0)   # the plane of the face hit, float64
+        t = np.maximum((arrays.plane_offsets[face] - _dot(oh, n)) / nd, 0.0)   # the face's plane, float64
     fr = (nd < -GRAZING) & (t <= reach)
     front, back = np.zeros(len(o), dtype=bool), np.zeros(len(o), dtype=bool)
     hf = h[fr]
@@ -119,5 +134,4 @@ def cast(obj: ObjectMesh, origins: F, directions: F, reach: float) -> RayHits:
     travel[hf] = t[fr]
     faces = np.full(len(o), -1, dtype=np.int64)
     faces[hf] = face[fr]
-    return RayHits(travel=travel.reshape(shape), front=front.reshape(shape), back=back.reshape(shape),
-                   faces=faces.reshape(shape), origins=origins, directions=directions)
+    return travel, front, back, faces
