@@ -66,7 +66,6 @@ def mesh_case(trees: list[tuple[Any, dict[str, Any]]], name: str, reps: int) -> 
             wall[i].append(time.perf_counter() - t)
             cpu[i].append(time.thread_time() - c)
     a, b = results
-    print("debug", np.array_equal(a.force_closure, b.force_closure), np.array_equal(a.margins, b.margins), np.array_equal(a.holds, b.holds))
     same = bool(np.array_equal(a.force_closure, b.force_closure) and np.array_equal(a.margins, b.margins)
                 and np.array_equal(a.holds, b.holds))
     ratio = float(np.median(np.array(wall[1]) / np.array(wall[0])))

@@ -80,11 +80,16 @@ def ray_frames(poses: F, gripper: ParallelJawGripper, yz: F) -> tuple[F, F]:
     half = 0.5 * gripper.max_width
     N = len(poses)
     yz = np.broadcast_to(yz, (N, 2) + yz.shape[-2:])
-    R, t = poses[:, None, None, :3, :3], poses[:, None, None, :3, 3]
-    x = R[..., 0]                                                             # (N, 1, 1, 3)
-    side = np.array([-half, half])[None, :, None, None]
-    # t + x_local x + y_local y + z_local z, broadcast (small batched matmuls are slow in numpy)
-    origins: F = (t + side * x + yz[..., 0:1] * R[..., 1] + yz[..., 1:2] * R[..., 2])
+    if available("numba"):
+        from ._rays_kernel import ray_origins
+
+        origins: F = ray_origins(poses, half, yz)
+    else:
+        R, t = poses[:, None, None, :3, :3], poses[:, None, None, :3, 3]
+        x = R[..., 0]                                                             # (N, 1, 1, 3)
+        side = np.array([-half, half])[None, :, None, None]
+        # t + x_local x + y_local y + z_local z, broadcast (small batched matmuls are slow in numpy)
+        origins = (t + side * x + yz[..., 0:1] * R[..., 1] + yz[..., 1:2] * R[..., 2])
     xa = poses[:, :3, 0]
     directions: F = np.stack([xa, -xa], axis=1)
     return origins, directions

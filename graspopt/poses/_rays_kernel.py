@@ -42,3 +42,20 @@ def plane_hits(tri: NDArray[np.int64], o: NDArray[np.float64], d: NDArray[np.flo
                 travel[i] = t
                 faces[i] = f
     return travel, front, back, faces
+
+
+@njit(cache=True)
+def ray_origins(poses: NDArray[np.float64], half: float, yz: NDArray[np.float64]
+                ) -> NDArray[np.float64]:   # pragma: no cover (compiled)
+    """(N, 2, K, 3) ``t + (-+half) x + y R_y + z R_z`` for pad points ``yz`` (N, 2, K, 2) of poses (N, 4, 4),
+    summed left to right as :func:`graspopt.poses._rays.ray_frames`'s numpy expression."""
+    N, K = poses.shape[0], yz.shape[2]
+    out = np.empty((N, 2, K, 3))
+    for n in range(N):
+        for s in range(2):
+            side = -half if s == 0 else half
+            for k in range(K):
+                y, z = yz[n, s, k, 0], yz[n, s, k, 1]
+                for c in range(3):
+                    out[n, s, k, c] = ((poses[n, c, 3] + side * poses[n, c, 0]) + y * poses[n, c, 1]) + z * poses[n, c, 2]
+    return out
