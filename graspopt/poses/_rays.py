@@ -5,7 +5,9 @@ frame).  It is sampled by ``n x n`` rays through the centres of equal square cel
 ``h = 2 pad_radius / n``, cast along the closing axis towards the grasp centre from where the pad surface
 is at full opening (``x = -max_width / 2`` for jaw 1, ``+max_width / 2`` for jaw 2).  The ray tracer only
 names the first triangle hit; the distance is recomputed in float64 from that triangle's plane, so that a
-face at a known distance gives that distance to rounding.
+face at a known distance gives that distance to rounding.  With numba installed the ray origins and those
+distances are computed in compiled passes (:mod:`graspopt.poses._rays_kernel`) with numpy's arithmetic in
+numpy's order: the same numbers.
 """
 
 from __future__ import annotations
