@@ -14,9 +14,9 @@ else from `contacts_by_rays`, a stand-in that casts one ray along the closing ax
 centre (the first surface point each jaw would meet there, not the full pad closure).
 
     PYTHONPATH=. python benchmarks/bench_sim_agreement.py                 # 80 poses per object
-    PYTHONPATH=. python benchmarks/bench_sim_agreement.py --poses 500     # the full run
-    PYTHONPATH=. python benchmarks/bench_sim_agreement.py --poses 200 --engine both \
-        --report benchmarks/results/sim_agreement_pybullet.md
+    PYTHONPATH=. python benchmarks/bench_sim_agreement.py --poses 500     # MuJoCo, 3 000 poses
+    PYTHONPATH=. python benchmarks/bench_sim_agreement.py --poses 500 --engine both \
+        --out benchmarks/results/sim_trials_500.csv --report benchmarks/results/sim_agreement_500.md
 """
 
 from __future__ import annotations
