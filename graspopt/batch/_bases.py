@@ -89,6 +89,22 @@ def contact_frame(nx, ny, nz, F):  # pragma: no cover - compiled
     F[2, 2] = ny * t1x - nx * t1y
 
 
+@njit(cache=True, error_model="numpy")
+def unit_normals(P, Nn, out):  # pragma: no cover - compiled
+    """out = Nn / |Nn| per contact (the arithmetic of numpy's ``Nn / sqrt((Nn * Nn).sum(axis=2))``), in one
+    pass; returns whether every point and normal is finite and every normal non-zero (else out is not used)."""
+    N, m, _ = P.shape
+    ok = True
+    for g in range(N):
+        for i in range(m):
+            x, y, z = Nn[g, i, 0], Nn[g, i, 1], Nn[g, i, 2]
+            length = math.sqrt(x * x + y * y + z * z)
+            ok &= length > 0.0 and length < np.inf and abs(P[g, i, 0]) < np.inf and abs(P[g, i, 1]) < np.inf \
+                and abs(P[g, i, 2]) < np.inf
+            out[g, i, 0], out[g, i, 1], out[g, i, 2] = x / length, y / length, z / length
+    return ok
+
+
 @njit(cache=True, parallel=True)
 def bases(P, n, mu, tor, d, rtol):  # pragma: no cover - compiled
     """(centre (N, 3), exponent (N,), frames (N, m, 3, 3), basis (N, 6, m d), scaled (N, 6, m d),

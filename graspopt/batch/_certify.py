@@ -42,30 +42,27 @@ def balanced(P, n, g, f, tau, soft):  # pragma: no cover - compiled
     torques about the normalised frame's centre in units of its length."""
     m = P.shape[1]
     cx, cy, cz, e = _frame_of(P, g)
-    rf = np.zeros(3)
-    rt = np.zeros(3)
+    fx_sum = fy_sum = fz_sum = tx_sum = ty_sum = tz_sum = 0.0   # scalars: no allocation per grasp
     size = 0.0
     for i in range(m):
         fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
         rx = math.ldexp(P[g, i, 0] - cx, -e)
         ry = math.ldexp(P[g, i, 1] - cy, -e)
         rz = math.ldexp(P[g, i, 2] - cz, -e)
-        rf[0] += fx
-        rf[1] += fy
-        rf[2] += fz
-        rt[0] += ry * fz - rz * fy
-        rt[1] += rz * fx - rx * fz
-        rt[2] += rx * fy - ry * fx
+        fx_sum += fx
+        fy_sum += fy
+        fz_sum += fz
+        tx_sum += ry * fz - rz * fy
+        ty_sum += rz * fx - rx * fz
+        tz_sum += rx * fy - ry * fx
         size = max(size, abs(fx), abs(fy), abs(fz))
         if soft:
             t_n = math.ldexp(tau[i], -e)      # moment about the inward normal, in units of L
-            rt[0] -= t_n * n[g, i, 0]
-            rt[1] -= t_n * n[g, i, 1]
-            rt[2] -= t_n * n[g, i, 2]
+            tx_sum -= t_n * n[g, i, 0]
+            ty_sum -= t_n * n[g, i, 1]
+            tz_sum -= t_n * n[g, i, 2]
             size = max(size, abs(t_n))
-    resid = 0.0
-    for a in range(3):
-        resid = max(resid, abs(rf[a]), abs(rt[a]))
+    resid = max(abs(fx_sum), abs(fy_sum), abs(fz_sum), abs(tx_sum), abs(ty_sum), abs(tz_sum))
     return resid <= EQ_RTOL * size
 
 

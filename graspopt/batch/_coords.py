@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._linalg import _FAST, _apply_qt, _qr_into, _rank_ratio_into
+from ._linalg import _FAST, _qr_into, _rank_ratio_into
 
 DECIDED = 0        # the path converged: y, s, tau, c are set
 NO_INTERNAL = 1    # no internal force with positive normal force: c solves Wt' c = a
@@ -24,12 +24,12 @@ RANK_FLOOR = 1e-7      # certified sigma_min / sigma_max above which the basis h
 DUAL_SLACK = 1e-9      # relative cone margin an early separating wrench must have in the kernel's own test
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
 def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
     """QR of A = Wt' (n, 6) in place, the rank bound, and x0, E of the module docstring (step 2) in ws.
-    Returns ILL, NO_INTERNAL (the certificate in ws's ``qa``: Q' a) or DECIDED (x0, E set)."""
-    V, beta, K, e, xr, a, b, x0, v, _, E = ws[:11]
-    qa = ws[15]
+    Returns ILL, NO_INTERNAL (ws's ``qa`` holds the indicator a: the certificate solves Wt' c = a) or
+    DECIDED (x0, E set)."""
+    V, beta, K, e, xr = ws[:5]
     n, p = A.shape
     if n < p:
         return ILL
@@ -40,10 +40,19 @@ def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
     _qr_into(A, p, V, beta, K, e)
     if _rank_ratio_into(A, xr) < RANK_FLOOR:
         return ILL
+    return _from_kernel(m, d, ws)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _from_kernel(m, d, ws):  # pragma: no cover - compiled
+    """x0 and E (module docstring, step 2) from the orthonormal basis K of ``ker Wt`` in ws: DECIDED, or
+    NO_INTERNAL with ws's ``qa`` = a (the normal indicator lies in the row space)."""
+    K, a, b, x0, v, E = ws[2], ws[5], ws[6], ws[7], ws[8], ws[10]
+    qa = ws[15]
+    n, k0 = K.shape
     a[:] = 0.0
     for i in range(m):
         a[i * d] = 1.0
-    k0 = n - p
     b[:] = 0.0
     for i in range(m):   # b = K' a: the normal-force rows of K
         for j in range(k0):
@@ -53,7 +62,6 @@ def _kernel_coordinates(A, m, d, ws):  # pragma: no cover - compiled
         nb2 += b[j] * b[j]
     if nb2 <= 1e-24 * n:
         qa[:] = a
-        _apply_qt(V, beta, qa)
         return NO_INTERNAL
     # x0 = K b / |b|^2; E = K H[:, 1:] with H the reflector taking b to -sign(b_0) ||b|| e_1
     nb = np.sqrt(nb2)
@@ -100,7 +108,7 @@ def _single_point_kernel(x0, m, d, c, q, lam):  # pragma: no cover - compiled
     return s
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
 def _dual_separates(x0, K, a, c, q, m, d, lam, r, kr):  # pragma: no cover - compiled
     """Whether the barrier's dual at the current point (cone values c, q), made orthogonal to ``ker Wt``,
     lies strictly inside every cone: then ``r`` (n,) is ``Wt' c`` of a separating wrench c, a "no"

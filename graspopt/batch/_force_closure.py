@@ -31,7 +31,9 @@ class BatchForceClosure:
     margin : ndarray (N,)
         ``m * s*`` as :attr:`graspopt.ForceClosureResult.margin`: for the kernel's "yes" the margin
         measured from the returned witness (a certified lower bound, within ``margin_tol`` of the
-        optimum), for its "no" the path's final value; ``-inf`` without any internal force.
+        optimum), for its "no" the path's final value (with ``margin_tol=inf`` a value at most ``tol``:
+        0 where the certificate is a torque about the line through two contacts, which bounds the
+        margin by 0); ``-inf`` without any internal force.
     status : ndarray (N,) of str
         ``"kernel"``, ``"no internal force"`` (kernel, exact certificate) or ``"single grasp"``
         (decided by :func:`graspopt.force_closure`: rank not certain, friction or torsion outside the

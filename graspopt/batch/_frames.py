@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._grasp_input import COINCIDENT_RTOL
+from .._optional import available
 from ..errors import GraspInputError
 
 MODELS = ("point", "soft", "frictionless")
@@ -121,6 +122,12 @@ def _positions(points: object, normals: object, rows: NDArray[np.intp] | None = 
         raise GraspInputError(f"points: expected shape (N, m, 3) with m >= 2, got {P.shape}")
     if Nn.shape != P.shape:
         raise GraspInputError(f"normals: shape {Nn.shape} differs from points {P.shape}")
+    if available("numba"):   # one compiled pass when every value is good; the checks below name a bad one
+        from ._bases import unit_normals
+        P, Nn = np.ascontiguousarray(P), np.ascontiguousarray(Nn)
+        unit = np.empty_like(Nn)
+        if unit_normals(P, Nn, unit):
+            return P, unit
     for name, arr in (("points", P), ("normals", Nn)):
         if not np.isfinite(arr).all():
             g, i, _ = np.argwhere(~np.isfinite(arr))[0]

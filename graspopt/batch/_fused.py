@@ -3,7 +3,10 @@
 Per grasp, in a thread's own scratch (no allocation per grasp): the
 normalised frame and wrench basis (the conventions of
 :mod:`graspopt.batch._frames`, the arithmetic of
-:func:`graspopt.batch._bases.bases`), the margin program of
+:func:`graspopt.batch._bases.bases`); in verdict-only mode, for point
+contacts, first the torques about the lines through two contacts
+(:mod:`graspopt.batch._early`), which settle most grasps that are not force
+closure without the margin program; then the margin program of
 :mod:`graspopt.batch._kernel`, the world-frame witness or certificate, and
 then the checks of :mod:`graspopt.batch._certify`, which measure that
 returned answer again from the input arrays.  A grasp whose answer fails
@@ -20,7 +23,8 @@ from numba import njit, prange
 
 from ._bases import _first_coincident, contact_frame, frame_of
 from ._certify import certificate_margin, witness_margin
-from ._kernel import DECIDED, NO_INTERNAL, _solve_into, workspace
+from ._early import line_torque
+from ._kernel import DECIDED, NO_INTERNAL, _solve_pairs_into, workspace
 from ._linalg import _FAST
 
 KERNEL, NO_INTERNAL_FORCE, SINGLE = 0, 1, 2   # the codes of the status strings of _force_closure
@@ -30,9 +34,27 @@ KERNEL, NO_INTERNAL_FORCE, SINGLE = 0, 1, 2   # the codes of the status strings 
 def _basis_into(P, n, mu, tor, g, d, ranges, A, F):  # pragma: no cover - compiled
     """A = Wt' (m d, 6) of grasp g (scaled variables) and its frames F (m, 3, 3); returns (centre x, y, z,
     exponent, kernel takes it): ``ranges`` = (mu low, mu high, torsion low, torsion high)."""
-    m = P.shape[1]
     cx, cy, cz, e = frame_of(P, g)
-    ok = True
+    _basis_at(P, n, mu, tor, g, d, cx, cy, cz, e, A, F)
+    return cx, cy, cz, e, _in_range(mu, tor, g, d, e, ranges)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _in_range(mu, tor, g, d, e, ranges):  # pragma: no cover - compiled
+    """Whether the kernel takes grasp g's friction coefficients (and normalised torsion lengths, ``L = 2**e``)."""
+    for i in range(mu.shape[1]):
+        mi = mu[g, i]
+        if d > 1 and mi != 0.0 and not (ranges[0] <= mi <= ranges[1]):
+            return False
+        if d == 4 and not (mi > 0.0 and ranges[2] <= math.ldexp(tor[g, i], -e) <= ranges[3]):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _basis_at(P, n, mu, tor, g, d, cx, cy, cz, e, A, F):  # pragma: no cover - compiled
+    """:func:`_basis_into` in the normalised frame (centre cx, cy, cz, ``L = 2**e``) already found."""
+    m = P.shape[1]
     for i in range(m):
         nx, ny, nz = n[g, i, 0], n[g, i, 1], n[g, i, 2]
         contact_frame(nx, ny, nz, F[i])
@@ -40,8 +62,6 @@ def _basis_into(P, n, mu, tor, g, d, ranges, A, F):  # pragma: no cover - compil
         ry = math.ldexp(P[g, i, 1] - cy, -e)
         rz = math.ldexp(P[g, i, 2] - cz, -e)
         mi = mu[g, i]
-        if d > 1 and mi != 0.0 and not (ranges[0] <= mi <= ranges[1]):
-            ok = False
         for j in range(min(d, 3)):
             fx, fy, fz = F[i, j, 0], F[i, j, 1], F[i, j, 2]
             w = 1.0 if j == 0 else mi
@@ -52,12 +72,9 @@ def _basis_into(P, n, mu, tor, g, d, ranges, A, F):  # pragma: no cover - compil
             row[5] = w * (rx * fy - ry * fx)
         if d == 4:
             gamma = math.ldexp(tor[g, i], -e)
-            if not (mi > 0.0 and ranges[2] <= gamma <= ranges[3]):
-                ok = False
             row = A[i * d + 3]
             row[0], row[1], row[2] = 0.0, 0.0, 0.0
             row[3], row[4], row[5] = gamma * -nx, gamma * -ny, gamma * -nz
-    return cx, cy, cz, e, ok
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -98,14 +115,11 @@ def _world_wrench(c, centre, e, ref, out):  # pragma: no cover - compiled
         out[a] /= norm
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _grasp(P, n, mu, tor, ref, g, d, opts, scratch, out):  # pragma: no cover - compiled
-    """Grasp g from its inputs to a checked row of ``out`` (see :func:`decide_range`)."""
-    gap_stop, growth, decide, tol, rtol = opts[0], opts[1], opts[2], opts[3], opts[4]
-    ws, A, F, y, c, centre, r = scratch
-    fc, margin, code, forces, moments, cert, coincident = out
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _start_row(P, ref, g, r, out):  # pragma: no cover - compiled
+    """r = grasp g's torque reference (its row of ref, or the centroid); its row of ``out`` undecided."""
+    fc, margin, code, forces, moments, cert, _ = out
     m = P.shape[1]
-    soft = d == 4
     for a in range(3):
         if ref.shape[0]:
             r[a] = ref[g, a]
@@ -119,13 +133,42 @@ def _grasp(P, n, mu, tor, ref, g, d, opts, scratch, out):  # pragma: no cover - 
     code[g] = SINGLE
     forces[g] = np.nan
     cert[g] = np.nan
-    if soft:
+    if moments.shape[0]:
         moments[g] = np.nan
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _separated_early(P, n, mu, tor, g, e, atol, c, centre, r, cert):  # pragma: no cover - compiled
+    """Whether a torque about the line through two contacts (:func:`graspopt.batch._early.line_torque`)
+    separates grasp g, checked as every certificate is: then cert (6,) holds it as a unit world wrench
+    with torques about r, else NaN."""
+    if not line_torque(P, n, mu, g, centre[0], centre[1], centre[2], e, c):
+        return False
+    _world_wrench(c, centre, e, r, cert)
+    if certificate_margin(P, n, mu, tor, r, g, cert, False) >= -atol:
+        return True
+    cert[:] = np.nan
+    return False
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _grasp(P, n, mu, tor, ref, g, d, opts, scratch, out):  # pragma: no cover - compiled
+    """Grasp g from its inputs to a checked row of ``out`` (see :func:`decide_range`)."""
+    gap_stop, growth, decide, tol, rtol = opts[0], opts[1], opts[2], opts[3], opts[4]
+    ws, A, F, y, c, centre, r = scratch
+    fc, margin, code, forces, moments, cert, coincident = out
+    m = P.shape[1]
+    soft = d == 4
+    _start_row(P, ref, g, r, out)
     coincident[g] = _first_coincident(P, g, rtol)
-    centre[0], centre[1], centre[2], e, ok = _basis_into(P, n, mu, tor, g, d, opts[5:9], A, F)
-    if not ok or coincident[g] >= 0:
+    centre[0], centre[1], centre[2], e = frame_of(P, g)
+    if coincident[g] >= 0 or not _in_range(mu, tor, g, d, e, opts[5:9]):
         return
-    status, s, upper, _ = _solve_into(A, m, d, gap_stop, growth, decide, decide > 0.0, ws, y, c)
+    if decide > 0.0 and d == 3 and _separated_early(P, n, mu, tor, g, e, opts[9], c, centre, r, cert[g]):
+        margin[g], code[g] = 0.0, KERNEL   # a torque about a line through two contacts separates: s* <= 0
+        return
+    _basis_at(P, n, mu, tor, g, d, centre[0], centre[1], centre[2], e, A, F)
+    status, s, upper, _ = _solve_pairs_into(A, P, g, mu, F, m, d, gap_stop, growth, decide, decide > 0.0, ws, y, c)
     if status == DECIDED:
         _world_forces(y, mu, tor, g, d, e, F, forces[g], moments[g] if soft else y)
         wm, wok = witness_margin(P, n, mu, tor, g, forces[g], moments[g] if soft else y, soft)

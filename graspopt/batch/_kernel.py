@@ -9,7 +9,9 @@ second-order cone ``y_0 >= ||y_1:||``):
    orthonormal basis ``K`` of ``ker Wt``.  ``1 / (||R||_F ||R^-1||_F)`` is a
    lower bound on ``sigma_min / sigma_max`` of the basis: the grasp has full
    rank for certain when it exceeds ``RANK_FLOOR`` (else the grasp is left
-   to the single-grasp path).
+   to the single-grasp path).  Three or four point contacts with friction take
+   ``K`` from the pair compressions and the rank bound from the Gram matrix
+   instead (:mod:`graspopt.batch._pairs`), where those tests are certain.
 2. **Coordinates.**  ``x0`` is the projection of the normal indicator ``a``
    onto ``ker Wt``, scaled to unit normal-force sum, and ``E`` an orthonormal
    basis of the directions of ``ker Wt`` with zero normal-force sum, so that
@@ -50,6 +52,7 @@ from numba import njit, prange
 from ._coords import (DECIDED, ILL, NO_INTERNAL, RANK_FLOOR, STALLED, _dual_separates, _kernel_coordinates,
                       _single_point_kernel)
 from ._linalg import _FAST, _apply_qt, _cholesky_solve, _factored_solve, _solve_upper_into
+from ._pairs import gram_solve, pair_coordinates
 
 __all__ = ["DECIDED", "ILL", "NO_INTERNAL", "RANK_FLOOR", "STALLED", "margins", "workspace"]
 
@@ -306,7 +309,8 @@ def workspace(m, d):  # pragma: no cover - compiled
     return (np.zeros((n, p)), np.zeros(p), np.zeros((n, k0)), np.zeros(n), np.zeros(p), np.zeros(n),
             np.zeros(k0), np.zeros(n), np.zeros(k0), np.zeros(n), np.zeros((n, k)), np.zeros(n), np.zeros((m, d)),
             np.zeros(m), np.zeros(n), np.zeros(n), np.zeros(k), np.zeros((k + 1, k + 1)), np.zeros((k + 1, k + 1)),
-            np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k), np.zeros(n))
+            np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k + 1), np.zeros(k), np.zeros(n),
+            np.zeros((p, p)))
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -315,25 +319,54 @@ def _one(Wt, m, d, gap_stop, growth, decide, y_out, c_out):  # pragma: no cover 
     return _solve_into(Wt.T.copy(), m, d, gap_stop, growth, decide, False, workspace(m, d), y_out, c_out)
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
 def _solve_into(A, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out):  # pragma: no cover - compiled
     """One grasp from A = Wt' (n, 6; overwritten) with the scratch ws of :func:`workspace`: fills y_out (n,)
     and c_out (6,); returns (status, s, upper, Newton steps) with ``upper = s + 2 nu / t`` the bound on
     ``s*`` of an approximately centred point (0 where ``quick`` found a separating wrench on the way,
     see :func:`_path_into`)."""
-    V, beta, K, e, xr, a, b, x0, v, _, E, y, c, q, lam, qa, w, H, L, g, u, z, dz, w_new, dy = ws
-    n = A.shape[0]
     status = _kernel_coordinates(A, m, d, ws)
+    return _solve_from(status, False, A, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _solve_pairs_into(A, P, g, mu, F, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out
+                      ):  # pragma: no cover - compiled
+    """:func:`_solve_into` for grasp g of P with its frames F, the kernel from pair compressions
+    (:mod:`graspopt.batch._pairs`) where that route takes the grasp, else the QR."""
+    status = pair_coordinates(A, P, g, mu, F, m, d, ws, ws[25])
+    gram = status != ILL
+    if not gram:
+        status = _kernel_coordinates(A, m, d, ws)
+    return _solve_from(status, gram, A, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _certificate(gram, A, ws, r, c_out):  # pragma: no cover - compiled
+    """c_out (6,) solving ``Wt' c = r`` (r (n,) in the row space, overwritten): with the Gram factor of
+    the pair route, or the QR of A (R in its upper triangle, reflectors in ws)."""
+    if gram:
+        gram_solve(A, ws[25], r, ws[4], c_out)
+    else:
+        _apply_qt(ws[0], ws[1], r)
+        _solve_upper_into(A, r, c_out)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _solve_from(status, gram, A, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out
+                ):  # pragma: no cover - compiled
+    """:func:`_solve_into` once the kernel coordinates are in ws (``status``; ``gram``: the pair route's)."""
+    V, beta, K, e, xr, a, b, x0, v, _, E, y, c, q, lam, qa, w, H, L, g, u, z, dz, w_new, dy, _R = ws
+    n = A.shape[0]
     if status == ILL:
         return ILL, np.nan, np.nan, 0
-    if status == NO_INTERNAL:
-        _solve_upper_into(A, qa, c_out)
-        return NO_INTERNAL, -np.inf, -np.inf, 0
-    if n - A.shape[1] == 1:
+    s, upper, steps = -np.inf, -np.inf, 0
+    if status == DECIDED and n - A.shape[1] == 1:
         y_out[:] = x0
         s = _single_point_kernel(x0, m, d, c, q, lam)
-        upper, steps = s, 0
-    else:
+        upper = s
+        _dual_residual(x0, lam, a, qa)
+    elif status == DECIDED:
         s, t, ok, steps = _path_into(x0, E, m, d, gap_stop, growth, decide, y, c, q, w, H, L, g, u, z, dz,
                                      w_new, dy, quick, K, a, lam, qa, b)
         y_out[:] = y
@@ -341,24 +374,27 @@ def _solve_into(A, m, d, gap_stop, growth, decide, quick, ws, y_out, c_out):  # 
             return STALLED, s, np.nan, steps
         if not np.isfinite(t):   # stopped early at a witness: no dual
             return DECIDED, s, np.inf, steps
-        if t == 0.0:             # stopped early at a separating wrench: qa holds Wt' c
-            _apply_qt(V, beta, qa)
-            _solve_upper_into(A, qa, c_out)
-            return DECIDED, s, 0.0, steps
-        for i in range(m):
-            scale = 2.0 / (t * q[i])
-            lam[i * d] = scale * c[i, 0]
-            for j in range(1, d):
-                lam[i * d + j] = -scale * c[i, j]
-        upper = s + 2.0 * (2.0 * m) / t
+        upper = 0.0              # t == 0: stopped early at a separating wrench, qa holds Wt' c
+        if t > 0.0:
+            for i in range(m):
+                scale = 2.0 / (t * q[i])
+                lam[i * d] = scale * c[i, 0]
+                for j in range(1, d):
+                    lam[i * d + j] = -scale * c[i, j]
+            upper = s + 2.0 * (2.0 * m) / t
+            _dual_residual(x0, lam, a, qa)
+    _certificate(gram, A, ws, qa, c_out)   # NO_INTERNAL: qa holds a
+    return status, s, upper, steps
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _dual_residual(x0, lam, a, r):  # pragma: no cover - compiled
+    """r = lam - (x0 . lam) a: the dual multipliers less their value, ``Wt' c`` of the separating wrench."""
     tau = 0.0
-    for i in range(n):
+    for i in range(x0.shape[0]):
         tau += x0[i] * lam[i]
-    for i in range(n):
-        qa[i] = lam[i] - tau * a[i]
-    _apply_qt(V, beta, qa)
-    _solve_upper_into(A, qa, c_out)
-    return DECIDED, s, upper, steps
+    for i in range(x0.shape[0]):
+        r[i] = lam[i] - tau * a[i]
 
 
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=_FAST)
