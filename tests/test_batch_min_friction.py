@@ -136,6 +136,15 @@ def pair_roots(p: np.ndarray, n: np.ndarray) -> np.ndarray:
     return out
 
 
+def plane_roots(p, n):
+    """Per grasp of three point contacts, the largest tangent of a normal's elevation off the contacts'
+    plane (every internal force lies in that plane)."""
+    N = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    z = np.abs(np.einsum("gij,gj->gi", n, N))
+    return (z / np.sqrt(1 - z ** 2)).max(axis=1)
+
+
 def test_three_point_contacts_closed_by_the_compiled_search():
     """Three point contacts: the compiled search closes at least 99% of the brackets (the per-trial
     search closed about 96%); where it needed no trial (the pair closed form) mu* is the best pair's
@@ -146,7 +155,36 @@ def test_three_point_contacts_closed_by_the_compiled_search():
     closed = np.flatnonzero((r.status == "kernel") & (r.solves == 0))
     assert len(closed) > 0.15 * len(p)
     unit = n / np.linalg.norm(n, axis=2, keepdims=True)
-    np.testing.assert_allclose(r.mu[closed], pair_roots(p[closed], unit[closed]).min(axis=1), rtol=REL)
+    pair, plane = pair_roots(p, unit).min(axis=1), plane_roots(p, unit)
+    # every internal force lies in the contacts' plane: no bracket ends below the plane bound
+    kernel = r.status == "kernel"
+    assert (r.mu[kernel] >= plane[kernel] * (1 - 1e-12)).all()
+    # the closed forms close a bracket on the best squeeze tangent or on the plane bound
+    on_pair = np.isclose(r.mu[closed], pair[closed], rtol=REL, atol=0)
+    on_plane = np.isclose(r.mu[closed], plane[closed], rtol=REL, atol=0)
+    assert (on_pair | on_plane).all()
+    assert on_pair.sum() > 0.15 * len(p) and on_plane.sum() > 0.15 * len(p)
     for i in closed[:25]:
         s = go.min_friction(go.Grasp.from_arrays(p[i], n[i], mu=1.0))
         assert r.lower[i] <= s.mu * (1 + REL) and s.lower <= r.mu[i] * (1 + REL)
+
+
+@pytest.mark.parametrize("tilt", [0.05, 0.3, 0.7])
+def test_three_point_contacts_held_by_their_plane(tilt):
+    """Three contacts on an equilateral triangle, normals pointing away from its centre, the first one
+    tilted by ``tilt`` radians out of the plane: the internal forces lie in the plane, so mu* is
+    ``tan(tilt)`` (forces towards the centre); the closed form brackets it without a trial, and the
+    bracket is invariant under a rigid motion."""
+    ang = np.array([0.0, 2.0, 4.0]) * np.pi / 3
+    p = 0.04 * np.stack([np.cos(ang), np.sin(ang), np.zeros(3)], axis=1)
+    n = p / 0.04
+    n[0] = np.cos(tilt) * n[0] + np.sin(tilt) * np.array([0.0, 0.0, 1.0])
+    rot, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))
+    P = np.stack([p, p @ rot.T + 0.2])
+    Nn = np.stack([n, n @ rot.T])
+    r = gb.min_friction(P, Nn, fallback=False)
+    assert (r.status == "kernel").all() and (r.solves == 0).all()
+    np.testing.assert_allclose(r.mu, np.tan(tilt), rtol=1e-9)
+    np.testing.assert_allclose(r.lower, np.tan(tilt), rtol=1e-9)
+    s = go.min_friction(go.Grasp.from_arrays(p, n, mu=1.0))
+    assert s.lower <= np.tan(tilt) * (1 + REL) and np.tan(tilt) <= s.mu * (1 + REL)

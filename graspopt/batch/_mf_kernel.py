@@ -17,9 +17,10 @@ Per grasp, in the normalised frame with the *unscaled* local forces ``x = (f_n, 
    the bracket), the margin ``s`` drops where the new cones cut the point off, and the path goes on
    with ``t`` multiplied by ``T_GROWTH``: one path replaces a full barrier solve per trial.
 
-Before the path, three point contacts try the closed form of :mod:`graspopt.batch._mf_pairs` (the
-optimum squeezes one pair); from the centres with a small duality gap, point contacts try Newton on the
-optimality conditions (:mod:`graspopt.batch._mf_polish`), which ends on both bracket ends to rounding.
+Before the path (and before the kernel's QR, which only the path needs), three point contacts try
+the closed forms of :mod:`graspopt.batch._mf_plane` (the contacts' plane: the contact whose normal
+leans furthest off it limits) and :mod:`graspopt.batch._mf_pairs` (the optimum squeezes one pair);
+from the centres with a small duality gap, point contacts try Newton on the optimality conditions (:mod:`graspopt.batch._mf_polish`), which ends on both bracket ends to rounding.
 The search stops when the bracket is below the target; its witness and certificate are returned for
 the numpy checks, which decide everything (nothing here is trusted).
 
@@ -27,7 +28,7 @@ The bracket ends of a primal point and a dual wrench, and the polish tries, are 
 :mod:`graspopt.batch._mf_ends`.
 
 numba's disk cache (``cache=True``) does not notice edits to the functions this module calls in
-other modules (``_kernel``, ``_mf_ends``, ``_mf_pairs``, ``_mf_polish``, ``_linalg``): after
+other modules (``_kernel``, ``_mf_ends``, ``_mf_pairs``, ``_mf_plane``, ``_mf_polish``, ``_linalg``): after
 changing those, delete ``graspopt/batch/__pycache__`` (or set ``NUMBA_CACHE_DIR``).
 """
 
@@ -39,6 +40,7 @@ from numba import njit, prange
 from ._linalg import _FAST, _apply_qt, _qr_kernel, _rank_ratio, _solve_upper
 from ._kernel import _cone_values, _damped_step, _newton, _predict
 from ._mf_pairs import pair_bracket
+from ._mf_plane import plane_bracket
 from ._mf_ends import _certificate_root, _settled, _take, _try_polish, _witness_root
 
 SETTLED = 0        # the bracket is below the target: x (witness) and c (certificate) are set
@@ -195,13 +197,18 @@ def _finite(W):  # pragma: no cover - compiled
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _closed_form(W, gamma, P, F, m, d, rel_gap, ends, x_out, c_out):  # pragma: no cover - compiled
-    """Three point contacts: ends tightened by the closed form of a squeezed pair (:mod:`._mf_pairs`);
-    whether that settles the bracket."""
+    """Three point contacts: ends tightened by the closed forms of a squeezed pair (:mod:`._mf_pairs`) and
+    of the contacts' plane (:mod:`._mf_plane`); whether that settles the bracket."""
     p, n = W.shape
-    xp, cp = np.zeros(n), np.zeros(p)
-    if not pair_bracket(P, F, xp, cp)[1]:
-        return False
-    _take(W, gamma, m, d, xp, cp, ends, x_out, c_out, np.zeros(n))
+    xp, cp, g = np.zeros(n), np.zeros(p), np.zeros(n)
+    # the plane's first: where both close, its witness loads the limiting contact well, while the
+    # squeeze's loads it with a trace whose root carries the rounding of that tiny force
+    if plane_bracket(P, F, xp, cp)[1]:   # xp stays zero (no witness, root inf) unless found
+        _take(W, gamma, m, d, xp, cp, ends, x_out, c_out, g)
+        if _settled(ends, rel_gap):
+            return True
+    if pair_bracket(P, F, xp, cp)[1]:
+        _take(W, gamma, m, d, xp, cp, ends, x_out, c_out, g)
     return _settled(ends, rel_gap)
 
 
@@ -330,14 +337,18 @@ def _search_one(W, gamma, P, F, m, d, rel_gap, max_trials, max_steps, x_out, c_o
     Newton steps)."""
     if not _finite(W):
         return ILL, np.inf, 0.0, 0, 0
+    ends = np.zeros(2)
+    ends[0] = np.inf
+    # the closed forms need no kernel basis: its QR only for the grasps they leave open
+    if m == 3 and d == 3 and _closed_form(W, gamma, P, F, m, d, rel_gap, ends, x_out, c_out):
+        return SETTLED, ends[0], ends[1], 0, 0
     ok, R, V, beta, x0, E = _kernel_basis(W, m, d)
     if not ok:
         return ILL, np.inf, 0.0, 0, 0
-    ends = np.zeros(2)
-    ends[0] = _witness_root(x0, gamma, m, d)
-    x_out[:] = x0
-    if m == 3 and d == 3 and _closed_form(W, gamma, P, F, m, d, rel_gap, ends, x_out, c_out):
-        return SETTLED, ends[0], ends[1], 0, 0
+    up = _witness_root(x0, gamma, m, d)
+    if up < ends[0]:
+        ends[0] = up
+        x_out[:] = x0
     settled, trials, steps = _trace(W, gamma, m, d, rel_gap, max_trials, max_steps, R, V, beta, x0, E, ends,
                                     x_out, c_out)
     return (SETTLED if settled else UNSETTLED), ends[0], ends[1], trials, steps

@@ -1,8 +1,8 @@
 """Batched minimum friction: a certified bracket on ``mu*`` per grasp, from safeguarded Newton steps.
 
 First, one compiled search per grasp (:mod:`graspopt.batch._mf_kernel`) runs the whole search in
-numba: for three point contacts the closed form of a squeezed pair, then one barrier path whose trial
-coefficient follows Newton's estimate, and Newton on the optimality conditions for point contacts.  It
+numba: for three point contacts the closed forms of the contacts' plane and of a squeezed pair, then
+one barrier path whose trial coefficient follows Newton's estimate, and Newton on the optimality conditions for point contacts.  It
 returns one witness and one dual wrench per grasp; their roots (below) are computed again here, in
 numpy, from the witness after balancing and from the wrench, and only those give bracket ends.  The
 grasps whose checked bracket is not yet below ``rel_gap`` go on with the per-trial search below.
@@ -79,8 +79,8 @@ class BatchMinFriction:
         ``"kernel"`` or ``"single grasp"`` (bracket from :func:`graspopt.min_friction`, or, with
         ``fallback=False``, the kernel's unfinished bracket).
     solves : ndarray (N,)
-        Trial coefficients per grasp: those of the compiled search (0 where the closed form of a
-        squeezed pair settled the bracket) plus the kernel solves of the per-trial search.
+        Trial coefficients per grasp: those of the compiled search (0 where a closed form settled
+        the bracket) plus the kernel solves of the per-trial search.
     """
 
     mu: NDArray[np.float64]
