@@ -40,7 +40,7 @@ from numba import njit, prange
 from ._linalg import _FAST, _apply_qt, _qr_kernel, _rank_ratio, _solve_upper
 from ._kernel import _cone_values, _damped_step, _newton, _predict
 from ._mf_pairs import pair_bracket
-from ._mf_plane import plane_bracket
+from ._mf_plane import plane_bracket, spread
 from ._mf_ends import _certificate_root, _settled, _take, _try_polish, _witness_root
 
 SETTLED = 0        # the bracket is below the target: x (witness) and c (certificate) are set
@@ -197,8 +197,11 @@ def _finite(W):  # pragma: no cover - compiled
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _closed_form(W, gamma, P, F, m, d, rel_gap, ends, x_out, c_out):  # pragma: no cover - compiled
-    """Three point contacts: ends tightened by the closed forms of a squeezed pair (:mod:`._mf_pairs`) and
-    of the contacts' plane (:mod:`._mf_plane`); whether that settles the bracket."""
+    """Three point contacts spread enough for a certain full rank (:func:`._mf_plane.spread`): ends
+    tightened by the closed forms of the contacts' plane (:mod:`._mf_plane`) and of a squeezed pair
+    (:mod:`._mf_pairs`); whether that settles the bracket."""
+    if not spread(P)[1]:
+        return False
     p, n = W.shape
     xp, cp, g = np.zeros(n), np.zeros(p), np.zeros(n)
     # the plane's first: where both close, its witness loads the limiting contact well, while the

@@ -29,6 +29,25 @@ from ._linalg import _FAST
 from ._mf_pairs import _cross, _dot, _lin, _local, _row
 
 ARC_FLOOR = 1e-9       # the common arc's half-width (radians) below which no witness is taken
+# the closed forms take a triangle only when |(p1 - p0) x (p2 - p0)| is at least this share of its longest
+# edge squared (the sine of its smallest angle, about): then the wrench basis has full rank for certain,
+# which a witness and a certificate alone do not show (thinner triangles go to the kernel's rank test)
+SPREAD_FLOOR = 1e-6
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def spread(P):  # pragma: no cover - compiled
+    """(unit normal of the plane of the three points P (3, 3), whether the triangle is spread enough for
+    the closed forms: SPREAD_FLOOR)."""
+    N = _cross(_lin(1.0, _row(P, 1), -1.0, _row(P, 0)), _lin(1.0, _row(P, 2), -1.0, _row(P, 0)))
+    size = np.sqrt(_dot(N, N))
+    edge = 0.0
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        e = _lin(1.0, _row(P, j), -1.0, _row(P, i))
+        edge = max(edge, _dot(e, e))
+    if not (size >= SPREAD_FLOOR * edge and size > 0.0 and np.isfinite(size)):
+        return N, False
+    return _lin(1.0 / size, N, 0.0, N), True
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -121,11 +140,9 @@ def _witness(P, F, i, j, k, N, mu, x):  # pragma: no cover - compiled
 def plane_bracket(P, F, x_out, c_out):  # pragma: no cover - compiled
     """Three point contacts at P (3, 3) with frames F (3, 3, 3) (rows ``(-n, t1, t2)``): (mu_k, certificate
     found, witness found); c_out (6,) and x_out (9,) filled when found."""
-    N = _cross(_lin(1.0, _row(P, 1), -1.0, _row(P, 0)), _lin(1.0, _row(P, 2), -1.0, _row(P, 0)))
-    size = np.sqrt(_dot(N, N))
-    if not (size > 0.0 and np.isfinite(size)):
+    N, ok = spread(P)
+    if not ok:
         return 0.0, False, False
-    N = _lin(1.0 / size, N, 0.0, N)
     k, best = 0, -1.0
     for c in range(3):
         tk = _in_plane(F, c, N)[2]

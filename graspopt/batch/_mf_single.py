@@ -116,13 +116,11 @@ def _world_witness(x, F, d, e, f, tau):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def bracket(P, n, tor, ref, d, opts, f, tau, cert):  # pragma: no cover - compiled
-    """Grasp 0 of P, n (1, m, 3; unit outward normals), tor (1, m) (torsion lengths, soft), ref (3,), d
-    variables per contact, ``opts`` = (relative gap, trial budget, Newton step budget, certificate atol, torsion
-    low, torsion high):
-    (code, upper, lower, trials) with f (m, 3), tau (m,) and cert (6,) the world witness and certificate.
-    ``code`` is SETTLED when the search closed its bracket and both ends passed the checks (upper and lower
-    are then the checked ends), else ILL, UNSETTLED or CHECK_FAILED (the general path decides)."""
+def checked_ends(P, n, tor, ref, d, opts, f, tau, cert):  # pragma: no cover - compiled
+    """Steps 1-4 (module docstring) on grasp 0 of P, n (1, m, 3), tor (1, m) with the ``opts`` of
+    :func:`bracket`: (search status, upper, lower, trials), both ends measured by the checks (``inf`` and
+    0 where none holds; the lower end 0 also where its certificate's margin is below ``-atol``), with f
+    (m, 3), tau (m,) and cert (6,) the world witness and certificate."""
     m = P.shape[1]
     rel_gap, max_trials, max_steps, atol = opts[0], int(opts[1]), int(opts[2]), opts[3]
     ranges = np.array([1.0, 1.0, opts[4], opts[5]])
@@ -132,17 +130,36 @@ def bracket(P, n, tor, ref, d, opts, f, tau, cert):  # pragma: no cover - compil
         return ILL, np.inf, 0.0, 0
     x, c = np.zeros(m * d), np.zeros(6)
     status, _, _, trials, _ = _search_one(W, gamma, Pl, F, m, d, rel_gap, max_trials, max_steps, x, c)
-    if status != SETTLED:
-        return status, np.inf, 0.0, trials
+    if status == ILL:       # rank not certain: no ends (W W' may be singular)
+        return ILL, np.inf, 0.0, trials
     soft = d == 4
     _world_witness(_balance(W, x), F, d, e, f, tau)
     _world_wrench(_purified(W, c, m, d), centre, e, ref, cert)
     upper = witness_root(P, n, tor, f, tau, soft)
-    lower = certificate_root(P, n, tor, ref, cert, soft)
+    lower = max(certificate_root(P, n, tor, ref, cert, soft), 0.0)
+    if lower > 0.0 and certificate_margin(P, n, np.full((1, m), lower), tor, ref, 0, cert, soft) < -atol:
+        lower = 0.0
+    return status, upper, lower, trials
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def bracket(P, n, tor, ref, d, opts, f, tau, cert):  # pragma: no cover - compiled
+    """Grasp 0 of P, n (1, m, 3; unit outward normals), tor (1, m) (torsion lengths, soft), ref (3,), d
+    variables per contact, ``opts`` = (relative gap, trial budget, Newton step budget, certificate atol, torsion
+    low, torsion high):
+    (code, upper, lower, trials) with f (m, 3), tau (m,) and cert (6,) the world witness and certificate.
+    ``code`` is SETTLED when the search closed its bracket and both ends passed the checks (upper and lower
+    are then the checked ends), else ILL, UNSETTLED or CHECK_FAILED (the general path decides)."""
+    status, upper, lower, trials = checked_ends(P, n, tor, ref, d, opts, f, tau, cert)
+    if status != SETTLED:
+        return status, np.inf, 0.0, trials
+    return (SETTLED if settled(upper, lower, opts[0]) else CHECK_FAILED), upper, lower, trials
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def settled(upper, lower, rel_gap):  # pragma: no cover - compiled
+    """Whether checked ends close a bracket below rel_gap that does not cross beyond rounding."""
     # the ends must also not cross beyond rounding: a witness below a certificate's root shows that one of
     # them holds only to tolerance (a contact pushing with a share near MIN_PUSH against pairings near
     # IDLE_RTOL, seen on nearly squeezed pairs), where the general path's answer is the better one
-    settled = 0.0 < lower <= upper * (1.0 + CROSSING_RTOL) and upper <= lower * (1.0 + rel_gap)
-    if settled and certificate_margin(P, n, np.full((1, m), lower), tor, ref, 0, cert, soft) < -atol:
-        settled = False
-    return (SETTLED if settled else CHECK_FAILED), upper, lower, trials
+    return 0.0 < lower <= upper * (1.0 + CROSSING_RTOL) and upper <= lower * (1.0 + rel_gap)

@@ -1,11 +1,13 @@
 """Batched minimum friction: a certified bracket on ``mu*`` per grasp, from safeguarded Newton steps.
 
-First, one compiled search per grasp (:mod:`graspopt.batch._mf_kernel`) runs the whole search in
-numba: for three point contacts the closed forms of the contacts' plane and of a squeezed pair, then
-one barrier path whose trial coefficient follows Newton's estimate, and Newton on the optimality conditions for point contacts.  It
-returns one witness and one dual wrench per grasp; their roots (below) are computed again here, in
-numpy, from the witness after balancing and from the wrench, and only those give bracket ends.  The
-grasps whose checked bracket is not yet below ``rel_gap`` go on with the per-trial search below.
+First, one compiled pass per grasp (:mod:`graspopt.batch._mf_batch`) runs the whole search of
+:mod:`graspopt.batch._mf_kernel` in numba: for three point contacts the closed forms of the contacts'
+plane and of a squeezed pair, then one barrier path whose trial coefficient follows Newton's
+estimate, and Newton on the optimality conditions for point contacts.  Its witness and dual wrench are
+mapped to the world frame and measured again from the caller's arrays
+(:mod:`graspopt.batch._mf_verify`: the witness balanced, the wrench in every dual cone at the lower
+end), and only those measured roots give bracket ends.  The grasps whose checked bracket is not yet
+below ``rel_gap`` go on with the per-trial search below, whose ends are computed here, in numpy.
 
 Every kernel solve of the margin program at a trial coefficient ``mu`` (``nu
 = 1 / mu``) gives, after the numpy checks, up to two bracket ends in closed
@@ -46,8 +48,9 @@ from .._optional import require
 from ..errors import GraspInputError
 from ._check import witness_margins
 from ._force_closure import SINGLE, _subset
+from .._grasp_input import COINCIDENT_RTOL
 from ._launch import launch
-from ._frames import MU_RANGE, Batch, prepare
+from ._frames import MU_RANGE, TORSION_RANGE, VARIABLES, Batch, checked_arrays, prepare, raise_coincident
 
 KERNEL = "kernel"
 MIN_PUSH = 1e-9        # a witness counts only if every contact pushes with this share of the total or more
@@ -106,7 +109,7 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
     The program and conventions of :func:`graspopt.min_friction` (force closure, every point or soft
     contact with the same ``mu``; outward surface normals, forces pushing inward, SI units, torques
     about the grasp's normalised frame, which does not change the answer), with the bracket ends
-    computed from kernel solves (see the module :mod:`graspopt.batch`) and checked in numpy.
+    computed from kernel solves (see the module :mod:`graspopt.batch`) and measured again from the inputs.
 
     Parameters
     ----------
@@ -139,8 +142,6 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
         numba is not installed (``pip install "graspopt[batch]"``).
     """
     require("numba", "graspopt.batch")
-    from . import _kernel
-
     if model not in ("point", "soft"):
         raise GraspInputError(f"model: min_friction takes 'point' or 'soft', got {model!r}")
     if not (np.isfinite(rel_gap) and rel_gap >= 1e-9):
@@ -149,59 +150,71 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
         raise GraspInputError(f"tol: must be a positive finite number, got {tol}")
     if isinstance(max_solves, bool) or int(max_solves) != max_solves or max_solves < 1:
         raise GraspInputError(f"max_solves: must be a positive integer, got {max_solves}")
-    batch = prepare(points, normals, 1.0, model, torsion)
-    N, m = batch.mu.shape
-    st = _Search(batch, tol, rel_gap)
-    st.failed |= ~batch.kernel_ok
-    _compiled_search(st, int(max_solves))
-    for _ in range(int(max_solves)):
+    P, n, _, tor = checked_arrays(points, normals, 1.0, model, torsion)
+    N, m, _ = P.shape
+    hi, lo, solves = _compiled_search(P, n, tor, model, tol, rel_gap, int(max_solves))
+    rest = np.flatnonzero(~_closed(lo, hi, rel_gap))
+    out_status = np.full(N, KERNEL, dtype=object)
+    if len(rest):
+        st = _per_trial(prepare(P[rest], n[rest], 1.0, model, tor[rest] if model == "soft" else None, rest),
+                        tol, rel_gap, int(max_solves), lo[rest], hi[rest], solves[rest])
+        todo = np.flatnonzero(~st.converged())
+        out_status[rest[todo]] = SINGLE
+        if fallback and len(todo):
+            st.take_single(todo, model)
+        lo[rest], hi[rest], solves[rest] = st.lo, st.hi, st.solves
+    lower = np.minimum(lo, hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gap = np.where(lower > 0, hi / np.where(lower > 0, lower, 1.0) - 1.0, np.inf)
+    gap = np.where((hi == lower) & ((lower == 0) | np.isinf(lower)), 0.0, gap)
+    return BatchMinFriction(mu=hi, lower=lower, gap=gap, status=out_status.astype(str), solves=solves)
+
+
+def _closed(lo: NDArray[np.float64], hi: NDArray[np.float64], rel_gap: float) -> NDArray[np.bool_]:
+    out: NDArray[np.bool_] = (lo > 0) & np.isfinite(hi) & (hi <= lo * (1.0 + rel_gap))
+    return out
+
+
+def _compiled_search(P: NDArray[np.float64], n: NDArray[np.float64], tor: NDArray[np.float64], model: str,
+                     tol: float, rel_gap: float, max_solves: int
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """The compiled search with its checks (:mod:`graspopt.batch._mf_batch`) on every grasp: the checked
+    (upper, lower) ends and the trials per grasp (ends that cross beyond rounding are dropped: one of
+    them holds only to tolerance).  ``GraspInputError`` for a grasp with coincident contacts."""
+    from ..analysis._kernel_route import CERTIFICATE_ATOL
+    from . import _mf_batch, _mf_kernel
+    from ._mf_single import CROSSING_RTOL
+
+    opts = np.array([rel_gap, max_solves, _mf_kernel.MAX_NEWTON, min(10.0 * tol, CERTIFICATE_ATOL),
+                     TORSION_RANGE[0], TORSION_RANGE[1]])
+    with launch(len(P)):
+        _, hi, lo, trials, coincident = _mf_batch.brackets(P, n, tor, VARIABLES[model], opts, COINCIDENT_RTOL)
+    raise_coincident(coincident, P.shape[1])
+    cross = lo > hi * (1.0 + CROSSING_RTOL)
+    return np.where(cross, np.inf, hi), np.where(cross, 0.0, lo), trials
+
+
+def _per_trial(b: Batch, tol: float, rel_gap: float, max_solves: int, lo: NDArray[np.float64],
+               hi: NDArray[np.float64], solves: NDArray[np.int64]) -> "_Search":
+    """The per-trial search (module docstring) on the grasps of b from the checked brackets [lo, hi]."""
+    from . import _kernel
+
+    m = b.mu.shape[1]
+    st = _Search(b, tol, rel_gap)
+    st.lo, st.hi, st.solves = lo.copy(), hi.copy(), solves.copy()
+    st.failed |= ~b.kernel_ok
+    both = (lo > 0) & np.isfinite(hi)
+    st.trial = np.where(both, np.sqrt(np.where(both, lo * hi, 1.0)),
+                        np.where(np.isfinite(hi), hi / GROWTH, np.where(lo > 0, lo * GROWTH, 1.0)))
+    for _ in range(max_solves):
         act = np.flatnonzero(~st.converged() & ~st.failed)
         if not len(act):
             break
-        sub = _at(batch, act, st.trial[act])
+        sub = _at(b, act, st.trial[act])
         with launch(len(act)):
             status, s, _, y, c, _ = _kernel.margins(sub.scaled, m, sub.d, GAP_STOP / m)
         st.update(act, sub, status == _kernel.DECIDED, s, y * sub.scale, c)
-    out_status = np.full(N, KERNEL, dtype=object)
-    todo = np.flatnonzero(~st.converged())
-    out_status[todo] = SINGLE
-    if fallback and len(todo):
-        st.take_single(todo, model)
-    lower = np.minimum(st.lo, st.hi)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gap = np.where(lower > 0, st.hi / np.where(lower > 0, lower, 1.0) - 1.0, np.inf)
-    gap = np.where((st.hi == lower) & ((lower == 0) | np.isinf(lower)), 0.0, gap)
-    return BatchMinFriction(mu=st.hi, lower=lower, gap=gap, status=out_status.astype(str), solves=st.solves)
-
-
-def _compiled_search(st: "_Search", max_solves: int) -> None:
-    """The compiled search (:mod:`graspopt.batch._mf_kernel`) on every grasp the kernel takes; its
-    witnesses and certificates are checked here (balanced witness, exact roots in numpy) and give the
-    brackets the per-trial search starts from."""
-    from . import _mf_kernel
-
-    b = st.batch
-    run = np.flatnonzero(b.kernel_ok)
-    if not len(run):
-        return
-    N, m = b.mu.shape
-    sub = b if len(run) == N else _subset(b, run)
-    gamma = np.ascontiguousarray(np.ldexp(sub.torsion, -sub.exponent[:, None]))
-    local = np.ascontiguousarray(np.ldexp(sub.points - sub.centre[:, None, :], -sub.exponent[:, None, None]))
-    with launch(len(run)):
-        _, _, _, trials, _, x, c = _mf_kernel.search(np.ascontiguousarray(sub.basis), gamma, local,
-                                                     np.ascontiguousarray(sub.frames), m, sub.d,
-                                                     st.rel_gap, max_solves)
-    x = balanced(sub, x)
-    yes = witness_margins(sub, x)[1]
-    st.hi[run] = np.where(yes, witness_root(sub, x), np.inf)
-    st.lo[run] = np.maximum(certificate_root(sub, c), 0.0)
-    st.solves[run] = trials
-    # the per-trial search goes on from the checked bracket
-    lo, hi = st.lo[run], st.hi[run]
-    both = (lo > 0) & np.isfinite(hi)
-    st.trial[run] = np.where(both, np.sqrt(np.where(both, lo * hi, 1.0)),
-                             np.where(np.isfinite(hi), hi / GROWTH, np.where(lo > 0, lo * GROWTH, 1.0)))
+    return st
 
 
 def _at(batch: Batch, rows: NDArray[np.intp], mu: NDArray[np.float64]) -> Batch:
