@@ -188,3 +188,15 @@ def test_three_point_contacts_held_by_their_plane(tilt):
     np.testing.assert_allclose(r.lower, np.tan(tilt), rtol=1e-9)
     s = go.min_friction(go.Grasp.from_arrays(p, n, mu=1.0))
     assert s.lower <= np.tan(tilt) * (1 + REL) and np.tan(tilt) <= s.mu * (1 + REL)
+
+
+def test_collinear_contacts_need_infinite_friction():
+    """Three collinear point contacts cannot resist a rotation about their line: mu* is infinite (the
+    single-grasp path's answer), with a squeeze between the outer pair fitting every cone; the batch
+    returns that bracket instead of failing in the per-trial search's balancing."""
+    p = np.array([[-0.02, 0.0, 0.0], [0.0, 0.0, 0.0], [0.02, 0.0, 0.0]])
+    n = np.array([[-1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [1.0, 0.1, 0.0]])
+    r = gb.min_friction(np.stack([p, p + 0.1]), np.stack([n, n]))
+    assert np.isinf(r.mu).all() and np.isinf(r.lower).all()
+    s = go.min_friction(go.Grasp.from_arrays(p, n, mu=1.0))
+    assert np.isinf(s.mu)

@@ -204,8 +204,9 @@ def _per_trial(b: Batch, tol: float, rel_gap: float, max_solves: int, lo: NDArra
     st.lo, st.hi, st.solves = lo.copy(), hi.copy(), solves.copy()
     st.failed |= ~b.kernel_ok
     both = (lo > 0) & np.isfinite(hi)
-    st.trial = np.where(both, np.sqrt(np.where(both, lo * hi, 1.0)),
-                        np.where(np.isfinite(hi), hi / GROWTH, np.where(lo > 0, lo * GROWTH, 1.0)))
+    with np.errstate(invalid="ignore"):
+        st.trial = np.where(both, np.sqrt(np.where(both, lo * hi, 1.0)),
+                            np.where(np.isfinite(hi), hi / GROWTH, np.where(lo > 0, lo * GROWTH, 1.0)))
     for _ in range(max_solves):
         act = np.flatnonzero(~st.converged() & ~st.failed)
         if not len(act):
@@ -243,7 +244,8 @@ class _Search:
                x: NDArray[np.float64], c: NDArray[np.float64]) -> None:
         """Take the solves at ``self.trial[act]``: tighten the brackets and choose the next trials."""
         self.solves[act] += 1
-        x = balanced(sub, x)
+        x = x.copy()
+        x[decided] = balanced(_subset(sub, np.flatnonzero(decided)), x[decided])   # rank-certain rows only
         yes = decided & witness_margins(sub, x)[1]   # balanced with a positive normal sum
         hi_root = np.where(yes, witness_root(sub, x), np.inf)
         lo_root = np.where(decided, certificate_root(sub, c), -np.inf)
@@ -321,7 +323,10 @@ def balanced(sub: Batch, x: NDArray[np.float64]) -> NDArray[np.float64]:
     W = sub.basis
     r = np.einsum("gdn,gn->gd", W, x)
     with np.errstate(all="ignore"):
-        y = np.linalg.solve(np.einsum("gdn,gen->gde", W, W), r[:, :, None])[:, :, 0]
+        try:
+            y = np.linalg.solve(np.einsum("gdn,gen->gde", W, W), r[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:    # a rank-deficient basis: no correction (the checks then judge x)
+            return x
     out: NDArray[np.float64] = x - np.einsum("gdn,gd->gn", W, y)
     finite = np.asarray(np.isfinite(out).all(axis=1))
     return np.where(finite[:, None], out, x)
