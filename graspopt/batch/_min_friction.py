@@ -171,6 +171,7 @@ def min_friction(points: ArrayLike, normals: ArrayLike, *, model: str = "point",
 
 
 def _closed(lo: NDArray[np.float64], hi: NDArray[np.float64], rel_gap: float) -> NDArray[np.bool_]:
+    """Per grasp, whether the bracket [lo, hi] is finite, positive and below rel_gap."""
     out: NDArray[np.bool_] = (lo > 0) & np.isfinite(hi) & (hi <= lo * (1.0 + rel_gap))
     return out
 
