@@ -12,6 +12,9 @@ Rows are appended to ``--out`` (CSV, one row per class and kind) as each class f
 interrupted run keeps what it measured; the summary table goes to ``benchmarks/results/batch_agreement.md``.
 
     PYTHONPATH=. python benchmarks/batch_agreement.py --n 100000 --boundary 5000
+    PYTHONPATH=. python benchmarks/batch_agreement.py --n 100000 --boundary 5000 --m 3 4 --models point \
+        --verdict-only --no-mixed --out benchmarks/results/batch_agreement_verdict.csv \
+        --report benchmarks/results/batch_agreement_verdict.md
 """
 
 from __future__ import annotations
@@ -74,7 +77,12 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100_000, help="random grasps per class (default 100000)")
     ap.add_argument("--boundary", type=int, default=5000, help="grasps per class near mu* (two sets each)")
     ap.add_argument("--m", type=int, nargs="+", default=list(range(2, 9)), help="contact counts")
+    ap.add_argument("--models", nargs="+", default=["point", "soft"], choices=["point", "soft"])
+    ap.add_argument("--verdict-only", action="store_true",
+                    help="the batch in verdict-only mode (margin_tol=inf: early separating wrenches, no margins)")
+    ap.add_argument("--no-mixed", action="store_true", help="leave out the mixed-count batch")
     ap.add_argument("--out", type=Path, default=HERE / "results" / "batch_agreement.csv")
+    ap.add_argument("--report", type=Path, default=HERE / "results" / "batch_agreement.md")
     args = ap.parse_args()
 
     import graspopt as go
@@ -93,11 +101,12 @@ def main() -> None:
             csv.writer(fh).writerow(row)
         print(row, flush=True)
 
-    for model in ("point", "soft"):
+    margin_tol = np.inf if args.verdict_only else 1e-7
+    for model in args.models:
         for m in args.m:
             label = f"{model}, m = {m}"
             p, n, mu = grasps(args.n, m, seed=1000 * m + len(model))
-            kw = {"model": model, "torsion": TORSION if model == "soft" else None, "tol": TOL}
+            kw = {"model": model, "torsion": TORSION if model == "soft" else None, "tol": TOL, "margin_tol": margin_tol}
             t0 = time.perf_counter()
             r = gb.force_closure(p, n, mu, **kw)
             outside, agree, wrong = compare(go, r.is_force_closure, p, n, mu, model, label)
@@ -117,17 +126,23 @@ def main() -> None:
                     rb = gb.force_closure(bp, bn, bmu, **kw)
                     outside, agree, _ = compare(go, rb.is_force_closure, bp, bn, bmu, model, label + " mu*")
                     record(label, "mu* (1 -+ 1e-3)", len(bp), outside, agree, rb.kernel_fraction, t0)
-    # mixed contact counts in one call
+    if not args.no_mixed:
+        mixed(go, gb, args.n, margin_tol, record)
+    write_report(args, rows)
+
+
+def mixed(go, gb, n_total, margin_tol, record) -> None:
+    """Mixed contact counts in one call of ``force_closure_mixed``."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(7)
-    counts = rng.integers(3, 7, size=args.n // 10)
+    counts = rng.integers(3, 7, size=n_total // 10)
     pl, nl, ml = [], [], []
     for k, m in enumerate(counts):
         p, n, mu = grasps(1, int(m), seed=50_000 + k)
         pl.append(p[0])
         nl.append(n[0])
         ml.append(mu[0])
-    rmix = gb.force_closure_mixed(pl, nl, ml, tol=TOL)
+    rmix = gb.force_closure_mixed(pl, nl, ml, tol=TOL, margin_tol=margin_tol)
     outside = agree = 0
     for i in tqdm(range(len(pl)), desc="mixed", leave=False, mininterval=2.0):
         s = single(go, pl[i], nl[i], ml[i], "point")
@@ -136,16 +151,21 @@ def main() -> None:
             agree += int(s.is_force_closure == bool(rmix.is_force_closure[i]))
     record("point, m = 3..6 mixed", "random", len(pl), outside, agree, rmix.kernel_fraction, t0)
 
+
+def write_report(args, rows) -> None:
+    """The summary table of ``rows`` to ``args.report``."""
+    flags = "".join([f" --m {' '.join(map(str, args.m))}" if args.m != list(range(2, 9)) else "",
+                     f" --models {' '.join(args.models)}" if args.models != ["point", "soft"] else "",
+                     " --verdict-only" if args.verdict_only else "", " --no-mixed" if args.no_mixed else ""])
     lines = ["# batch_agreement: graspopt.batch.force_closure against graspopt.force_closure", "",
-             f"`python benchmarks/batch_agreement.py --n {args.n} --boundary {args.boundary}` (rows also in "
+             f"`python benchmarks/batch_agreement.py --n {args.n} --boundary {args.boundary}{flags}` (rows also in "
              f"`{args.out.name}`). Verdicts compared where the single path's margin lies outside "
              "`|margin| <= 10 tol` (tol = 1e-6).", "",
              "| class | grasps | verdicts outside the band | agreeing | kernel decided | seconds |",
              "|---|---|---|---|---|---|"]
     for label, kind, N, outside, agree, kf, secs in rows:
         lines.append(f"| {label}, {kind} | {N} | {outside} | {agree} | {float(kf):.2%} | {secs} |")
-    md = HERE / "results" / "batch_agreement.md"
-    md.write_text("\n".join(lines) + "\n")
+    args.report.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
