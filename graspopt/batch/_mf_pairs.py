@@ -54,6 +54,19 @@ def _cross(a, b):  # pragma: no cover - compiled
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _edge_coefficients(pi, pj, pk, q):  # pragma: no cover - compiled
+    """``(ok, b_i, b_j, e1, e2)`` with ``q = b_i e1 + b_j e2`` (least squares: the 2 x 2 normal equations) for
+    the edges ``e1 = p_i - p_k``, ``e2 = p_j - p_k`` of a triangle; ok is False when they are parallel."""
+    e1, e2 = _lin(1.0, pi, -1.0, pk), _lin(1.0, pj, -1.0, pk)
+    a11, a12, a22 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
+    r1, r2 = _dot(e1, q), _dot(e2, q)
+    det = a11 * a22 - a12 * a12
+    if not det > 0.0:
+        return False, 0.0, 0.0, e1, e2
+    return True, (a22 * r1 - a12 * r2) / det, (a11 * r2 - a12 * r1) / det, e1, e2
+
+
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _local(F, i, v):  # pragma: no cover - compiled
     """The components of v in the frame of contact i (rows of F[i])."""
@@ -111,14 +124,9 @@ def _witness(P, F, i, j, k, sigma, x):  # pragma: no cover - compiled
     q2 = _dot(q, q)
     if not q2 > 0.0:
         return False
-    # q = b_i (p_i - p_k) + b_j (p_j - p_k): the edge tensions, from the 2 x 2 normal equations
-    e1, e2 = _lin(1.0, pi, -1.0, pk), _lin(1.0, pj, -1.0, pk)
-    a11, a12, a22 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
-    r1, r2 = _dot(e1, q), _dot(e2, q)
-    det = a11 * a22 - a12 * a12
-    if not det > 0.0:
+    ok, bi, bj, e1, e2 = _edge_coefficients(pi, pj, pk, q)   # the edge tensions
+    if not ok:
         return False
-    bi, bj = (a22 * r1 - a12 * r2) / det, (a11 * r2 - a12 * r1) / det
     eps = EPS_SHARE * 2.0 / q2
     fi = _lin(1.0, u, -eps * bi, e1)
     fj = _lin(-1.0, u, -eps * bj, e2)

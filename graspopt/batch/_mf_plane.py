@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from ._linalg import _FAST
-from ._mf_pairs import _cross, _dot, _lin, _local, _row
+from ._mf_pairs import _cross, _dot, _edge_coefficients, _lin, _local, _row
 
 ARC_FLOOR = 1e-9       # the common arc's half-width (radians) below which no witness is taken
 # the closed forms take a triangle only when |(p1 - p0) x (p2 - p0)| is at least this share of its longest
@@ -112,14 +112,9 @@ def _witness(P, F, i, j, k, N, mu, x):  # pragma: no cover - compiled
     common arc is empty or too thin."""
     pi, pj, pk = _row(P, i), _row(P, j), _row(P, k)
     qk = _in_plane(F, k, N)[0]
-    # q_k = t_ki (p_i - p_k) + t_kj (p_j - p_k), from the 2 x 2 normal equations
-    e1, e2 = _lin(1.0, pi, -1.0, pk), _lin(1.0, pj, -1.0, pk)
-    a11, a12, a22 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
-    r1, r2 = _dot(e1, qk), _dot(e2, qk)
-    det = a11 * a22 - a12 * a12
-    if not det > 0.0:
+    ok, ti, tj, e1, e2 = _edge_coefficients(pi, pj, pk, qk)   # q_k = t_ki (p_i - p_k) + t_kj (p_j - p_k)
+    if not ok:
         return False
-    ti, tj = (a22 * r1 - a12 * r2) / det, (a11 * r2 - a12 * r1) / det
     Ai, Aj = _lin(-ti, e1, 0.0, e1), _lin(-tj, e2, 0.0, e2)
     Bi = _lin(1.0, pj, -1.0, pi)
     Bj = _lin(-1.0, Bi, 0.0, Bi)
