@@ -199,34 +199,11 @@ def _lowest_gap(c, q, m, s):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
-def _predict(x0, E, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy):  # pragma: no cover - compiled
-    """Predictor: move (w, s) along the tangent of the central path, dz/dt = H^-1 e_s (H factored in L),
-    towards t_new, the step halved until strictly inside; returns s (w, y, c, q of the new point)."""
+def _step_inside(x0, E, w, s, dz, alpha, tries, m, d, y, c, q, w_new):  # pragma: no cover - compiled
+    """Move (w, s) by alpha dz, the step halved up to ``tries`` times until strictly inside every cone:
+    (s, moved) with w updated in place; y, c, q hold the cone values of the point returned."""
     k = w.shape[0]
-    g[:] = 0.0
-    g[k] = 1.0
-    _factored_solve(L, g, z, dz)
-    alpha = min(t_new - t, 0.9 * _max_step(E, c, dz, m, d, dy))
-    for _ in range(8):
-        for j in range(k):
-            w_new[j] = w[j] + alpha * dz[j]
-        s_new = s + alpha * dz[k]
-        if _cone_values(x0, E, w_new, s_new, m, d, y, c, q):
-            w[:] = w_new
-            return s_new
-        alpha *= 0.5
-    _cone_values(x0, E, w, s, m, d, y, c, q)
-    return s
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
-def _damped_step(x0, E, w, s, dz, dec, m, d, y, c, q, w_new, dy):  # pragma: no cover - compiled
-    """A damped Newton step (``1 / (1 + dec)`` while dec is large, halved until strictly inside):
-    (s, ok) with w updated in place; y, c, q hold the new point's cone values."""
-    k = w.shape[0]
-    alpha = 1.0 if dec < 0.25 else 1.0 / (1.0 + dec)
-    alpha = min(alpha, 0.99 * _max_step(E, c, dz, m, d, dy))
-    for _ in range(30):
+    for _ in range(tries):
         for j in range(k):
             w_new[j] = w[j] + alpha * dz[j]
         s_new = s + alpha * dz[k]
@@ -236,6 +213,27 @@ def _damped_step(x0, E, w, s, dz, dec, m, d, y, c, q, w_new, dy):  # pragma: no 
         alpha *= 0.5
     _cone_values(x0, E, w, s, m, d, y, c, q)
     return s, False
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _predict(x0, E, w, s, t, t_new, L, m, d, y, c, q, g, z, dz, w_new, dy):  # pragma: no cover - compiled
+    """Predictor: move (w, s) along the tangent of the central path, dz/dt = H^-1 e_s (H factored in L),
+    towards t_new, the step halved until strictly inside; returns s (w, y, c, q of the new point)."""
+    k = w.shape[0]
+    g[:] = 0.0
+    g[k] = 1.0
+    _factored_solve(L, g, z, dz)
+    alpha = min(t_new - t, 0.9 * _max_step(E, c, dz, m, d, dy))
+    return _step_inside(x0, E, w, s, dz, alpha, 8, m, d, y, c, q, w_new)[0]
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _damped_step(x0, E, w, s, dz, dec, m, d, y, c, q, w_new, dy):  # pragma: no cover - compiled
+    """A damped Newton step (``1 / (1 + dec)`` while dec is large, halved until strictly inside):
+    (s, ok) with w updated in place; y, c, q hold the new point's cone values."""
+    alpha = 1.0 if dec < 0.25 else 1.0 / (1.0 + dec)
+    alpha = min(alpha, 0.99 * _max_step(E, c, dz, m, d, dy))
+    return _step_inside(x0, E, w, s, dz, alpha, 30, m, d, y, c, q, w_new)
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
