@@ -38,7 +38,8 @@ def make(rng: np.random.Generator, model: str, m: int) -> tuple[Any, ...]:
     return p, n, rng.uniform(0.2, 1.0, m), model, kw
 
 
-def best(fn: Callable[[], Any], reps: int, env: str | None) -> float:
+def best(fn: Callable[[], Any], reps: int, env: str | None = None) -> float:
+    """The fastest of ``reps`` calls of ``fn`` in seconds, with ``GRASPOPT_KERNEL`` set to ``env`` (None: unset)."""
     if env is None:
         os.environ.pop("GRASPOPT_KERNEL", None)
     else:

@@ -19,13 +19,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 from pathlib import Path
-from typing import Any, Callable
 
 import numpy as np
 
 import graspopt as go
+from bench_single_kernel import best   # the fastest of reps calls
 
 HERE = Path(__file__).resolve().parent
 CLASSES = [("point", 3), ("point", 4), ("point", 6), ("soft", 2), ("soft", 3)]
@@ -37,15 +36,6 @@ def make(rng: np.random.Generator, model: str, m: int) -> go.Grasp:
     n = p / 0.05 + 0.4 * rng.normal(size=(m, 3))
     kw = {"torsion": 0.005} if model == "soft" else {}
     return go.Grasp.from_arrays(p, n, mu=rng.uniform(0.2, 1.0, m), model=model, **kw)
-
-
-def best(fn: Callable[[], Any], reps: int) -> float:
-    out = np.inf
-    for _ in range(reps):
-        t = time.perf_counter()
-        fn()
-        out = min(out, time.perf_counter() - t)
-    return out
 
 
 def row(model: str, m: int, n: int, reps: int, seed: int) -> str:
